@@ -22,8 +22,9 @@ def library_info(library: Library) -> dict:
 
     cat = read_catalog(library)
     seqs = cat.sorted_sequences()
-    datasets: dict[str, dict] = defaultdict(lambda: {"sequences": 0, "frames": 0, "hours": 0.0,
-                                                      "hands_captured_sequences": 0})
+    datasets: dict[str, dict] = defaultdict(
+        lambda: {"sequences": 0, "frames": 0, "hours": 0.0, "hands_captured_sequences": 0}
+    )
     frames = 0
     hand_frames = 0
     fps = sorted({e.stored_fps for e in seqs})

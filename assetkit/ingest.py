@@ -119,8 +119,14 @@ def collect_sources(sources: list[Path]):
         try:
             entries = sorted(folder.iterdir(), key=lambda p: p.name)
         except OSError as exc:
-            outcomes.append(Outcome(str(folder), "rejected", error="UnreadableFile",
-                                    message=f"folder cannot be listed ({exc.strerror or exc})"))
+            outcomes.append(
+                Outcome(
+                    str(folder),
+                    "rejected",
+                    error="UnreadableFile",
+                    message=f"folder cannot be listed ({exc.strerror or exc})",
+                )
+            )
             return
         for entry in entries:
             if entry.name.startswith("."):
@@ -167,16 +173,24 @@ def collect_sources(sources: list[Path]):
     for sf in pose_files:
         real = sf.path.resolve()
         if real in first_by_path:
-            outcomes.append(Outcome(str(sf.path), "ignored", message=(
-                f"already ingested in this run as {first_by_path[real].rel} under {first_by_path[real].root}")))
+            outcomes.append(
+                Outcome(
+                    str(sf.path),
+                    "ignored",
+                    message=(
+                        f"already ingested in this run as {first_by_path[real].rel} under {first_by_path[real].root}"
+                    ),
+                )
+            )
         else:
             first_by_path[real] = sf
             unique.append(sf)
     return unique, roots, outcomes
 
 
-def ingest(library: Library, sources: list[Path], options: IngestOptions | None = None,
-           progress: ProgressSink = NULL_PROGRESS) -> IngestReport:
+def ingest(
+    library: Library, sources: list[Path], options: IngestOptions | None = None, progress: ProgressSink = NULL_PROGRESS
+) -> IngestReport:
     """Ingest ``sources`` into ``library`` (created if needed). Never raises for bad input
     files: each becomes a rejected :class:`Outcome`. Raises for an unusable library or lock."""
     from .poses.ingest import ingest_pose_files
@@ -188,8 +202,13 @@ def ingest(library: Library, sources: list[Path], options: IngestOptions | None 
     if not any(mod.__name__ == "assetkit.textures.ingest" for mod in roots):
         for flag, mask in (("--face-mask", options.face_mask), ("--body-mask", options.body_mask)):
             if mask is not None:  # region masks apply to texture roots only: say so rather than drop it
-                report.outcomes.append(Outcome(str(mask), "ignored", message=(
-                    f"{flag} applies to texture roots (<root>/face, <root>/body), and none was ingested")))
+                report.outcomes.append(
+                    Outcome(
+                        str(mask),
+                        "ignored",
+                        message=(f"{flag} applies to texture roots (<root>/face, <root>/body), and none was ingested"),
+                    )
+                )
     with library.lock(options.lock_timeout):
         library.ensure_layout()
         for mod, mod_roots in roots.items():

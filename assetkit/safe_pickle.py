@@ -12,7 +12,7 @@ from __future__ import annotations
 import io
 import pickle
 
-from .errors import UnsafePickle, UnreadableFile
+from .errors import UnreadableFile, UnsafePickle
 
 # (module, name) pairs whose objects are data, not behaviour. numpy moved its core module to
 # numpy._core in 2.0; old pickles say numpy.core.
@@ -54,8 +54,7 @@ class RestrictedUnpickler(pickle.Unpickler):
         if (module, name) in _ALLOWED:
             return super().find_class(module, name)
         raise UnsafePickle(
-            f"pickle names {module}.{name}, which is not a numpy array or plain container; "
-            "refused without running it"
+            f"pickle names {module}.{name}, which is not a numpy array or plain container; refused without running it"
         )
 
 
@@ -66,6 +65,16 @@ def safe_loads(data: bytes, path: str | None = None):
     except UnsafePickle as exc:
         exc.path = path
         raise
-    except (pickle.UnpicklingError, EOFError, ValueError, TypeError, AttributeError, IndexError,
-            ImportError, KeyError, MemoryError, OverflowError) as exc:
+    except (
+        pickle.UnpicklingError,
+        EOFError,
+        ValueError,
+        TypeError,
+        AttributeError,
+        IndexError,
+        ImportError,
+        KeyError,
+        MemoryError,
+        OverflowError,
+    ) as exc:
         raise UnreadableFile(f"not a readable pickle ({type(exc).__name__}: {exc})", path=path) from None

@@ -24,7 +24,12 @@ FORMATS = ("parquet", "csv", "jsonl")
 
 
 def table_metadata(
-    *, table: str, schema_version: int, parameters: dict, seed: int | None, library_content_hash: str,
+    *,
+    table: str,
+    schema_version: int,
+    parameters: dict,
+    seed: int | None,
+    library_content_hash: str,
     extra: dict | None = None,
 ) -> dict:
     """The provenance object written with every table."""
@@ -83,19 +88,23 @@ class TableWriter:
     def __enter__(self) -> TableWriter:
         self._tmp = self._ctx.__enter__()
         if self.fmt == "parquet":
-            import pyarrow.parquet as pq
-
             # Metadata goes in at close (see finish); ParquetWriter writes the footer then.
             import pyarrow as pa
+            import pyarrow.parquet as pq
 
             # Dictionary encoding and statistics pay off for strings and scalars; on float
             # lists they only cost time.
             strings = [f.name for f in self.schema if pa.types.is_string(f.type)]
-            scalars = [f.name for f in self.schema if not pa.types.is_list(f.type)
-                       and not pa.types.is_fixed_size_list(f.type)]
+            scalars = [
+                f.name for f in self.schema if not pa.types.is_list(f.type) and not pa.types.is_fixed_size_list(f.type)
+            ]
             self._writer = pq.ParquetWriter(
-                str(self._tmp), self.schema, compression="zstd", compression_level=1,
-                write_statistics=scalars, use_dictionary=strings,
+                str(self._tmp),
+                self.schema,
+                compression="zstd",
+                compression_level=1,
+                write_statistics=scalars,
+                use_dictionary=strings,
             )
         else:
             if self.fmt == "csv":

@@ -108,7 +108,7 @@ def get_attrs(prim_spec) -> dict:
                 value = value.path
             elif type(value).__name__.endswith("Array"):
                 value = list(value)
-            out[attr.name[len(prefix):]] = value
+            out[attr.name[len(prefix) :]] = value
     return out
 
 
@@ -183,8 +183,15 @@ def validate_usd(path: str | Path, *, nvidia: bool = True) -> list[ValidationFin
             UsdValidation.ValidationErrorType.Error: "error",
             UsdValidation.ValidationErrorType.Warn: "warning",
         }.get(etype, "info")
-        findings.append(ValidationFinding("usd", err.GetIdentifier() or err.GetName() or "", sev,
-                                          err.GetMessage(), ";".join(_site_text(s) for s in err.GetSites())))
+        findings.append(
+            ValidationFinding(
+                "usd",
+                err.GetIdentifier() or err.GetName() or "",
+                sev,
+                err.GetMessage(),
+                ";".join(_site_text(s) for s in err.GetSites()),
+            )
+        )
     if nvidia:
         findings.extend(_validate_nvidia(path))
     return findings

@@ -33,9 +33,16 @@ def synthetic_catalog(n: int, rng: np.random.Generator):
     entries, covs = {}, {}
     for i in range(n):
         c = cats[i % len(cats)]
-        d = {"category": c, "name": f"g{i}", "licence": "x", "displacement_scale": 0.01,
-             "displacement_midlevel": 0.5, "normal_convention": "opengl", "layer": int(rng.integers(0, 4)),
-             "gender_fit": str(rng.choice(["unisex", "unisex", "male", "female"]))}
+        d = {
+            "category": c,
+            "name": f"g{i}",
+            "licence": "x",
+            "displacement_scale": 0.01,
+            "displacement_midlevel": 0.5,
+            "normal_convention": "opengl",
+            "layer": int(rng.integers(0, 4)),
+            "gender_fit": str(rng.choice(["unisex", "unisex", "male", "female"])),
+        }
         if c in ("gloves", "watch", "bracelet", "ring"):
             d["side"] = str(rng.choice(["left", "right", "both"]))
         if c == "top" and rng.random() < 0.15:
@@ -44,7 +51,7 @@ def synthetic_catalog(n: int, rng: np.random.Generator):
         entries[s.asset_id] = ClothingEntry(s.asset_id, s, "sha256:x", "")
         m = np.zeros((64, 64), np.uint8)
         r0, c0 = rng.integers(0, 48, 2)
-        m[r0:r0 + rng.integers(4, 16), c0:c0 + rng.integers(4, 16)] = 255
+        m[r0 : r0 + rng.integers(4, 16), c0 : c0 + rng.integers(4, 16)] = 255
         covs[s.asset_id] = m
     for i in range(30):
         c = ("headwear", "facewear", "glasses")[i % 3]
@@ -65,8 +72,14 @@ def bench_sampling(rows: int, garments: int) -> dict:
     t = time.perf_counter()
     table = sampler.sample(rows, np.random.default_rng(1), genders)
     dt = time.perf_counter() - t
-    return {"garments": garments, "rows": rows, "build_s": round(build, 3), "sample_s": round(dt, 3),
-            "rows_per_s": int(rows / dt), "table_mb": round(table.nbytes / 2**20, 1)}
+    return {
+        "garments": garments,
+        "rows": rows,
+        "build_s": round(build, 3),
+        "sample_s": round(dt, 3),
+        "rows_per_s": int(rows / dt),
+        "table_mb": round(table.nbytes / 2**20, 1),
+    }
 
 
 def bench_conflicts(n: int) -> dict:
@@ -84,10 +97,13 @@ def bench_maps(res: int) -> dict:
         mask = region(slice(0, res // 2), slice(0, res // 2), res=res)
         yy, xx = np.mgrid[0:res, 0:res]
         disp = np.where(mask, 0.8 + 0.05 * np.sin(xx / 7.0), 0.5)
-        maps = {"albedo": np.full((res, res, 3), 180, np.uint8),
-                "displacement": np.rint(disp * 65535).astype(np.uint16),
-                "normal": np.broadcast_to(np.array([128, 128, 255], np.uint8), (res, res, 3)).copy(),
-                "roughness": np.full((res, res), 170, np.uint8), "metallic": np.zeros((res, res), np.uint8)}
+        maps = {
+            "albedo": np.full((res, res, 3), 180, np.uint8),
+            "displacement": np.rint(disp * 65535).astype(np.uint16),
+            "normal": np.broadcast_to(np.array([128, 128, 255], np.uint8), (res, res, 3)).copy(),
+            "roughness": np.full((res, res), 170, np.uint8),
+            "metallic": np.zeros((res, res), np.uint8),
+        }
         folder = make_garment(Path(tmp), maps=maps)
         s = parse_sidecar(garment_sidecar())
         t = time.perf_counter()
@@ -103,9 +119,12 @@ def main() -> None:
     ap.add_argument("--garments", type=int, default=400)
     ap.add_argument("--res", type=int, default=1024)
     args = ap.parse_args()
-    out = {"sampling": bench_sampling(args.rows, args.garments), "conflicts": bench_conflicts(args.garments * 5),
-           "maps": bench_maps(args.res),
-           "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
+    out = {
+        "sampling": bench_sampling(args.rows, args.garments),
+        "conflicts": bench_conflicts(args.garments * 5),
+        "maps": bench_maps(args.res),
+        "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+    }
     print(json.dumps(out, indent=2))
 
 

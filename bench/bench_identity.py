@@ -40,9 +40,16 @@ def make_models(folder: Path) -> dict[str, Path]:
             s = s_n @ rng.normal(size=(K, K)) + rng.normal(0, 1e-5, (3 * V, K))
         path = folder / f"{g}.npz"
         if not path.exists():
-            np.savez(path, v_template=t.reshape(V, 3), shapedirs=s.reshape(V, 3, K),
-                     posedirs=np.zeros((V, 3, 459)), J_regressor=np.zeros((52, V)), weights=np.zeros((V, 52)),
-                     kintree_table=np.zeros((2, 52), dtype=np.int64), f=np.zeros((13776, 3), dtype=np.uint32))
+            np.savez(
+                path,
+                v_template=t.reshape(V, 3),
+                shapedirs=s.reshape(V, 3, K),
+                posedirs=np.zeros((V, 3, 459)),
+                J_regressor=np.zeros((52, V)),
+                weights=np.zeros((V, 52)),
+                kintree_table=np.zeros((2, 52), dtype=np.int64),
+                f=np.zeros((13776, 3), dtype=np.uint32),
+            )
         paths[g] = path
     return paths
 
@@ -62,16 +69,22 @@ def main() -> None:
     print(f"read 3 SMPL-H-size model files ({size:.0f} MiB in all, posedirs unread): {time.perf_counter() - t:.2f} s")
     t = time.perf_counter()
     fit = fit_body_transfer(models)
-    print(f"fit-body ({V} vertices, {K} betas, 1,000-shape error report): {time.perf_counter() - t:.2f} s; "
-          + "; ".join(f"{g} transfer {tr.transfer_error['rms_mm']:.2f} mm RMS, {tr.transfer_error['max_mm']:.2f} max"
-                      for g, tr in fit.genders.items()))
+    print(
+        f"fit-body ({V} vertices, {K} betas, 1,000-shape error report): {time.perf_counter() - t:.2f} s; "
+        + "; ".join(
+            f"{g} transfer {tr.transfer_error['rms_mm']:.2f} mm RMS, {tr.transfer_error['max_mm']:.2f} max"
+            for g, tr in fit.genders.items()
+        )
+    )
     rng = np.random.default_rng(1)
     for n in (100, 20_000):
         x = rng.normal(size=(n, FACE_D)) * np.linspace(2, 0.1, FACE_D)
         t = time.perf_counter()
         g = fit_gaussian(x)
-        print(f"face Gaussian {n} rows × {FACE_D} dims: {time.perf_counter() - t:.2f} s ({g.method}, "
-              f"shrinkage {g.shrinkage:.3f}, min eigenvalue {g.min_eigenvalue:.3g})")
+        print(
+            f"face Gaussian {n} rows × {FACE_D} dims: {time.perf_counter() - t:.2f} s ({g.method}, "
+            f"shrinkage {g.shrinkage:.3f}, min eigenvalue {g.min_eigenvalue:.3g})"
+        )
 
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -89,8 +102,10 @@ def main() -> None:
     for n in (100_000, 1_000_000):
         target = out / f"identities-{n}.parquet"
         wall, rss = timed([exe, "sample-identities", "--n", str(n), "-L", str(lib.root), "--out", str(target)])
-        print(f"sample-identities --n {n:,} ({K} betas, {FACE_D} face dims): {wall:.2f} s, peak RSS {rss:.0f} MiB, "
-              f"{target.stat().st_size / 2**20:.0f} MiB file")
+        print(
+            f"sample-identities --n {n:,} ({K} betas, {FACE_D} face dims): {wall:.2f} s, peak RSS {rss:.0f} MiB, "
+            f"{target.stat().st_size / 2**20:.0f} MiB file"
+        )
 
 
 if __name__ == "__main__":

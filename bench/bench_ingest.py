@@ -76,8 +76,10 @@ def main(argv: list[str] | None = None) -> int:
     stored = sum(o["frames"] for o in report["outcomes"] if o["status"] == "ingested")
     src_frames = manifest["source_frames"]
     store_bytes = sum(p.stat().st_size for p in (lib / "data/poses/store").rglob("*") if p.is_file())
-    print(f"source tree       {sources}  ({manifest['files']:,} files, {manifest['bytes'] / 2**30:.2f} GiB, "
-          f"rates {manifest['files_by_rate']}; built once in {manifest['build_seconds']} s)")
+    print(
+        f"source tree       {sources}  ({manifest['files']:,} files, {manifest['bytes'] / 2**30:.2f} GiB, "
+        f"rates {manifest['files_by_rate']}; built once in {manifest['build_seconds']} s)"
+    )
     print(f"ingest            {counts}  workers={args.workers}  (page cache: {'cold' if args.cold else 'warm'})")
     print(f"source frames     {src_frames:,}")
     print(f"stored frames     {stored:,} at 30 fps  (store {store_bytes / 2**30:.2f} GiB)")

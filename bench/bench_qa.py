@@ -63,7 +63,7 @@ def make_garments(root: Path, n: int, seed: int = 2) -> None:
         folder = root / cat / f"g{i:05d}"
         mask = np.zeros((RES, RES), bool)
         r0, c0 = rng.integers(0, RES // 2, 2)
-        mask[r0:r0 + RES // 2, c0:c0 + RES // 2] = True
+        mask[r0 : r0 + RES // 2, c0 : c0 + RES // 2] = True
         maps = {
             "albedo": np.broadcast_to(rng.integers(20, 235, 3).astype(np.uint8), (RES, RES, 3)).copy(),
             "displacement": np.rint(np.where(mask, 0.8, 0.5) * 65535).astype(np.uint16),
@@ -73,9 +73,17 @@ def make_garments(root: Path, n: int, seed: int = 2) -> None:
         }
         for role, px in maps.items():
             _write(folder / f"{role}.png", px)
-        side = {"category": cat, "name": f"g{i:05d}", "licence": "CC0-1.0", "tags": ["bench"],
-                "gender_fit": "unisex", "displacement_scale": 0.01, "displacement_midlevel": 0.5,
-                "normal_convention": "opengl", "layer": 1}
+        side = {
+            "category": cat,
+            "name": f"g{i:05d}",
+            "licence": "CC0-1.0",
+            "tags": ["bench"],
+            "gender_fit": "unisex",
+            "displacement_scale": 0.01,
+            "displacement_midlevel": 0.5,
+            "normal_convention": "opengl",
+            "layer": 1,
+        }
         if cat == "gloves":
             side["side"] = "both"
         (folder / "asset.json").write_text(json.dumps(side))
@@ -100,9 +108,19 @@ def build(args) -> None:
     t1 = time.perf_counter()
     report = ingest(Library(dest), [src / "textures", src / "clothing"], IngestOptions(workers=2))
     t2 = time.perf_counter()
-    marker.write_text(json.dumps({"textures": args.textures, "garments": args.garments, "counts": report.counts,
-                                  "make_seconds": round(t1 - t0, 1), "ingest_seconds": round(t2 - t1, 1)},
-                                 indent=1, sort_keys=True))
+    marker.write_text(
+        json.dumps(
+            {
+                "textures": args.textures,
+                "garments": args.garments,
+                "counts": report.counts,
+                "make_seconds": round(t1 - t0, 1),
+                "ingest_seconds": round(t2 - t1, 1),
+            },
+            indent=1,
+            sort_keys=True,
+        )
+    )
     print(f"built {dest}: {report.counts} (sources {t1 - t0:.1f} s, ingest {t2 - t1:.1f} s)")
 
 
@@ -137,9 +155,11 @@ def main() -> int:
         write_html_report(report, args.html)
         t2 = time.perf_counter()
         js = report_to_json(report)
-        print(f"\nQA {label}: {t1 - t0:.1f} s (+ HTML {t2 - t1:.1f} s, {Path(args.html).stat().st_size / 1e6:.1f} MB); "
-              f"hashed {report.hashed_files:,} files / {report.hashed_bytes / 1e9:.2f} GB; "
-              f"{len(report.findings):,} findings; JSON {len(js) / 1e6:.2f} MB")
+        print(
+            f"\nQA {label}: {t1 - t0:.1f} s (+ HTML {t2 - t1:.1f} s, {Path(args.html).stat().st_size / 1e6:.1f} MB); "
+            f"hashed {report.hashed_files:,} files / {report.hashed_bytes / 1e9:.2f} GB; "
+            f"{len(report.findings):,} findings; JSON {len(js) / 1e6:.2f} MB"
+        )
         for rule, sec in sorted(report.timings.items(), key=lambda kv: -kv[1])[:8]:
             print(f"  {rule:24s} {sec:6.2f} s")
         print("  target: <= 60 s", "(met)" if t1 - t0 <= 60 else "(NOT met)")
@@ -152,8 +172,10 @@ def main() -> int:
     t0 = time.perf_counter()
     hc.hashes(cols)
     dt = time.perf_counter() - t0
-    print(f"\nframe-store columns hashed in parallel ({hc.workers} threads): {hc.hashed_bytes / 1e9:.2f} GB in "
-          f"{dt:.1f} s ({hc.hashed_bytes / 1e9 / dt:.2f} GB/s)")
+    print(
+        f"\nframe-store columns hashed in parallel ({hc.workers} threads): {hc.hashed_bytes / 1e9:.2f} GB in "
+        f"{dt:.1f} s ({hc.hashed_bytes / 1e9 / dt:.2f} GB/s)"
+    )
     summary = report.summary
     print("\nfindings per catalog:", {c: {k: v for k, v in s.items() if v} for c, s in summary.items()})
     return 0

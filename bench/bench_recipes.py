@@ -21,13 +21,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_sample_poses import sampling_library  # noqa: E402
-from timing import timed  # noqa: E402
 from paper_library import DEFAULT_OUT  # noqa: E402
+from timing import timed  # noqa: E402
 
 
 def recipe_library(out_dir: Path) -> Path:
-    from assetkit.default_library import DEFAULT_SEED
-    from assetkit.default_library import clothing, identity, textures
+    from assetkit.default_library import DEFAULT_SEED, clothing, identity, textures
     from assetkit.ingest import IngestOptions, ingest
     from assetkit.library import Library
 
@@ -62,17 +61,46 @@ def main() -> int:
     out = args.out_dir / "recipes-out"
     print(f"library {lib}")
     # Warm-up: pose classes are fitted once for this library (not part of the sampling figure).
-    subprocess.run([exe, "classify-poses", "--library", str(lib)], check=True, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.DEVNULL)
+    subprocess.run(
+        [exe, "classify-poses", "--library", str(lib)], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     for f in (1, 5):
         for rep in range(2):
-            wall, rss = timed([exe, "sample", "--library", str(lib), "--n", "100000", "--frames-per-identity",
-                               str(f), "--out", str(out)])
-            print(f"sample --n 100000 --frames-per-identity {f}   {wall:6.2f} s  peak RSS {rss:6.0f} MiB "
-                  f"(run {rep + 1}; target <= 10 s)")
+            wall, rss = timed(
+                [
+                    exe,
+                    "sample",
+                    "--library",
+                    str(lib),
+                    "--n",
+                    "100000",
+                    "--frames-per-identity",
+                    str(f),
+                    "--out",
+                    str(out),
+                ]
+            )
+            print(
+                f"sample --n 100000 --frames-per-identity {f}   {wall:6.2f} s  peak RSS {rss:6.0f} MiB "
+                f"(run {rep + 1}; target <= 10 s)"
+            )
     if args.big:
-        wall, rss = timed([exe, "sample", "--library", str(lib), "--n", str(args.big), "--shards", "8",
-                           "--frames-per-identity", "5", "--out", str(out)])
+        wall, rss = timed(
+            [
+                exe,
+                "sample",
+                "--library",
+                str(lib),
+                "--n",
+                str(args.big),
+                "--shards",
+                "8",
+                "--frames-per-identity",
+                "5",
+                "--out",
+                str(out),
+            ]
+        )
         print(f"sample --n {args.big:,} --shards 8         {wall:6.1f} s  peak RSS {rss:6.0f} MiB")
     shutil.rmtree(out, ignore_errors=True)
     return 0

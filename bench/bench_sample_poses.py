@@ -27,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from paper_library import DEFAULT_OUT, ensure_paper_library  # noqa: E402
 from timing import timed  # noqa: E402
 
+
 def sampling_library(out_dir: Path) -> Path:
     """A hard-linked copy of the paper library plus the default library's MANO and expression
     sources (the paper library has none), so splicing and expressions are on the measured path."""
@@ -85,20 +86,26 @@ def main() -> int:
     print(f"classify-poses            {wall:7.2f} s   peak RSS {rss:7.0f} MiB   (target <= 90 s)")
     fast = []
     for rep in range(3):
-        wall, rss = timed([exe, "sample-poses", "--library", str(lib), "--n", "100000",
-                           "--out", str(tables / "p100k.parquet")])
+        wall, rss = timed(
+            [exe, "sample-poses", "--library", str(lib), "--n", "100000", "--out", str(tables / "p100k.parquet")]
+        )
         fast.append(wall)
-        print(f"sample-poses --n 100000   {wall:7.2f} s   peak RSS {rss:7.0f} MiB   (run {rep + 1}; target <= 5 s, "
-              "< 1536 MiB)")
-    wall, rss = timed([exe, "sample-poses", "--library", str(lib), "--n", "10000000",
-                       "--out", str(tables / "p10m.parquet")])
+        print(
+            f"sample-poses --n 100000   {wall:7.2f} s   peak RSS {rss:7.0f} MiB   (run {rep + 1}; target <= 5 s, "
+            "< 1536 MiB)"
+        )
+    wall, rss = timed(
+        [exe, "sample-poses", "--library", str(lib), "--n", "10000000", "--out", str(tables / "p10m.parquet")]
+    )
     print(f"sample-poses --n 10000000 {wall:7.2f} s   peak RSS {rss:7.0f} MiB   (target < 2048 MiB)")
     (tables / "p10m.parquet").unlink()
     k = 3000
     naive = naive_loop(lib, k)
     naive_100k = naive * 100_000 / k
     best = min(fast)
-    print(f"naive per-sample loop     {naive:7.2f} s for {k:,} samples -> {naive_100k:,.0f} s for 100,000 (extrapolated)")
+    print(
+        f"naive per-sample loop     {naive:7.2f} s for {k:,} samples -> {naive_100k:,.0f} s for 100,000 (extrapolated)"
+    )
     print(f"speed-up of sample-poses over the naive loop at 100,000 rows: {naive_100k / best:,.0f}x")
     return 0
 

@@ -36,7 +36,7 @@ def make_albedo(path: Path, size: int, seed: int) -> None:
     out.open(str(path), oiio.ImageSpec(size, size, 3, "uint8"))
     rows = 256
     for y in range(0, size, rows):
-        smooth = coarse[idx[y:y + rows]][:, idx]  # per chunk: bounded memory at 8K
+        smooth = coarse[idx[y : y + rows]][:, idx]  # per chunk: bounded memory at 8K
         chunk = base + smooth + rng.normal(0, 4, (min(rows, size - y), size, 3))
         out.write_scanlines(y, y + chunk.shape[0], 0, np.clip(chunk, 0, 255).astype(np.uint8))
     out.close()
@@ -87,12 +87,16 @@ def bench_stats(folder: Path, count: int, size: int) -> None:
     import subprocess
 
     # VmHWM, not ru_maxrss: the latter carries the forking parent's peak across exec.
-    code = ("import sys; from pathlib import Path; from assetkit.textures.checks import measure_set; "
-            "measure_set({'albedo': Path(sys.argv[1])}); "
-            "print([int(l.split()[1]) // 1024 for l in open('/proc/self/status') if l.startswith('VmHWM')][0])")
+    code = (
+        "import sys; from pathlib import Path; from assetkit.textures.checks import measure_set; "
+        "measure_set({'albedo': Path(sys.argv[1])}); "
+        "print([int(l.split()[1]) // 1024 for l in open('/proc/self/status') if l.startswith('VmHWM')][0])"
+    )
     rss = subprocess.run([sys.executable, "-c", code, str(files[0])], capture_output=True, text=True, check=True)
-    print(f"  peak RSS of statistics   : {int(rss.stdout.split()[-1]):7,} MiB (fresh process, incl. imports; "
-          f"the decoded image alone would be {size * size * 3 / 2**20:,.0f} MiB)")
+    print(
+        f"  peak RSS of statistics   : {int(rss.stdout.split()[-1]):7,} MiB (fresh process, incl. imports; "
+        f"the decoded image alone would be {size * size * 3 / 2**20:,.0f} MiB)"
+    )
 
     from assetkit.ingest import IngestOptions, ingest
     from assetkit.library import Library
@@ -117,11 +121,15 @@ def bench_matching(n_faces: int, n_bodies: int, n_rows: int) -> None:
     srgb = rng.uniform(30, 250, (n, 3))
     lab = np.column_stack([rng.uniform(20, 90, n), rng.uniform(5, 20, n), rng.uniform(5, 30, n)])
     idx = TextureIndex(
-        library_root=Path("/nonexistent"), content_hash="sha256:bench",
+        library_root=Path("/nonexistent"),
+        content_hash="sha256:bench",
         ids=np.array([f"face/f{i:06d}" for i in range(n_faces)] + [f"body/b{i:05d}" for i in range(n_bodies)]),
         region=np.array(["face"] * n_faces + ["body"] * n_bodies),
-        gender=rng.choice(np.array(["male", "female", "neutral"]), n), monk=rng.integers(1, 11, n),
-        srgb8_mean=srgb, lab_mean=lab, lab_std=rng.uniform(1, 4, (n, 3)),
+        gender=rng.choice(np.array(["male", "female", "neutral"]), n),
+        monk=rng.integers(1, 11, n),
+        srgb8_mean=srgb,
+        lab_mean=lab,
+        lab_std=rng.uniform(1, 4, (n, 3)),
         files={r: np.full(n, f"data/{r}.png") for r in ("albedo", "normal", "displacement", "bump", "mask")},
     )
     print(f"[matching] {n_rows:,} face rows against {n_bodies:,} body textures ({n_faces:,} faces in the index)")
@@ -131,8 +139,11 @@ def bench_matching(n_faces: int, n_bodies: int, n_rows: int) -> None:
         t = time.perf_counter()
         out = sample_skin(idx, rows, rng=1, metric=metric, max_delta=bound)
         dt = time.perf_counter() - t
-        print(f"  {metric:<9} {rows:>7,} rows: {dt:6.2f} s ({rows / dt:,.0f} rows/s; "
-              f"{out['within_bound'].mean():.1%} within {bound:g})" + ("   (target <= 2 s)" if metric == "redmean" else ""))
+        print(
+            f"  {metric:<9} {rows:>7,} rows: {dt:6.2f} s ({rows / dt:,.0f} rows/s; "
+            f"{out['within_bound'].mean():.1%} within {bound:g})"
+            + ("   (target <= 2 s)" if metric == "redmean" else "")
+        )
 
 
 def main(argv=None) -> int:

@@ -41,8 +41,16 @@ GENERATOR_VERSION = 1  # bump when the generated content changes
 
 # (rate, weight): mostly AMASS's common rates, a few 50 / 59.94 fps takes.
 RATES = ((30.0, 0.34), (60.0, 0.34), (120.0, 0.24), (50.0, 0.04), (59.94, 0.04))
-DATASETS = ("PaperCMU", "PaperKIT", "PaperBMLmovi", "PaperHDM05", "PaperEyesJapan", "PaperTotalCapture",
-            "PaperSFU", "PaperGRAB")
+DATASETS = (
+    "PaperCMU",
+    "PaperKIT",
+    "PaperBMLmovi",
+    "PaperHDM05",
+    "PaperEyesJapan",
+    "PaperTotalCapture",
+    "PaperSFU",
+    "PaperGRAB",
+)
 SMPLX_DATASET = "PaperGRAB"  # written as SMPL-X *_stageii.npz with split keys
 SEQS_PER_SUBJECT = 40
 HANDS = (("captured", 0.3), ("mean", 0.6), ("zeros", 0.1))
@@ -81,10 +89,20 @@ def plan(seed: int = DEFAULT_SEED, frames: int = DEFAULT_FRAMES) -> list[dict]:
         n = int(round(seconds * fps)) + 1
         smplx = d == SMPLX_DATASET
         name = f"{subj}_take{i:05d}" + ("_stageii.npz" if smplx else "_poses.npz")
-        out.append({"index": i, "rel": f"amass/{d}/{subj}/{name}", "dataset": d, "subject": subj, "fps": fps,
-                    "frames": n, "hands": hand_kinds[rng.choice(3, p=hand_p)], "smplx": smplx,
-                    "gender": ("male", "female", "neutral")[(i // len(DATASETS)) % 3],
-                    "bytes_gender": bool(i % 2)})
+        out.append(
+            {
+                "index": i,
+                "rel": f"amass/{d}/{subj}/{name}",
+                "dataset": d,
+                "subject": subj,
+                "fps": fps,
+                "frames": n,
+                "hands": hand_kinds[rng.choice(3, p=hand_p)],
+                "smplx": smplx,
+                "gender": ("male", "female", "neutral")[(i // len(DATASETS)) % 3],
+                "bytes_gender": bool(i % 2),
+            }
+        )
         total += stored_frames(n, fps)
         i += 1
     return out
@@ -141,13 +159,29 @@ def _write_sequence(root: Path, spec: dict, seed: int, betas: np.ndarray) -> Non
         full = np.zeros((poses.shape[0], 165))
         full[:, :66] = poses[:, :66]
         full[:, 75:165] = poses[:, 66:156]
-        arrays = {"gender": gender, "surface_model_type": np.array("smplx"),
-                  "mocap_frame_rate": np.array(spec["fps"]), "trans": trans, "poses": full, "betas": betas,
-                  "num_betas": np.array(betas.size), "root_orient": full[:, 0:3], "pose_body": full[:, 3:66],
-                  "pose_jaw": full[:, 66:69], "pose_eye": full[:, 69:75], "pose_hand": full[:, 75:165]}
+        arrays = {
+            "gender": gender,
+            "surface_model_type": np.array("smplx"),
+            "mocap_frame_rate": np.array(spec["fps"]),
+            "trans": trans,
+            "poses": full,
+            "betas": betas,
+            "num_betas": np.array(betas.size),
+            "root_orient": full[:, 0:3],
+            "pose_body": full[:, 3:66],
+            "pose_jaw": full[:, 66:69],
+            "pose_eye": full[:, 69:75],
+            "pose_hand": full[:, 75:165],
+        }
     else:
-        arrays = {"poses": poses, "trans": trans, "betas": betas, "gender": gender,
-                  "mocap_framerate": np.array(spec["fps"]), "dmpls": np.zeros((poses.shape[0], 8))}
+        arrays = {
+            "poses": poses,
+            "trans": trans,
+            "betas": betas,
+            "gender": gender,
+            "mocap_framerate": np.array(spec["fps"]),
+            "dmpls": np.zeros((poses.shape[0], 8)),
+        }
     _write_npz(path, arrays)
 
 
@@ -155,8 +189,9 @@ def _params(seed: int, frames: int) -> dict:
     return {"generator_version": GENERATOR_VERSION, "seed": seed, "frames": frames, "target_fps": TARGET_FPS}
 
 
-def ensure_sources(out_dir: str | Path = DEFAULT_OUT, seed: int = DEFAULT_SEED, frames: int = DEFAULT_FRAMES,
-                   log=None) -> tuple[Path, dict]:
+def ensure_sources(
+    out_dir: str | Path = DEFAULT_OUT, seed: int = DEFAULT_SEED, frames: int = DEFAULT_FRAMES, log=None
+) -> tuple[Path, dict]:
     """Build (or reuse) the source tree under ``out_dir/sources``; returns (folder, manifest)."""
     out_dir = Path(out_dir).absolute()
     root = out_dir / "sources"
@@ -210,8 +245,9 @@ def ensure_sources(out_dir: str | Path = DEFAULT_OUT, seed: int = DEFAULT_SEED, 
     return root / "amass", manifest
 
 
-def ensure_paper_library(out_dir: str | Path = DEFAULT_OUT, seed: int = DEFAULT_SEED,
-                         frames: int = DEFAULT_FRAMES, log=None):
+def ensure_paper_library(
+    out_dir: str | Path = DEFAULT_OUT, seed: int = DEFAULT_SEED, frames: int = DEFAULT_FRAMES, log=None
+):
     """The ingested paper-scale library at ``out_dir/library`` (built and ingested once)."""
     from assetkit.ingest import IngestOptions, ingest
     from assetkit.library import Library
@@ -230,8 +266,13 @@ def ensure_paper_library(out_dir: str | Path = DEFAULT_OUT, seed: int = DEFAULT_
         bad = "; ".join(f"{o.path}: {o.message}" for o in report.rejected[:3])
         raise RuntimeError(f"paper library ingest rejected files: {bad}")
     tmp = stamp.with_name(".tmp-paper-library.json")
-    tmp.write_text(json.dumps({"manifest": manifest, "counts": report.counts,
-                               "ingest_seconds": round(time.perf_counter() - t0, 1)}, indent=1, sort_keys=True))
+    tmp.write_text(
+        json.dumps(
+            {"manifest": manifest, "counts": report.counts, "ingest_seconds": round(time.perf_counter() - t0, 1)},
+            indent=1,
+            sort_keys=True,
+        )
+    )
     os.replace(tmp, stamp)
     return lib
 
@@ -250,8 +291,10 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     sources, manifest = ensure_sources(args.out_dir, args.seed, args.frames, log=log)
     print(f"sources: {sources}")
-    print(f"  files {manifest['files']:,}, source frames {manifest['source_frames']:,}, stored frames at 30 fps "
-          f"{manifest['stored_frames']:,}, {manifest['bytes'] / 2**30:.2f} GiB, built in {manifest['build_seconds']} s")
+    print(
+        f"  files {manifest['files']:,}, source frames {manifest['source_frames']:,}, stored frames at 30 fps "
+        f"{manifest['stored_frames']:,}, {manifest['bytes'] / 2**30:.2f} GiB, built in {manifest['build_seconds']} s"
+    )
     print(f"  files by rate: {manifest['files_by_rate']}")
     if not args.no_ingest:
         lib = ensure_paper_library(args.out_dir, args.seed, args.frames, log=log)

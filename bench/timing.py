@@ -5,10 +5,12 @@ from __future__ import annotations
 import subprocess
 import sys
 
-RUNNER = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
-          "r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL); "
-          "w = time.perf_counter() - t; "
-          "print(r.returncode, w, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+RUNNER = (
+    "import resource, subprocess, sys, time; t = time.perf_counter(); "
+    "r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL); "
+    "w = time.perf_counter() - t; "
+    "print(r.returncode, w, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+)
 
 
 def timed(cmd: list[str]) -> tuple[float, float]:

@@ -39,16 +39,32 @@ EXT = {"displacement": ".png"}
 
 
 def garment_sidecar(category: str = "top", name: str = "shirt", **overrides) -> dict:
-    d = {"category": category, "name": name, "licence": "CC0-1.0", "tags": ["test"], "gender_fit": "unisex",
-         "displacement_scale": 0.01, "displacement_midlevel": 0.5, "normal_convention": "opengl", "layer": 1}
+    d = {
+        "category": category,
+        "name": name,
+        "licence": "CC0-1.0",
+        "tags": ["test"],
+        "gender_fit": "unisex",
+        "displacement_scale": 0.01,
+        "displacement_midlevel": 0.5,
+        "normal_convention": "opengl",
+        "layer": 1,
+    }
     if category in ("gloves", "watch", "bracelet", "ring"):
         d["side"] = "both"
     d.update(overrides)
     return {k: v for k, v in d.items() if v is not None}
 
 
-def make_garment(root: Path, category: str = "top", name: str = "shirt", maps: dict | None = None,
-                 sidecar: dict | str | None = None, exts: dict | None = None, drop: tuple = ()) -> Path:
+def make_garment(
+    root: Path,
+    category: str = "top",
+    name: str = "shirt",
+    maps: dict | None = None,
+    sidecar: dict | str | None = None,
+    exts: dict | None = None,
+    drop: tuple = (),
+) -> Path:
     """Write ``root/<category>/<name>/`` with ``maps`` (role -> array, or bytes written raw)
     over :func:`good_maps`, minus the roles in ``drop``. Returns the asset folder."""
     folder = Path(root) / category / name
@@ -101,8 +117,15 @@ def accessory_sidecar(category: str = "headwear", name: str = "cap", **overrides
     return {k: v for k, v in d.items() if v is not None}
 
 
-def make_accessory(root: Path, category: str = "headwear", name: str = "cap", mesh: str | bytes | None = None,
-                   mesh_name: str = "mesh.obj", sidecar: dict | None = None, textures: dict | None = None) -> Path:
+def make_accessory(
+    root: Path,
+    category: str = "headwear",
+    name: str = "cap",
+    mesh: str | bytes | None = None,
+    mesh_name: str = "mesh.obj",
+    sidecar: dict | None = None,
+    textures: dict | None = None,
+) -> Path:
     """Write ``root/<category>/<name>/`` with a mesh file (default: a 0.2 m box with normals)."""
     folder = Path(root) / category / name
     folder.mkdir(parents=True, exist_ok=True)
@@ -119,8 +142,9 @@ def make_accessory(root: Path, category: str = "headwear", name: str = "cap", me
     return folder
 
 
-def write_usd_mesh(path: Path, points: np.ndarray, counts: list[int], indices: list[int],
-                   normals: np.ndarray | None = None) -> Path:
+def write_usd_mesh(
+    path: Path, points: np.ndarray, counts: list[int], indices: list[int], normals: np.ndarray | None = None
+) -> Path:
     from pxr import Usd, UsdGeom
 
     stage = Usd.Stage.CreateNew(str(path))

@@ -36,8 +36,9 @@ def make_tree(root: Path, spec: dict) -> Path:
     return root
 
 
-def smplh_npz(frames: int = 40, fps: float = 60.0, gender="male", hands: str = "varying", seed: int = 0,
-              **overrides) -> dict:
+def smplh_npz(
+    frames: int = 40, fps: float = 60.0, gender="male", hands: str = "varying", seed: int = 0, **overrides
+) -> dict:
     """Keys of an AMASS SMPL+H ``*_poses.npz`` (``poses`` (F,156), ``trans``, ``betas`` (16,), ...)."""
     rng = np.random.default_rng(seed)
     poses = rng.normal(0, 0.2, (frames, 156))
@@ -57,8 +58,9 @@ def smplh_npz(frames: int = 40, fps: float = 60.0, gender="male", hands: str = "
     return {k: v for k, v in d.items() if v is not None}
 
 
-def smplx_npz(frames: int = 30, fps: float = 120.0, gender="female", split: bool = True, seed: int = 1,
-              **overrides) -> dict:
+def smplx_npz(
+    frames: int = 30, fps: float = 120.0, gender="female", split: bool = True, seed: int = 1, **overrides
+) -> dict:
     """Keys of an AMASS SMPL-X ``*_stageii.npz``."""
     rng = np.random.default_rng(seed)
     poses = rng.normal(0, 0.2, (frames, 165))
@@ -76,8 +78,13 @@ def smplx_npz(frames: int = 30, fps: float = 120.0, gender="female", split: bool
         "num_betas": np.array(16),
     }
     if split:
-        d.update(root_orient=poses[:, 0:3], pose_body=poses[:, 3:66], pose_jaw=poses[:, 66:69],
-                 pose_eye=poses[:, 69:75], pose_hand=poses[:, 75:165])
+        d.update(
+            root_orient=poses[:, 0:3],
+            pose_body=poses[:, 3:66],
+            pose_jaw=poses[:, 66:69],
+            pose_eye=poses[:, 69:75],
+            pose_hand=poses[:, 75:165],
+        )
     d.update(overrides)
     return {k: v for k, v in d.items() if v is not None}
 

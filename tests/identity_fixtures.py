@@ -72,8 +72,13 @@ def write_models(folder: Path, arrays: dict) -> dict[str, Path]:
 def face_rows(n_male: int, n_female: int, dims: int, n_other: int = 0, seed: int = 0):
     """Coefficients (N, D) and labels: male mean +1, female mean −1 in every coefficient."""
     rng = np.random.default_rng(seed)
-    x = np.concatenate([rng.normal(1.0, 1.0, (n_male, dims)), rng.normal(-1.0, 0.5, (n_female, dims)),
-                        rng.normal(0.0, 1.0, (n_other, dims))])
+    x = np.concatenate(
+        [
+            rng.normal(1.0, 1.0, (n_male, dims)),
+            rng.normal(-1.0, 0.5, (n_female, dims)),
+            rng.normal(0.0, 1.0, (n_other, dims)),
+        ]
+    )
     labels = ["male"] * n_male + ["female"] * n_female + ["neutral"] * n_other
     return x, labels
 

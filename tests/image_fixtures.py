@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 
 
-def write_image(path: Path, pixels: np.ndarray, fmt: str | None = None, colour_space: str | None = None,
-                icc: bytes | None = None) -> Path:
+def write_image(
+    path: Path, pixels: np.ndarray, fmt: str | None = None, colour_space: str | None = None, icc: bytes | None = None
+) -> Path:
     """Write (H, W[, C]) ``pixels`` to ``path`` (format from the extension; pixel type from the dtype:
     uint8, uint16, float16 -> half, else float), optionally tagged with a colour space or an ICC profile."""
     import OpenImageIO as oiio
@@ -17,8 +18,9 @@ def write_image(path: Path, pixels: np.ndarray, fmt: str | None = None, colour_s
     path.parent.mkdir(parents=True, exist_ok=True)
     if pixels.ndim == 2:
         pixels = pixels[..., None]
-    fmt = fmt or {np.dtype(np.uint8): "uint8", np.dtype(np.uint16): "uint16",
-                  np.dtype(np.float16): "half"}.get(pixels.dtype, "float")
+    fmt = fmt or {np.dtype(np.uint8): "uint8", np.dtype(np.uint16): "uint16", np.dtype(np.float16): "half"}.get(
+        pixels.dtype, "float"
+    )
     h, w, c = pixels.shape
     spec = oiio.ImageSpec(w, h, c, fmt)
     spec.attribute("oiio:UnassociatedAlpha", 1)  # pixels are straight alpha, as texture maps store them

@@ -82,15 +82,43 @@ def mosh_stageii(frames: int = 24, fps: float = 60.0, seed: int = 4, width: int 
 
 def livelink_csv(frames: int = 6, yaw: float = 0.0, pitch: float = 0.0, fps: float = 60.0) -> str:
     """A Live Link Face ARKit CSV: Timecode, BlendShapeCount, 52 blendshapes, head and eye angles."""
-    head = ["Timecode", "BlendShapeCount", *ARKIT_BLENDSHAPES, "HeadYaw", "HeadPitch", "HeadRoll",
-            "LeftEyeYaw", "LeftEyePitch", "LeftEyeRoll", "RightEyeYaw", "RightEyePitch", "RightEyeRoll"]
+    head = [
+        "Timecode",
+        "BlendShapeCount",
+        *ARKIT_BLENDSHAPES,
+        "HeadYaw",
+        "HeadPitch",
+        "HeadRoll",
+        "LeftEyeYaw",
+        "LeftEyePitch",
+        "LeftEyeRoll",
+        "RightEyeYaw",
+        "RightEyePitch",
+        "RightEyeRoll",
+    ]
     lines = [",".join(head)]
     for i in range(frames):
         w = [0.0] * len(ARKIT_BLENDSHAPES)
         w[ARKIT_BLENDSHAPES.index("JawOpen")] = i / max(frames - 1, 1)
         tc = f"10:00:00:{i:02d}.000"
-        lines.append(",".join([tc, "52", *(f"{v:.6f}" for v in w), "0.1", "0", "0",
-                               f"{yaw}", f"{pitch}", "0", f"{yaw}", f"{pitch}", "0"]))
+        lines.append(
+            ",".join(
+                [
+                    tc,
+                    "52",
+                    *(f"{v:.6f}" for v in w),
+                    "0.1",
+                    "0",
+                    "0",
+                    f"{yaw}",
+                    f"{pitch}",
+                    "0",
+                    f"{yaw}",
+                    f"{pitch}",
+                    "0",
+                ]
+            )
+        )
     return "\n".join(lines) + "\n"
 
 

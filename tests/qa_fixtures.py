@@ -23,7 +23,7 @@ KNOWN_WARNING_CHECKS = {"DefaultPrimChecker"}
 
 def swatch_rgb(bucket: int) -> tuple[int, int, int]:
     h = MONK_SWATCHES_HEX[bucket - 1]
-    return tuple(int(h[i:i + 2], 16) for i in (1, 3, 5))
+    return tuple(int(h[i : i + 2], 16) for i in (1, 3, 5))
 
 
 def texture_root(root: Path, buckets=range(1, 11), extra_faces: dict | None = None) -> Path:
@@ -72,7 +72,7 @@ def plant_store_values(lib: Library, sequence_id: str, column: str, rows: slice,
     e = read_catalog(lib).sequences[sequence_id]
     path = lib.root / "data/poses/store" / e.store.segment / f"{column}.npy"
     arr = np.load(path, mmap_mode="r+")
-    arr[e.store.start + rows.start:e.store.start + rows.stop, cols] = value
+    arr[e.store.start + rows.start : e.store.start + rows.stop, cols] = value
     arr.flush()
     del arr
 

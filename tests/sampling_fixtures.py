@@ -38,8 +38,13 @@ def motion_sequence(frames: int, seed: int, captured: bool, fps: float = 30.0) -
     else:
         poses[:, 66:156] = rng.normal(0, 0.1, 90)[None]
     assert k > 0
-    return {"poses": poses, "trans": rng.normal(0, 0.5, (frames, 3)), "betas": rng.normal(0, 1, 16),
-            "gender": np.array("female"), "mocap_framerate": np.array(fps)}
+    return {
+        "poses": poses,
+        "trans": rng.normal(0, 0.5, (frames, 3)),
+        "betas": rng.normal(0, 1, 16),
+        "gender": np.array("female"),
+        "mocap_framerate": np.array(fps),
+    }
 
 
 def left_bank(n: int = 50) -> np.ndarray:
@@ -55,8 +60,12 @@ def expression_library(frames: int = 60, k: int = 4) -> dict:
     w = rng.uniform(0.2, 1.0, (frames, k))
     w[:10] = 0.0
     eye = rng.normal(0, 0.1, (frames, 6))
-    return {"weights": w, "names": np.array([f"shape{i}" for i in range(k)]), "eye_pose": eye,
-            "jaw": rng.normal(0, 0.1, (frames, 3))}
+    return {
+        "weights": w,
+        "names": np.array([f"shape{i}" for i in range(k)]),
+        "eye_pose": eye,
+        "jaw": rng.normal(0, 0.1, (frames, 3)),
+    }
 
 
 def build_sources(root: Path, hands: str = "both", expressions: bool = True, n_seq: int = 6) -> Path:

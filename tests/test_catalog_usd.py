@@ -139,8 +139,10 @@ def test_layer_metadata(awkward_lib):
         domain = path.stem
         assert meta == {"schemaVersion": CATALOG_SCHEMA_VERSION, "version": assetkit.__version__, "domain": domain}
         assert layer.pseudoRoot.GetInfo("metersPerUnit") == 1.0 and layer.pseudoRoot.GetInfo("upAxis") == "Y"
-        assert layer.defaultPrim == {"library": "Library", "poses": "Poses", "textures": "Textures",
-                                     "clothing": "Clothing"}[domain]
+        assert (
+            layer.defaultPrim
+            == {"library": "Library", "poses": "Poses", "textures": "Textures", "clothing": "Clothing"}[domain]
+        )
     root = Sdf.Layer.OpenAsAnonymous(str(awkward_lib.root_layer))
     assert list(root.subLayerPaths) == ["./poses.usda", "./textures.usda", "./clothing.usda"]
 
@@ -221,16 +223,39 @@ def _entry(dataset: str, subject: str, name: str, i: int):
 
     sid = "/".join(p for p in (dataset, subject, name) if p)
     return SequenceEntry(
-        sequence_id=sid, dataset=dataset, subject=subject, name=name, source_file=f"{sid}.npz",
-        source_sha256="sha256:" + f"{i:064x}", source_kind="amass-smplh", surface_model="smplh",
-        source_fps=59.94, fps_origin="file", stored_fps=30.0, frame_count=10 + i, source_frame_count=20 + 2 * i,
-        duration=0.5 * i, gender="female", gender_origin="file", betas=[0.25, -1.5], hands_captured=bool(i % 2),
-        left_hand_captured=bool(i % 2), right_hand_captured=True, store=StoredRange("seg-000001", 100 * i, 10 + i))
+        sequence_id=sid,
+        dataset=dataset,
+        subject=subject,
+        name=name,
+        source_file=f"{sid}.npz",
+        source_sha256="sha256:" + f"{i:064x}",
+        source_kind="amass-smplh",
+        surface_model="smplh",
+        source_fps=59.94,
+        fps_origin="file",
+        stored_fps=30.0,
+        frame_count=10 + i,
+        source_frame_count=20 + 2 * i,
+        duration=0.5 * i,
+        gender="female",
+        gender_origin="file",
+        betas=[0.25, -1.5],
+        hands_captured=bool(i % 2),
+        left_hand_captured=bool(i % 2),
+        right_hand_captured=True,
+        store=StoredRange("seg-000001", 100 * i, 10 + i),
+    )
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(names=st.lists(st.tuples(NAME, st.text(st.characters(blacklist_categories=("Cs", "Cc")), max_size=6), NAME),
-                      min_size=1, max_size=6, unique_by=lambda t: "/".join(p for p in t if p)))
+@given(
+    names=st.lists(
+        st.tuples(NAME, st.text(st.characters(blacklist_categories=("Cs", "Cc")), max_size=6), NAME),
+        min_size=1,
+        max_size=6,
+        unique_by=lambda t: "/".join(p for p in t if p),
+    )
+)
 def test_any_names_round_trip_through_the_catalog(names):
     import tempfile
     from pathlib import Path
@@ -250,8 +275,9 @@ def test_any_names_round_trip_through_the_catalog(names):
         for cache in lib.domain_data("poses").glob("catalog-index*"):
             cache.unlink()  # read the USD layer itself, not the JSON index
         back = read_catalog(lib)
-    assert {k: {**vars(e), "prim_path": ""} for k, e in back.sequences.items()} == \
-        {k: {**vars(e), "prim_path": ""} for k, e in cat.sequences.items()}
+    assert {k: {**vars(e), "prim_path": ""} for k, e in back.sequences.items()} == {
+        k: {**vars(e), "prim_path": ""} for k, e in cat.sequences.items()
+    }
     paths = [e.prim_path for e in back.sequences.values()]
     assert len(set(paths)) == len(paths)
     for p in paths:

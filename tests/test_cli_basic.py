@@ -94,9 +94,14 @@ def test_info_json_on_default_library(default_lib):
 
 
 def test_info_on_a_library_by_option_and_env(tmp_path, monkeypatch):
-    src = make_tree(tmp_path / "src", {"DS/S1/a_poses.npz": smplh_npz(frames=61, fps=60.0, hands="constant"),
-                                       "DS/S1/b_poses.npz": smplh_npz(frames=31, fps=30.0, seed=2),
-                                       "mano/h___R.npy": npy_bytes(np.zeros((2, 45)))})
+    src = make_tree(
+        tmp_path / "src",
+        {
+            "DS/S1/a_poses.npz": smplh_npz(frames=61, fps=60.0, hands="constant"),
+            "DS/S1/b_poses.npz": smplh_npz(frames=31, fps=30.0, seed=2),
+            "mano/h___R.npy": npy_bytes(np.zeros((2, 45))),
+        },
+    )
     lib = tmp_path / "lib"
     assert run(["ingest", src, "-L", lib]).exit_code == 0
     by_option = run(["info", "--library", lib, "--json"])
@@ -108,8 +113,9 @@ def test_info_on_a_library_by_option_and_env(tmp_path, monkeypatch):
     # hand-computed: 61 frames at 60 fps -> 31 at 30 fps; 31 at 30 -> 31; one with captured hands
     assert (p["sequences"], p["frames"], p["hands_captured_sequences"]) == (2, 62, 1)
     assert p["hands_captured_frame_share"] == 0.5 and p["hand_libraries"] == 1
-    assert p["datasets"] == {"DS": {"sequences": 2, "frames": 62, "hours": pytest.approx(62 / 30 / 3600),
-                                    "hands_captured_sequences": 1}}
+    assert p["datasets"] == {
+        "DS": {"sequences": 2, "frames": 62, "hours": pytest.approx(62 / 30 / 3600), "hands_captured_sequences": 1}
+    }
     text = run(["info", "-L", lib])
     assert "poses: 2 sequences, 62 frames at 30.0 fps" in text.stdout and "(50% of frames)" in text.stdout
 
@@ -153,8 +159,11 @@ def test_ingest_json(tmp_path):
 
 def test_ingest_source_fps_and_dataset_flags(tmp_path):
     rng = np.random.default_rng(0)
-    partial = {"root_orient": rng.normal(size=(25, 3)), "pose_body": rng.normal(size=(25, 63)),
-               "trans": rng.normal(size=(25, 3))}
+    partial = {
+        "root_orient": rng.normal(size=(25, 3)),
+        "pose_body": rng.normal(size=(25, 63)),
+        "trans": rng.normal(size=(25, 3)),
+    }
     src = make_tree(tmp_path / "src", {"take.npz": partial})
     lib = tmp_path / "lib"
     refused = run(["ingest", src / "take.npz", "-L", lib])

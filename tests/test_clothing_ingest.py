@@ -17,8 +17,17 @@ from assetkit.hashing import sha256_file
 from assetkit.ingest import IngestOptions, ingest
 from assetkit.library import Library
 from assetkit.usd import validate_usd
-from tests.clothing_fixtures import (accessory_sidecar, box, garment_sidecar, good_maps, good_root, make_accessory,
-                                     make_garment, obj_text, region)
+from tests.clothing_fixtures import (
+    accessory_sidecar,
+    box,
+    garment_sidecar,
+    good_maps,
+    good_root,
+    make_accessory,
+    make_garment,
+    obj_text,
+    region,
+)
 from tests.conftest import make_tree, smplh_npz
 
 
@@ -32,8 +41,12 @@ def built(tmp_path_factory):
     make_garment(root, "top", "sizes", maps={"metallic": np.zeros((128, 128), np.uint8)})
     make_garment(root, "top", "garbage", maps={"albedo": b"not an image"})
     make_garment(root, "scarf", "wool", sidecar=garment_sidecar("scarf", "wool"))
-    make_garment(root, "top", "extra_channels", maps={"roughness": np.random.default_rng(0).integers(
-        0, 255, (64, 64, 3)).astype(np.uint8)})
+    make_garment(
+        root,
+        "top",
+        "extra_channels",
+        maps={"roughness": np.random.default_rng(0).integers(0, 255, (64, 64, 3)).astype(np.uint8)},
+    )
     make_accessory(root, "glasses", "empty", mesh="# no vertices\n", sidecar=accessory_sidecar("glasses", "empty"))
     (root / "facewear" / "no_sidecar").mkdir(parents=True)
     (root / "facewear" / "no_sidecar" / "mesh.obj").write_text(obj_text(*box()))
@@ -55,8 +68,12 @@ def test_claims_directory(tmp_path):
 def test_good_ingested_bad_rejected_with_reasons(built):
     lib, root, report = built
     by_id = {o.asset_id: o for o in report.outcomes}
-    assert {k for k, o in by_id.items() if o.status == "ingested"} == {"top/shirt", "bottom/jeans", "gloves/pair",
-                                                                         "headwear/cap"}
+    assert {k for k, o in by_id.items() if o.status == "ingested"} == {
+        "top/shirt",
+        "bottom/jeans",
+        "gloves/pair",
+        "headwear/cap",
+    }
     expect = {
         "top/unknown_key": ("BadSidecar", "unknown key 'colour'"),
         "top/no_normal": ("BadImage", "required normal map is missing"),
@@ -106,10 +123,18 @@ def test_catalog_wiring(built):
     mat = UsdShade.Material(stage.GetPrimAtPath("/Clothing/Garments/top/shirt/Material"))
     surface = mat.ComputeSurfaceSource()[0]
     assert surface.GetIdAttr().Get() == "UsdPreviewSurface"
-    sources = {i.GetBaseName(): i.GetConnectedSources()[0][0].source.GetPrim().GetName()
-               for i in surface.GetInputs() if i.HasConnectedSource()}
-    assert sources == {"diffuseColor": "AlbedoTexture", "normal": "NormalTexture", "roughness": "RoughnessTexture",
-                       "metallic": "MetallicTexture", "displacement": "DisplacementTexture"}
+    sources = {
+        i.GetBaseName(): i.GetConnectedSources()[0][0].source.GetPrim().GetName()
+        for i in surface.GetInputs()
+        if i.HasConnectedSource()
+    }
+    assert sources == {
+        "diffuseColor": "AlbedoTexture",
+        "normal": "NormalTexture",
+        "roughness": "RoughnessTexture",
+        "metallic": "MetallicTexture",
+        "displacement": "DisplacementTexture",
+    }
     disp = UsdShade.Shader(stage.GetPrimAtPath("/Clothing/Garments/top/shirt/Material/DisplacementTexture"))
     # (d - 0.5) * 0.01 m  ==  d * 0.01 - 0.005
     assert disp.GetInput("scale").Get() == Gf.Vec4f(0.01, 0.01, 0.01, 1)
@@ -164,8 +189,13 @@ def test_warnings_are_recorded(tmp_path):
     disp8 = np.where(region(), 204, 128).astype(np.uint8)
     root = tmp_path / "src"
     make_garment(root, "top", "shirt", maps={"displacement": disp8})
-    make_accessory(root, "glasses", "g", mesh=obj_text(*box((0.12, 0.04, 0.03)), normals=False),
-                   sidecar=accessory_sidecar("glasses", "g"))
+    make_accessory(
+        root,
+        "glasses",
+        "g",
+        mesh=obj_text(*box((0.12, 0.04, 0.03)), normals=False),
+        sidecar=accessory_sidecar("glasses", "g"),
+    )
     lib = Library(tmp_path / "lib")
     report = ingest(lib, [root], IngestOptions())
     assert report.counts == {"ingested": 2}
@@ -203,10 +233,14 @@ def test_cli_ingest_reports_rejections(tmp_path):
     info = CliRunner().invoke(app, ["info", "-L", str(tmp_path / "lib"), "--json"])
     assert info.exit_code == 0
     # gloves/pair covers the shirt's texels on the same layer: one conflicting pair
-    assert json.loads(info.stdout)["clothing"] == {"garments": 3, "accessories": 1, "one_pieces": 0,
-                                                   "with_warnings": 0, "categories": {"top": 1, "bottom": 1,
-                                                                                      "gloves": 1, "headwear": 1},
-                                                   "conflicting_pairs": 1}
+    assert json.loads(info.stdout)["clothing"] == {
+        "garments": 3,
+        "accessories": 1,
+        "one_pieces": 0,
+        "with_warnings": 0,
+        "categories": {"top": 1, "bottom": 1, "gloves": 1, "headwear": 1},
+        "conflicting_pairs": 1,
+    }
 
 
 def test_good_maps_helper_is_valid():
@@ -220,8 +254,10 @@ def test_a_category_folder_or_one_asset_folder_can_be_ingested(tmp_path):
     lib = Library(tmp_path / "lib")
     r1 = ingest(lib, [root / "top"], IngestOptions())
     r2 = ingest(lib, [root / "headwear" / "cap"], IngestOptions())
-    assert [(o.status, o.asset_id) for o in r1.outcomes + r2.outcomes] == [("ingested", "top/shirt"),
-                                                                            ("ingested", "headwear/cap")]
+    assert [(o.status, o.asset_id) for o in r1.outcomes + r2.outcomes] == [
+        ("ingested", "top/shirt"),
+        ("ingested", "headwear/cap"),
+    ]
     assert ingest(lib, [root], IngestOptions()).counts == {"ingested": 2, "unchanged": 2}
 
 

@@ -107,8 +107,9 @@ def test_signed_float_normals_are_not_re_decoded(tmp_path):
     n = np.zeros((4, 4, 3), dtype=np.float32)
     n[..., 0], n[..., 2] = -0.6, 0.8
     write_image(tmp_path / "n.exr", n)
-    np.testing.assert_allclose(decode_normals(read_map(tmp_path / "n.exr", "normal"), "opengl")[0, 0],
-                               [-0.6, 0, 0.8], atol=1e-6)
+    np.testing.assert_allclose(
+        decode_normals(read_map(tmp_path / "n.exr", "normal"), "opengl")[0, 0], [-0.6, 0, 0.8], atol=1e-6
+    )
 
 
 def test_flipped_normal_map_is_an_error(tmp_path):
@@ -224,8 +225,10 @@ def test_conflicts_need_four_shared_cells_and_the_same_layer():
 
 
 @settings(max_examples=30, deadline=None)
-@given(hnp.arrays(np.uint8, (5, 64, 64), elements=st.sampled_from([0, 127, 128, 255])),
-       st.lists(st.integers(0, 2), min_size=5, max_size=5))
+@given(
+    hnp.arrays(np.uint8, (5, 64, 64), elements=st.sampled_from([0, 127, 128, 255])),
+    st.lists(st.integers(0, 2), min_size=5, max_size=5),
+)
 def test_conflict_matrix_symmetric_and_hollow(fr, layers):
     m = cov.conflict_matrix(fr, np.array(layers))
     assert (m == m.T).all() and not m.diagonal().any()

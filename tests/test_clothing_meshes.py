@@ -33,8 +33,10 @@ def test_missing_normals_is_a_warning_and_normals_are_computed(tmp_path):
     assert (np.sum(mesh.normals * mesh.points, axis=1) > 0).all()
 
 
-@pytest.mark.parametrize("scale, hint", [(100.0, "centimetres"), (1000.0, "millimetres"), (0.05, "no head accessory"),
-                                         (4.0, "no head accessory")])
+@pytest.mark.parametrize(
+    "scale, hint",
+    [(100.0, "centimetres"), (1000.0, "millimetres"), (0.05, "no head accessory"), (4.0, "no head accessory")],
+)
 def test_implausible_size(tmp_path, scale, hint):
     pts, faces = box()
     _, f = checks(tmp_path, mesh=obj_text(pts * scale, faces))
@@ -86,11 +88,14 @@ def test_face_areas_reference():
     np.testing.assert_allclose(face_areas(pts, np.array([[0, 1, 2], [0, 1, 3]])), [0.5, 0.0])
 
 
-@pytest.mark.parametrize("name, content, expect", [
-    ("mesh.obj", "# nothing here\n", "No vertex found"),
-    ("mesh.ply", b"garbage", "Header not found"),
-    ("mesh.obj", "v 0 0 0\nv 1 0 0\n", "mesh is empty"),
-])
+@pytest.mark.parametrize(
+    "name, content, expect",
+    [
+        ("mesh.obj", "# nothing here\n", "No vertex found"),
+        ("mesh.ply", b"garbage", "Header not found"),
+        ("mesh.obj", "v 0 0 0\nv 1 0 0\n", "mesh is empty"),
+    ],
+)
 def test_meshes_that_do_not_load_or_are_empty(tmp_path, name, content, expect):
     mesh, f = checks(tmp_path, mesh=content, mesh_name=name)
     assert mesh is None and expect in f[("error", "mesh.load")]
@@ -172,7 +177,10 @@ def test_usd_face_varying_and_vertex_uvs(tmp_path):
     from pxr import Sdf, Usd, UsdGeom
 
     pts = np.array([[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0, 0.1, 0]], dtype=float)
-    for interp, vals in (("vertex", [(0, 0), (1, 0), (1, 1), (0, 1)]), ("faceVarying", [(0, 0), (1, 0), (1, 1), (0, 1)])):
+    for interp, vals in (
+        ("vertex", [(0, 0), (1, 0), (1, 1), (0, 1)]),
+        ("faceVarying", [(0, 0), (1, 0), (1, 1), (0, 1)]),
+    ):
         path = write_usd_mesh(tmp_path / f"{interp}.usda", pts, [4], [0, 1, 2, 3])
         stage = Usd.Stage.Open(str(path))
         mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/M"))
@@ -206,15 +214,28 @@ def test_textures_without_uvs_are_a_warning(tmp_path):
     pts, faces = box()
     mesh = load_mesh(make_accessory(tmp_path, mesh=obj_text(pts, faces, uv=False)) / "mesh.obj")
     f = check_uv(mesh, {"albedo": "albedo.png"})
-    assert [(x.severity, x.check) for x in f] == [("warning", "mesh.uv")] and "albedo.png cannot be bound" in f[0].message
+    assert [(x.severity, x.check) for x in f] == [("warning", "mesh.uv")] and "albedo.png cannot be bound" in f[
+        0
+    ].message
     assert check_uv(mesh, {}) == []
 
 
 def _box_obj(extra_v: str = "", face_offset: int = 0) -> str:
-    v = ["v 0 0 0", "v 0.1 0 0", "v 0.1 0.1 0", "v 0 0.1 0", "v 0 0 0.1", "v 0.1 0 0.1", "v 0.1 0.1 0.1",
-         "v 0 0.1 0.1"]
-    f = [(1, 2, 3), (1, 3, 4), (5, 7, 6), (5, 8, 7), (1, 5, 6), (1, 6, 2), (2, 6, 7), (2, 7, 3), (3, 7, 8),
-         (3, 8, 4), (4, 8, 5), (4, 5, 1)]
+    v = ["v 0 0 0", "v 0.1 0 0", "v 0.1 0.1 0", "v 0 0.1 0", "v 0 0 0.1", "v 0.1 0 0.1", "v 0.1 0.1 0.1", "v 0 0.1 0.1"]
+    f = [
+        (1, 2, 3),
+        (1, 3, 4),
+        (5, 7, 6),
+        (5, 8, 7),
+        (1, 5, 6),
+        (1, 6, 2),
+        (2, 6, 7),
+        (2, 7, 3),
+        (3, 7, 8),
+        (3, 8, 4),
+        (4, 8, 5),
+        (4, 5, 1),
+    ]
     faces = [f"f {a} {b} {c + face_offset if i == 0 else c}" for i, (a, b, c) in enumerate(f)]
     return "\n".join(v + ([extra_v] if extra_v else []) + faces) + "\n"
 

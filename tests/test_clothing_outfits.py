@@ -15,8 +15,14 @@ from typer.testing import CliRunner
 
 from assetkit.cli import app
 from assetkit.clothing.catalog import ClothingCatalog, ClothingEntry
-from assetkit.clothing.outfits import (DEFAULT_PROBABILITIES, SLOTS, OutfitConfig, OutfitSampler, gender_codes,
-                                       write_outfit_table)
+from assetkit.clothing.outfits import (
+    DEFAULT_PROBABILITIES,
+    SLOTS,
+    OutfitConfig,
+    OutfitSampler,
+    gender_codes,
+    write_outfit_table,
+)
 from assetkit.clothing.sidecar import parse_sidecar
 from assetkit.errors import BadArgument, EmptyLibrary, UnknownGender
 from assetkit.ingest import IngestOptions, ingest
@@ -25,11 +31,17 @@ from assetkit.tables import read_metadata
 from tests.clothing_fixtures import accessory_sidecar, garment_sidecar, good_root
 
 # Coverage regions on the 64x64 grid: (rows, cols)
-R = {"torso": (slice(0, 20), slice(0, 30)), "pelvis": (slice(20, 30), slice(0, 30)),
-     "legs": (slice(30, 60), slice(0, 30)), "hand_l": (slice(0, 10), slice(40, 50)),
-     "hand_r": (slice(10, 20), slice(40, 50)), "wrist_l": (slice(0, 10), slice(52, 56)),
-     "wrist_r": (slice(10, 20), slice(52, 56)), "finger_l": (slice(0, 10), slice(58, 62)),
-     "finger_r": (slice(10, 20), slice(58, 62))}
+R = {
+    "torso": (slice(0, 20), slice(0, 30)),
+    "pelvis": (slice(20, 30), slice(0, 30)),
+    "legs": (slice(30, 60), slice(0, 30)),
+    "hand_l": (slice(0, 10), slice(40, 50)),
+    "hand_r": (slice(10, 20), slice(40, 50)),
+    "wrist_l": (slice(0, 10), slice(52, 56)),
+    "wrist_r": (slice(10, 20), slice(52, 56)),
+    "finger_l": (slice(0, 10), slice(58, 62)),
+    "finger_r": (slice(10, 20), slice(58, 62)),
+}
 SIDE_REGIONS = {"gloves": ("hand", "finger"), "watch": ("wrist",), "bracelet": ("wrist",), "ring": ("finger",)}
 LAYERS = {"gloves": 2, "watch": 3, "bracelet": 4, "ring": 3}
 
@@ -47,15 +59,28 @@ for cat in ("gloves", "watch", "bracelet", "ring"):
     for side in ("left", "right", "both"):
         regions = [f"{r}_{s}" for r in SIDE_REGIONS[cat] for s in (("l", "r") if side == "both" else (side[0],))]
         GARMENTS.append((cat, side, regions, LAYERS[cat], "unisex", {"side": side}))
-ACCESSORIES = [("headwear", "cap", "unisex"), ("headwear", "bonnet", "female"), ("facewear", "mask", "unisex"),
-               ("facewear", "patch", "male"), ("glasses", "round", "unisex")]
+ACCESSORIES = [
+    ("headwear", "cap", "unisex"),
+    ("headwear", "bonnet", "female"),
+    ("facewear", "mask", "unisex"),
+    ("facewear", "patch", "male"),
+    ("glasses", "round", "unisex"),
+]
 
 
 def mem_catalog(garments=GARMENTS, accessories=ACCESSORIES):
     entries, covs = {}, {}
     for cat, name, regions, layer, fit, extra in garments:
-        s = parse_sidecar(garment_sidecar(cat, name, layer=layer, gender_fit=fit, side=extra.get("side"),
-                                          **{k: v for k, v in extra.items() if k != "side"}))
+        s = parse_sidecar(
+            garment_sidecar(
+                cat,
+                name,
+                layer=layer,
+                gender_fit=fit,
+                side=extra.get("side"),
+                **{k: v for k, v in extra.items() if k != "side"},
+            )
+        )
         entries[s.asset_id] = ClothingEntry(s.asset_id, s, "sha256:x", "")
         mask = np.zeros((64, 64), np.uint8)
         for r in regions:
@@ -245,15 +270,18 @@ def test_config_files(tmp_path):
     assert (t["ring"], t["glasses"], t["watch"]) == (0.0, 1.0, DEFAULT_PROBABILITIES["watch"])
 
 
-@pytest.mark.parametrize("content, expect", [
-    ('{"probabilities": {"scarf": 0.1}}', "unknown outfit probability 'scarf'"),
-    ('{"probabilities": {"ring": 1.5}}', "must be a number in [0, 1]"),
-    ('{"probabilities": {"ring": true}}', "must be a number in [0, 1]"),
-    ('{"probability": {}}', "unknown key(s) ['probability']"),
-    ('{"probabilities": [1]}', "must be an object"),
-    ("[1]", "unknown key(s)"),
-    ("{nope", "does not parse"),
-])
+@pytest.mark.parametrize(
+    "content, expect",
+    [
+        ('{"probabilities": {"scarf": 0.1}}', "unknown outfit probability 'scarf'"),
+        ('{"probabilities": {"ring": 1.5}}', "must be a number in [0, 1]"),
+        ('{"probabilities": {"ring": true}}', "must be a number in [0, 1]"),
+        ('{"probability": {}}', "unknown key(s) ['probability']"),
+        ('{"probabilities": [1]}', "must be an object"),
+        ("[1]", "unknown key(s)"),
+        ("{nope", "does not parse"),
+    ],
+)
 def test_bad_config(tmp_path, content, expect):
     (tmp_path / "c.json").write_text(content)
     with pytest.raises(BadArgument) as exc:
@@ -298,8 +326,24 @@ def test_cli_sample_clothing(disk_lib, tmp_path):
     cfg = tmp_path / "c.json"
     cfg.write_text(json.dumps({"probabilities": {"headwear": 1.0}}))
     out = tmp_path / "o.csv"
-    result = run(["sample-clothing", "-L", disk_lib.root, "--n", 50, "--seed", 4, "--out", out, "--config", cfg,
-                  "--prob", "headwear=0.0", "--json"])
+    result = run(
+        [
+            "sample-clothing",
+            "-L",
+            disk_lib.root,
+            "--n",
+            50,
+            "--seed",
+            4,
+            "--out",
+            out,
+            "--config",
+            cfg,
+            "--prob",
+            "headwear=0.0",
+            "--json",
+        ]
+    )
     assert result.exit_code == 0, result.output
     payload = json.loads(result.stdout)
     assert payload["rows"] == 50 and payload["slot_counts"]["headwear"] == 0  # --prob wins over --config
@@ -310,13 +354,16 @@ def test_cli_sample_clothing(disk_lib, tmp_path):
     assert text.exit_code == 0 and text.stdout.startswith(f"{tmp_path / 'o.parquet'}: 20 outfits")
 
 
-@pytest.mark.parametrize("args, expect", [
-    (["--prob", "gloves"], "--prob expects NAME=P"),
-    (["--prob", "gloves=x"], "--prob expects NAME=P"),
-    (["--prob", "scarf=0.1"], "unknown outfit probability 'scarf'"),
-    (["--gender", "robot"], "gender 'robot' is not one of"),
-    (["--n", "-3"], "--n must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "args, expect",
+    [
+        (["--prob", "gloves"], "--prob expects NAME=P"),
+        (["--prob", "gloves=x"], "--prob expects NAME=P"),
+        (["--prob", "scarf=0.1"], "unknown outfit probability 'scarf'"),
+        (["--gender", "robot"], "gender 'robot' is not one of"),
+        (["--n", "-3"], "--n must be >= 0"),
+    ],
+)
 def test_cli_bad_arguments_exit_2(disk_lib, tmp_path, args, expect):
     result = run(["sample-clothing", "-L", disk_lib.root, "--out", tmp_path / "o.parquet", *args])
     assert result.exit_code == 2 and result.stdout == ""
@@ -334,19 +381,32 @@ def test_one_outfit_per_identity(disk_lib, tmp_path):
     t = pq.read_table(tmp_path / "o.parquet")
     assert t.column("gender").to_pylist() == ["male", "female", "neutral", "female"]
     (tmp_path / "ids.csv").write_text("identity,gender\n0,male\n1,\n")
-    cli = run(["sample-clothing", "-L", disk_lib.root, "--identities", tmp_path / "ids.csv", "--out",
-               tmp_path / "c.parquet", "--json"])
+    cli = run(
+        [
+            "sample-clothing",
+            "-L",
+            disk_lib.root,
+            "--identities",
+            tmp_path / "ids.csv",
+            "--out",
+            tmp_path / "c.parquet",
+            "--json",
+        ]
+    )
     assert cli.exit_code == 0, cli.output
     assert json.loads(cli.stdout)["rows"] == 2
     assert pq.read_table(tmp_path / "c.parquet").column("gender").to_pylist() == ["male", None]
 
 
-@pytest.mark.parametrize("setup, args, expect", [
-    ("nogender", [], "no 'gender' column"),
-    ("missing", [], "identity table does not exist"),
-    ("ok", ["--n", "7"], "--n 7 differs from the 2 rows"),
-    ("ok", ["--gender", "male"], "not both"),
-])
+@pytest.mark.parametrize(
+    "setup, args, expect",
+    [
+        ("nogender", [], "no 'gender' column"),
+        ("missing", [], "identity table does not exist"),
+        ("ok", ["--n", "7"], "--n 7 differs from the 2 rows"),
+        ("ok", ["--gender", "male"], "not both"),
+    ],
+)
 def test_identity_table_errors(disk_lib, tmp_path, setup, args, expect):
     import pyarrow as pa
 
@@ -355,8 +415,9 @@ def test_identity_table_errors(disk_lib, tmp_path, setup, args, expect):
         pq.write_table(pa.table({"identity": [0]}), ident)
     elif setup == "ok":
         pq.write_table(pa.table({"gender": ["male", "female"]}), ident)
-    result = run(["sample-clothing", "-L", disk_lib.root, "--identities", ident, "--out", tmp_path / "o.parquet",
-                  *args])
+    result = run(
+        ["sample-clothing", "-L", disk_lib.root, "--identities", ident, "--out", tmp_path / "o.parquet", *args]
+    )
     assert result.exit_code == 2 and expect in result.stderr, result.stderr
 
 

@@ -42,16 +42,30 @@ def test_unknown_key_is_rejected_and_allowed_keys_listed():
 
 
 def test_every_problem_reported_at_once():
-    msg = problems(garment_sidecar(layer="1", displacement_scale=True, tags=[1], gender_fit="kids",
-                                   normal_convention="vulkan", displacement_midlevel=1.5))
-    for key in ("'layer' must be an integer", "'displacement_scale' must be", "'tags' must be an array of strings",
-                "'gender_fit' must be one of male, female, unisex", "'normal_convention' must be one of opengl",
-                "'displacement_midlevel' must be a number in [0, 1]"):
+    msg = problems(
+        garment_sidecar(
+            layer="1",
+            displacement_scale=True,
+            tags=[1],
+            gender_fit="kids",
+            normal_convention="vulkan",
+            displacement_midlevel=1.5,
+        )
+    )
+    for key in (
+        "'layer' must be an integer",
+        "'displacement_scale' must be",
+        "'tags' must be an array of strings",
+        "'gender_fit' must be one of male, female, unisex",
+        "'normal_convention' must be one of opengl",
+        "'displacement_midlevel' must be a number in [0, 1]",
+    ):
         assert key in msg, key
 
 
-@pytest.mark.parametrize("key", ["name", "licence", "displacement_scale", "displacement_midlevel",
-                                 "normal_convention", "layer"])
+@pytest.mark.parametrize(
+    "key", ["name", "licence", "displacement_scale", "displacement_midlevel", "normal_convention", "layer"]
+)
 def test_missing_required_key(key):
     d = garment_sidecar()
     del d[key]
@@ -95,9 +109,15 @@ def test_kind_specific_keys():
     assert "'attach' applies only to mesh accessories" in problems(garment_sidecar(attach=IDENTITY))
 
 
-@pytest.mark.parametrize("attach", [[[1, 0, 0], [0, 1, 0], [0, 0, 1]],
-                                    [[1, 0, 0, 0.5], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
-                                    "identity", [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, "x", 1]]])
+@pytest.mark.parametrize(
+    "attach",
+    [
+        [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        [[1, 0, 0, 0.5], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+        "identity",
+        [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, "x", 1]],
+    ],
+)
 def test_bad_attach(attach):
     assert "'attach' must be a 4x4 array" in problems(accessory_sidecar(attach=attach))
 
@@ -106,11 +126,14 @@ def test_not_an_object():
     assert "must hold a JSON object, got array" in problems([1, 2])
 
 
-@pytest.mark.parametrize("content, expect", [
-    ("{not json", "not valid JSON"),
-    ('{"layer": NaN}', "not valid JSON"),
-    (b"\xff\xfe{}", "not UTF-8"),
-])
+@pytest.mark.parametrize(
+    "content, expect",
+    [
+        ("{not json", "not valid JSON"),
+        ('{"layer": NaN}', "not valid JSON"),
+        (b"\xff\xfe{}", "not UTF-8"),
+    ],
+)
 def test_read_sidecar_errors_name_the_file(tmp_path, content, expect):
     path = tmp_path / "asset.json"
     path.write_bytes(content if isinstance(content, bytes) else content.encode())
@@ -141,11 +164,20 @@ names = st.text(alphabet="abcdefghij_0123456789", min_size=1, max_size=12)
 def sidecars(draw):
     cat = draw(st.sampled_from(C.category_names()))
     spec = C.category(cat)
-    d = {"category": cat, "name": draw(names), "licence": draw(names),
-         "tags": draw(st.lists(names, max_size=3)), "gender_fit": draw(st.sampled_from(C.GENDER_FITS))}
+    d = {
+        "category": cat,
+        "name": draw(names),
+        "licence": draw(names),
+        "tags": draw(st.lists(names, max_size=3)),
+        "gender_fit": draw(st.sampled_from(C.GENDER_FITS)),
+    }
     if spec.kind == C.GARMENT:
-        d.update(displacement_scale=draw(st.floats(1e-4, 0.2)), displacement_midlevel=draw(st.floats(0, 1)),
-                 normal_convention=draw(st.sampled_from(["opengl", "directx"])), layer=draw(st.integers(-100, 100)))
+        d.update(
+            displacement_scale=draw(st.floats(1e-4, 0.2)),
+            displacement_midlevel=draw(st.floats(0, 1)),
+            normal_convention=draw(st.sampled_from(["opengl", "directx"])),
+            layer=draw(st.integers(-100, 100)),
+        )
         if spec.sided:
             d["side"] = draw(st.sampled_from(C.SIDES))
         if cat == "top":

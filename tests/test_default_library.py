@@ -47,11 +47,13 @@ def test_catalogs_validate(default_lib):
 
 def test_matches_snapshot_structure(default_lib):
     for name in LAYERS:
-        assert (SNAPSHOT / name).is_file(), f"catalogs/{name} missing: run python -m assetkit.default_library " \
-                                           "--snapshot catalogs"
+        assert (SNAPSHOT / name).is_file(), (
+            f"catalogs/{name} missing: run python -m assetkit.default_library --snapshot catalogs"
+        )
         assert _structure(default_lib.catalogs_dir / name) == _structure(SNAPSHOT / name), (
             f"{name} differs from the snapshot in catalogs/; if the change is intended, refresh it with "
-            "`python -m assetkit.default_library --snapshot catalogs`")
+            "`python -m assetkit.default_library --snapshot catalogs`"
+        )
 
 
 def test_build_is_deterministic(default_lib, tmp_path):

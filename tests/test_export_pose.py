@@ -27,8 +27,15 @@ from assetkit.poses.sample import pose_table_schema
 from assetkit.tables import TableWriter, table_metadata, write_table
 from assetkit.usd import validate_usd
 
-POSE_COLS = {"root_orient": 3, "body_pose": 63, "left_hand_pose": 45, "right_hand_pose": 45, "eye_pose": 6,
-             "jaw_pose": 3, "trans": 3}
+POSE_COLS = {
+    "root_orient": 3,
+    "body_pose": 63,
+    "left_hand_pose": 45,
+    "right_hand_pose": 45,
+    "eye_pose": 6,
+    "jaw_pose": 3,
+    "trans": 3,
+}
 N_EXPR = 4
 
 
@@ -67,8 +74,14 @@ def pose_table(values: dict, genders: list[str]) -> pa.Table:
 
 
 def meta(table: str = "poses", **extra) -> dict:
-    return table_metadata(table=table, schema_version=1, parameters={}, seed=0, library_content_hash="sha256:0",
-                          extra={"expression_names": [f"shape{i}" for i in range(N_EXPR)], **extra})
+    return table_metadata(
+        table=table,
+        schema_version=1,
+        parameters={},
+        seed=0,
+        library_content_hash="sha256:0",
+        extra={"expression_names": [f"shape{i}" for i in range(N_EXPR)], **extra},
+    )
 
 
 @pytest.fixture()
@@ -81,9 +94,14 @@ def poses(tmp_path):
 
 def recipe_meta(stored_fps) -> dict:
     """Recipe shards record the pose sampler's metadata under ``pose``."""
-    return table_metadata(table="recipes", schema_version=1, parameters={}, seed=0, library_content_hash="sha256:0",
-                          extra={"pose": {"expression_names": [f"e{i}" for i in range(N_EXPR)],
-                                          "stored_fps": stored_fps}})
+    return table_metadata(
+        table="recipes",
+        schema_version=1,
+        parameters={},
+        seed=0,
+        library_content_hash="sha256:0",
+        extra={"pose": {"expression_names": [f"e{i}" for i in range(N_EXPR)], "stored_fps": stored_fps}},
+    )
 
 
 def recipe_table(values: dict, genders: list[str], betas: np.ndarray) -> pa.Table:
@@ -114,8 +132,9 @@ def write_recipe_folder(folder, values, genders, betas, cuts=(0, 4, 7, 10), stor
 
 
 def expected_smplh(values: dict, i: int) -> np.ndarray:
-    return np.concatenate([values["root_orient"][i], values["body_pose"][i], values["left_hand_pose"][i],
-                           values["right_hand_pose"][i]]).reshape(52, 3)
+    return np.concatenate(
+        [values["root_orient"][i], values["body_pose"][i], values["left_hand_pose"][i], values["right_hand_pose"][i]]
+    ).reshape(52, 3)
 
 
 # --- .smpl ------------------------------------------------------------------------------
@@ -179,8 +198,9 @@ def test_frame_rate_from_metadata_and_row_in_a_later_row_group(tmp_path):
 
 def test_several_stored_rates_give_the_default_rate(tmp_path):
     values = pose_values(2)
-    folder = write_recipe_folder(tmp_path / "r", values, ["male", "female"], np.zeros((2, 10), np.float32),
-                                 cuts=(0, 2), stored_fps=(30.0, 50.0))
+    folder = write_recipe_folder(
+        tmp_path / "r", values, ["male", "female"], np.zeros((2, 10), np.float32), cuts=(0, 2), stored_fps=(30.0, 50.0)
+    )
     assert read_pose_row(folder, 1).frame_rate == 30.0
 
 
@@ -218,8 +238,9 @@ def test_real_sampled_table_exports_both_formats(sampled, tmp_path):
     def col(name):
         return np.asarray(table.column(name)[i].as_py(), dtype=np.float32)
 
-    expected = np.concatenate([col("root_orient"), col("body_pose"), col("left_hand_pose"),
-                               col("right_hand_pose")]).reshape(52, 3)
+    expected = np.concatenate(
+        [col("root_orient"), col("body_pose"), col("left_hand_pose"), col("right_hand_pose")]
+    ).reshape(52, 3)
     codec = SMPLCodec.from_file(export_pose(sampled, i, "smpl", tmp_path / "a.smpl").path)
     np.testing.assert_array_equal(codec.full_pose[0], expected)
     np.testing.assert_array_equal(codec.body_translation[0], col("trans"))
@@ -229,8 +250,9 @@ def test_real_sampled_table_exports_both_formats(sampled, tmp_path):
     _, anim = _open_anim(out)
     quats = np.array([[q.GetReal(), *q.GetImaginary()] for q in anim.GetRotationsAttr().Get(0)])
     # Sampled angles may exceed pi: compare rotations, not axis-angle vectors.
-    np.testing.assert_allclose(axis_angle_to_matrix(quaternion_to_axis_angle(quats)), axis_angle_to_matrix(expected),
-                               atol=1e-5)
+    np.testing.assert_allclose(
+        axis_angle_to_matrix(quaternion_to_axis_angle(quats)), axis_angle_to_matrix(expected), atol=1e-5
+    )
 
 
 # --- USD --------------------------------------------------------------------------------
@@ -405,22 +427,25 @@ def test_cli_exports_and_reports(poses, tmp_path):
     path, _, _ = poses
     runner = CliRunner()
     out = tmp_path / "cli.usda"
-    res = runner.invoke(app, ["export-pose", str(path), "--row", "4", "--format", "usd", "--out", str(out),
-                              "--validate", "--json"])
+    res = runner.invoke(
+        app, ["export-pose", str(path), "--row", "4", "--format", "usd", "--out", str(out), "--validate", "--json"]
+    )
     assert res.exit_code == 0, res.stderr
     report = json.loads(res.stdout)
     assert report["path"] == str(out) and report["row"] == 4 and report["validation_errors"] == 0
     assert out.is_file() and res.stderr == ""
-    res = runner.invoke(app, ["export-pose", str(path), "--row", "1", "--format", "smpl",
-                              "--out", str(tmp_path / "cli.smpl")])
+    res = runner.invoke(
+        app, ["export-pose", str(path), "--row", "1", "--format", "smpl", "--out", str(tmp_path / "cli.smpl")]
+    )
     assert res.exit_code == 0 and "wrote row 1" in res.stdout and (tmp_path / "cli.smpl").is_file()
 
 
 def test_cli_errors_exit_2_with_the_file_on_stderr(poses, tmp_path):
     path, _, _ = poses
     runner = CliRunner()
-    res = runner.invoke(app, ["export-pose", str(path), "--row", "99", "--format", "smpl",
-                              "--out", str(tmp_path / "x.smpl")])
+    res = runner.invoke(
+        app, ["export-pose", str(path), "--row", "99", "--format", "smpl", "--out", str(tmp_path / "x.smpl")]
+    )
     assert res.exit_code == 2 and res.stdout == ""
     assert res.stderr.startswith(f"error: {path}: row 99 is out of range")
     assert not (tmp_path / "x.smpl").exists()

@@ -87,8 +87,9 @@ def test_transfer_reproduces_gendered_mesh_when_exact(v, k_n, k_g, seed):
     t_n, s_n = rng.normal(size=(v, 3)), rng.normal(size=(3 * v, k_n))
     o, m = rng.normal(size=k_n), rng.normal(size=(k_g, k_n))
     t_g, s_g = t_n.reshape(-1) + s_n @ o, s_n @ m.T
-    t = fit_gender_transfer(_shape(t_g.reshape(v, 3), s_g.reshape(v, 3, k_g)),
-                            _shape(t_n, s_n.reshape(v, 3, k_n)), "male", samples=1)
+    t = fit_gender_transfer(
+        _shape(t_g.reshape(v, 3), s_g.reshape(v, 3, k_g)), _shape(t_n, s_n.reshape(v, 3, k_n)), "male", samples=1
+    )
     betas_g = rng.normal(size=(5, k_g))
     betas_n = transfer_betas(t.offset, t.matrix, betas_g)
     mesh_g = t_g + betas_g @ s_g.T

@@ -89,8 +89,23 @@ def test_sample_identities_command(default_lib, tmp_path):
 def test_fit_body_with_files_into_user_library(empty_lib, tmp_path):
     arrays, truth = planted_models(v=20, k_n=4)
     paths = write_models(tmp_path / "models", arrays)
-    r = run(["identity", "fit-body", "--male", paths["male"], "--female", paths["female"], "--neutral",
-             paths["neutral"], "--samples", "10", "-L", empty_lib.root, "--json"])
+    r = run(
+        [
+            "identity",
+            "fit-body",
+            "--male",
+            paths["male"],
+            "--female",
+            paths["female"],
+            "--neutral",
+            paths["neutral"],
+            "--samples",
+            "10",
+            "-L",
+            empty_lib.root,
+            "--json",
+        ]
+    )
     assert r.exit_code == 0, r.output
     out = json.loads(r.stdout)
     assert out["inputs"]["neutral"]["name"] == "neutral.npz" and out["error_samples"] == 10
@@ -127,8 +142,13 @@ def test_info_reports_fits(default_lib, empty_lib):
 
 def test_transfer_betas_from_amass_file_and_neutral(default_lib, tmp_path):
     betas = np.linspace(-1, 1, 16)
-    make_tree(tmp_path, {"S1/shape.npz": {"gender": np.array("female"), "betas": betas},
-                         "S2/shape.npz": {"gender": np.array("male"), "betas": np.zeros(0)}})
+    make_tree(
+        tmp_path,
+        {
+            "S1/shape.npz": {"gender": np.array("female"), "betas": betas},
+            "S2/shape.npz": {"gender": np.array("male"), "betas": np.zeros(0)},
+        },
+    )
     r = run(["identity", "transfer-betas", "--from-file", tmp_path / "S1/shape.npz", "-L", default_lib.root, "--json"])
     assert r.exit_code == 0, r.output
     t = load_body_fit(default_lib).fit.genders["female"]

@@ -107,26 +107,30 @@ def test_csv_npz_and_list_column_tables_agree(tmp_path):
     x, labels = face_rows(20, 20, 3)
     header = "gender,a,b,c\n"
     lines = "".join(f"{g},{float(r[0])!r},{float(r[1])!r},{float(r[2])!r}\n" for g, r in zip(labels, x, strict=True))
-    make_tree(tmp_path, {"t.csv": header + lines,
-                         "t.npz": {"coefficients": x, "gender": np.array(labels)}})
-    pq.write_table(pa.table({"gender": labels, "coeffs": pa.FixedSizeListArray.from_arrays(
-        pa.array(x.reshape(-1)), 3)}), str(tmp_path / "t.parquet"))
+    make_tree(tmp_path, {"t.csv": header + lines, "t.npz": {"coefficients": x, "gender": np.array(labels)}})
+    pq.write_table(
+        pa.table({"gender": labels, "coeffs": pa.FixedSizeListArray.from_arrays(pa.array(x.reshape(-1)), 3)}),
+        str(tmp_path / "t.parquet"),
+    )
     for name in ("t.csv", "t.npz", "t.parquet"):
         t = read_face_table(tmp_path / name)
         np.testing.assert_array_equal(t.coefficients, x)
         assert list(t.genders) == labels
 
 
-@pytest.mark.parametrize("case,error,pattern", [
-    ("string column", BadShape, "column 'name' is string, not numbers"),
-    ("unknown label", UnknownGender, "'mael' at row 3"),
-    ("null label", UnknownGender, "'' at row 0"),
-    ("no gender", MissingKey, "no 'gender' column"),
-    ("nan", NonFiniteValues, "first at row 2"),
-    ("null value", NonFiniteValues, "column 'c001' has 1 missing value"),
-    ("no rows", EmptySequence, "no rows"),
-    ("one female", InsufficientData, "1 female row"),
-])
+@pytest.mark.parametrize(
+    "case,error,pattern",
+    [
+        ("string column", BadShape, "column 'name' is string, not numbers"),
+        ("unknown label", UnknownGender, "'mael' at row 3"),
+        ("null label", UnknownGender, "'' at row 0"),
+        ("no gender", MissingKey, "no 'gender' column"),
+        ("nan", NonFiniteValues, "first at row 2"),
+        ("null value", NonFiniteValues, "column 'c001' has 1 missing value"),
+        ("no rows", EmptySequence, "no rows"),
+        ("one female", InsufficientData, "1 female row"),
+    ],
+)
 def test_bad_tables(tmp_path, case, error, pattern):
     x, labels = face_rows(5, 5, 3)
     extra = None
@@ -150,8 +154,9 @@ def test_bad_tables(tmp_path, case, error, pattern):
     elif case == "null value":
         import pyarrow.parquet as pq
 
-        pq.write_table(pa.table({"gender": labels, "c000": x[:, 0], "c001": pa.array([1.0, None] + [0.0] * 8)}),
-                       str(path))
+        pq.write_table(
+            pa.table({"gender": labels, "c000": x[:, 0], "c001": pa.array([1.0, None] + [0.0] * 8)}), str(path)
+        )
     else:
         write_face_parquet(path, x, pa.array(labels, pa.string()), extra)
     with pytest.raises(error, match=pattern) as exc:
@@ -160,9 +165,16 @@ def test_bad_tables(tmp_path, case, error, pattern):
 
 
 def test_unreadable_and_unsupported_tables(tmp_path):
-    make_tree(tmp_path, {"e.parquet": b"", "t.txt": "gender,a\nmale,1\n", "bad.csv": "gender,a\nmale,1,2,3\n",
-                         "o.npz": {"coefficients": np.array([["a"]]), "gender": np.array(["male"])},
-                         "k.npz": {"values": np.zeros((2, 2))}})
+    make_tree(
+        tmp_path,
+        {
+            "e.parquet": b"",
+            "t.txt": "gender,a\nmale,1\n",
+            "bad.csv": "gender,a\nmale,1,2,3\n",
+            "o.npz": {"coefficients": np.array([["a"]]), "gender": np.array(["male"])},
+            "k.npz": {"values": np.zeros((2, 2))},
+        },
+    )
     with pytest.raises(EmptyFile):
         read_face_table(tmp_path / "e.parquet")
     with pytest.raises(UnsupportedFormat):

@@ -46,10 +46,13 @@ def test_only_required_members_needed(tmp_path):
     assert read_shape_model(tmp_path / "m.npz").betas == 2
 
 
-@pytest.mark.parametrize("name,data", [
-    ("model.pkl", pickle.dumps({"v_template": np.zeros((3, 3))}, protocol=2)),
-    ("model_no_suffix", pickle.dumps({"a": 1}, protocol=4)),  # recognised by the pickle opcode
-])
+@pytest.mark.parametrize(
+    "name,data",
+    [
+        ("model.pkl", pickle.dumps({"v_template": np.zeros((3, 3))}, protocol=2)),
+        ("model_no_suffix", pickle.dumps({"a": 1}, protocol=4)),  # recognised by the pickle opcode
+    ],
+)
 def test_pickled_models_refused_with_advice(tmp_path, name, data):
     make_tree(tmp_path, {name: data})
     with pytest.raises(UnsupportedFormat) as exc:
@@ -73,16 +76,19 @@ def test_nan_vertex_reported(tmp_path):
         read_shape_model(tmp_path / "m.npz")
 
 
-@pytest.mark.parametrize("override,pattern", [
-    ({"shapedirs": np.zeros((4, 3, 2))}, "shapedirs has 4 vertices but v_template has 5"),
-    ({"v_template": np.zeros((5, 2))}, r"v_template has shape \(5, 2\)"),
-    ({"shapedirs": np.zeros((5, 3))}, r"expected \(V, 3, K\)"),
-    ({"weights": np.zeros((6, 4))}, "weights has shape"),
-    ({"J_regressor": np.zeros((4, 9))}, "J_regressor has shape"),
-    ({"posedirs": np.zeros((2, 3, 9))}, "posedirs has shape"),
-    ({"f": np.zeros((4, 4), dtype=np.int32)}, r"f \(faces\) has shape"),
-    ({"v_template": np.array([["a", "b", "c"]] * 5)}, "expected numbers"),
-])
+@pytest.mark.parametrize(
+    "override,pattern",
+    [
+        ({"shapedirs": np.zeros((4, 3, 2))}, "shapedirs has 4 vertices but v_template has 5"),
+        ({"v_template": np.zeros((5, 2))}, r"v_template has shape \(5, 2\)"),
+        ({"shapedirs": np.zeros((5, 3))}, r"expected \(V, 3, K\)"),
+        ({"weights": np.zeros((6, 4))}, "weights has shape"),
+        ({"J_regressor": np.zeros((4, 9))}, "J_regressor has shape"),
+        ({"posedirs": np.zeros((2, 3, 9))}, "posedirs has shape"),
+        ({"f": np.zeros((4, 4), dtype=np.int32)}, r"f \(faces\) has shape"),
+        ({"v_template": np.array([["a", "b", "c"]] * 5)}, "expected numbers"),
+    ],
+)
 def test_shape_errors(tmp_path, override, pattern):
     make_tree(tmp_path, {"m.npz": _model(**override)})
     with pytest.raises(BadShape, match=pattern):

@@ -46,8 +46,10 @@ def test_allocation_by_hand():
 
 
 @settings(max_examples=200, deadline=None)
-@given(n=st.integers(0, 10**6), mix=st.lists(st.floats(0, 100, allow_nan=False), min_size=3, max_size=3)
-       .filter(lambda m: sum(m) > 1e-6))
+@given(
+    n=st.integers(0, 10**6),
+    mix=st.lists(st.floats(0, 100, allow_nan=False), min_size=3, max_size=3).filter(lambda m: sum(m) > 1e-6),
+)
 def test_allocation_is_exact_as_possible(n, mix):
     counts = allocate_genders(n, mix)
     quota = n * np.asarray(mix) / sum(mix)
@@ -80,8 +82,9 @@ def test_body_draws_follow_the_transfer(fitted):
     body = np.stack(t.column("body_betas").to_numpy(zero_copy_only=False))
     genders = np.array(t.column("gender").to_pylist())
     for g in ("male", "female"):
-        np.testing.assert_allclose(body[genders == g], np.broadcast_to(truth[g]["o"], (10, K_N)).astype(np.float32),
-                                   rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(
+            body[genders == g], np.broadcast_to(truth[g]["o"], (10, K_N)).astype(np.float32), rtol=1e-6, atol=1e-6
+        )
     assert (body[genders == "neutral"] == 0).all()
     # body_sd = 2: neutral rows ~ N(0, 4 I); male rows have covariance 4 Mᵀ M around o_male.
     n = 30_000
@@ -201,8 +204,9 @@ def test_store_detects_tampering_and_versions(tmp_path):
 
 
 @settings(max_examples=30, deadline=None)
-@given(shapes=st.lists(st.tuples(st.integers(0, 4), st.integers(1, 5)), min_size=1, max_size=4),
-       seed=st.integers(0, 2**16))
+@given(
+    shapes=st.lists(st.tuples(st.integers(0, 4), st.integers(1, 5)), min_size=1, max_size=4), seed=st.integers(0, 2**16)
+)
 def test_npz_bytes_round_trip_and_hash_stable(shapes, seed):
     import io
 

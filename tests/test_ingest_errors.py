@@ -94,9 +94,18 @@ CASES = [
     ("smpl72_poses.npz", with_(H, poses=np.zeros((12, 72))), E.BadShape, "72 is SMPL"),
     ("pca99_poses.npz", with_(H, poses=np.zeros((12, 99))), E.BadShape, "99 looks like SMPL+H with PCA"),
     ("x165_poses.npz", with_(H, poses=np.zeros((12, 165))), E.BadShape, "width 165 (SMPL-X)"),
-    ("h156_stageii.npz", with_(X, poses=np.zeros((12, 156))), E.BadShape, "width 156 but the SMPL-X split keys need 165"),
-    ("plain156_stageii.npz", with_(X, poses=np.zeros((12, 156)), root_orient=None, pose_body=None),
-     E.BadShape, "156 is SMPL+H; expected 165"),
+    (
+        "h156_stageii.npz",
+        with_(X, poses=np.zeros((12, 156))),
+        E.BadShape,
+        "width 156 but the SMPL-X split keys need 165",
+    ),
+    (
+        "plain156_stageii.npz",
+        with_(X, poses=np.zeros((12, 156)), root_orient=None, pose_body=None),
+        E.BadShape,
+        "156 is SMPL+H; expected 165",
+    ),
     ("poses1d_poses.npz", with_(H, poses=np.zeros(156)), E.BadShape, "expected (frames, width)"),
     ("string_poses.npz", with_(H, poses=np.array([["a"] * 156] * 2)), E.BadShape, "expected numbers"),
     ("trans_mismatch_poses.npz", with_(H, trans=np.zeros((11, 3))), E.BadShape, "trans has 11 frames but poses has 12"),
@@ -121,19 +130,25 @@ CASES = [
     ("eval_py2.pkl", _py2_eval_pickle(), E.UnsafePickle, "__builtin__.eval"),
     ("plain_obj.pkl", pickle.dumps(_Plain(), protocol=0), E.UnsafePickle, "test_ingest_errors._Plain"),
     ("width_mosh.pkl", pickle.dumps(mosh_stageii(width=99)), E.BadShape, "fullpose has width 99"),
-    ("nofps_mosh.pkl", pickle.dumps({**mosh_stageii(), "stageii_debug_details": {}}), E.MissingKey,
-     "mocap_frame_rate"),
+    ("nofps_mosh.pkl", pickle.dumps({**mosh_stageii(), "stageii_debug_details": {}}), E.MissingKey, "mocap_frame_rate"),
     ("trunc___L.npy", npy_bytes(np.zeros((4, 45)))[:150], E.UnreadableFile, "truncated or corrupt .npy"),
     ("noheader___L.npy", b"\x00" * 64, E.UnreadableFile, "no NumPy .npy header"),
-    ("obj___R.npy", npy_bytes(np.array([None] * 45, dtype=object).reshape(1, 45)), E.UnreadableFile,
-     "object array"),
+    ("obj___R.npy", npy_bytes(np.array([None] * 45, dtype=object).reshape(1, 45)), E.UnreadableFile, "object array"),
     ("nan___R.npy", npy_bytes(np.full((3, 45), np.nan)), E.NonFiniteValues, "hand poses"),
     ("empty___R.npy", npy_bytes(np.zeros((0, 45))), E.EmptySequence, "zero frames"),
-    ("expr_names.npz", npz_bytes({"weights": np.zeros((4, 3)), "names": np.array(["a", "b"])}), E.BadShape,
-     "names has 2 entries, weights 3 columns"),
+    (
+        "expr_names.npz",
+        npz_bytes({"weights": np.zeros((4, 3)), "names": np.array(["a", "b"])}),
+        E.BadShape,
+        "names has 2 entries, weights 3 columns",
+    ),
     ("bad_row.csv", livelink_csv(frames=3) + "1,2,3\n", E.BadShape, "row 5 has 3 fields"),
-    ("nan_row.csv", livelink_csv(frames=2).replace("1.000000", "nan"), E.NonFiniteValues,
-     "blendshape values hold NaN or Inf"),
+    (
+        "nan_row.csv",
+        livelink_csv(frames=2).replace("1.000000", "nan"),
+        E.NonFiniteValues,
+        "blendshape values hold NaN or Inf",
+    ),
     ("short.csv", "Timecode,BlendShapeCount,EyeBlinkLeft\n", E.MissingKey, "lacks 51 ARKit blendshape"),
     ("unknown.npz", npz_bytes({"foo": np.zeros(3)}), E.UnsupportedFormat, "no pose data assetkit recognises"),
 ]
@@ -202,7 +217,9 @@ def test_directory_named_like_a_file_is_rejected(tmp_path, lib):
     (src / "DS/S1/take.pkl").mkdir(parents=True)
     report = ingest(lib, [src])
     assert [(o.status, o.error, Path(o.path).name) for o in report.outcomes] == [
-        ("rejected", "NotAFile", "take.pkl"), ("rejected", "NotAFile", "walk_poses.npz")]
+        ("rejected", "NotAFile", "take.pkl"),
+        ("rejected", "NotAFile", "walk_poses.npz"),
+    ]
     assert all("is a directory, but named like a" in o.message for o in report.outcomes)
 
 
@@ -223,8 +240,11 @@ def _deny_open(monkeypatch, name: str, err: int):
 
     def fake_open(file, *args, **kwargs):
         if isinstance(file, (str, os.PathLike)) and Path(file).name == name:
-            raise OSError(err, os.strerror(err), str(file)) if err != errno.EACCES else \
-                PermissionError(err, os.strerror(err), str(file))
+            raise (
+                OSError(err, os.strerror(err), str(file))
+                if err != errno.EACCES
+                else PermissionError(err, os.strerror(err), str(file))
+            )
         return real_open(file, *args, **kwargs)
 
     monkeypatch.setattr(builtins, "open", fake_open)
@@ -271,8 +291,15 @@ def test_non_pose_files_are_ignored_not_rejected(tmp_path, lib):
     assert report.counts == {"ignored": 1, "ingested": 1}
 
 
-@pytest.mark.parametrize("opts, fragment", [({"fps": 0.0}, "--fps"), ({"fps": float("nan")}, "--fps"),
-                                            ({"fps": 5000.0}, "--fps"), ({"source_fps": -1.0}, "--source-fps")])
+@pytest.mark.parametrize(
+    "opts, fragment",
+    [
+        ({"fps": 0.0}, "--fps"),
+        ({"fps": float("nan")}, "--fps"),
+        ({"fps": 5000.0}, "--fps"),
+        ({"source_fps": -1.0}, "--source-fps"),
+    ],
+)
 def test_bad_options_raise_bad_argument(tmp_path, lib, opts, fragment):
     src = make_tree(tmp_path / "src", {"DS/S1/a_poses.npz": good()})
     with pytest.raises(E.BadArgument, match=fragment):
@@ -284,8 +311,15 @@ def test_cli_rejects_bad_files_ingests_the_rest(tmp_path, monkeypatch):
     spec = {f"DS/S1/{name}": data for name, data, _, _ in CASES}
     spec["DS/S1/good1_poses.npz"] = good(1)
     spec["DS/S2/good2_stageii.npz"] = npz_bytes(smplx_npz(frames=8))
-    spec["DS/S3/good3.pkl"] = py2_pickle({"pose_est_fullposes": np.zeros((6, 156)), "pose_est_trans": np.zeros((6, 3)),
-                                          "shape_est_betas": np.zeros(10), "mocap_framerate": 60.0}, 2)
+    spec["DS/S3/good3.pkl"] = py2_pickle(
+        {
+            "pose_est_fullposes": np.zeros((6, 156)),
+            "pose_est_trans": np.zeros((6, 3)),
+            "shape_est_betas": np.zeros(10),
+            "mocap_framerate": 60.0,
+        },
+        2,
+    )
     marker = tmp_path / "pwned-cli"
     spec["DS/S1/evil.pkl"] = pickle.dumps(_Marker(marker, "system"))
     src = make_tree(tmp_path / "src", spec)
@@ -340,11 +374,18 @@ def _unknown_compression() -> bytes:
     return bytes(b)
 
 
-@pytest.mark.parametrize("name, data, cls, fragment", [
-    ("ragged.pkl", pickle.dumps({"fullpose": [[1.0, 2.0], [3.0]], "trans": [[0.0] * 3], "mocap_frame_rate": 30.0}),
-     E.BadShape, "fullpose is not a regular array"),
-    ("method99_poses.npz", _unknown_compression(), E.UnreadableFile, "cannot be decoded"),
-])
+@pytest.mark.parametrize(
+    "name, data, cls, fragment",
+    [
+        (
+            "ragged.pkl",
+            pickle.dumps({"fullpose": [[1.0, 2.0], [3.0]], "trans": [[0.0] * 3], "mocap_frame_rate": 30.0}),
+            E.BadShape,
+            "fullpose is not a regular array",
+        ),
+        ("method99_poses.npz", _unknown_compression(), E.UnreadableFile, "cannot be decoded"),
+    ],
+)
 def test_inputs_that_crashed_are_rejected(tmp_path, lib, name, data, cls, fragment):
     src = make_tree(tmp_path / "src", {f"DS/S1/{name}": data, "DS/S1/ok_poses.npz": good()})
     report = ingest(lib, [src])

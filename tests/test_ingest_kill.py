@@ -28,7 +28,7 @@ from assetkit.poses.store import FrameStore
 from tests.conftest import make_tree, smplh_npz
 from tests.pose_fixtures import npy_bytes
 
-DRIVER = r'''
+DRIVER = r"""
 import os, sys, time
 mode, marker = sys.argv[1], sys.argv[2]
 
@@ -76,7 +76,7 @@ elif mode == "hands-writing":
 from assetkit.cli import main
 sys.argv = ["assetkit", *sys.argv[3:]]
 main()
-'''
+"""
 
 
 def _tree(root: Path, version: int) -> Path:
@@ -97,8 +97,12 @@ def _snapshot(lib: Library) -> dict:
     store = FrameStore(store_dir(lib))
     out = {}
     for key, e in cat.sequences.items():
-        out[key] = (e.source_sha256, e.frame_count, np.array(store.read_range(e.store, "pose")),
-                    np.array(store.read_range(e.store, "source_frame")))
+        out[key] = (
+            e.source_sha256,
+            e.frame_count,
+            np.array(store.read_range(e.store, "pose")),
+            np.array(store.read_range(e.store, "source_frame")),
+        )
         assert out[key][2].shape == (e.frame_count, 162)
     for key, e in cat.libraries.items():
         arr = np.load(lib.root / e.data_path, allow_pickle=False)
@@ -109,7 +113,8 @@ def _snapshot(lib: Library) -> dict:
 
 def _same(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(
-        a[k][0] == b[k][0] and a[k][1] == b[k][1] and np.array_equal(a[k][2], b[k][2]) for k in a)
+        a[k][0] == b[k][0] and a[k][1] == b[k][1] and np.array_equal(a[k][2], b[k][2]) for k in a
+    )
 
 
 def _run_killed(tmp_path: Path, mode: str, src: Path, lib: Library, while_paused=None) -> None:
@@ -117,8 +122,12 @@ def _run_killed(tmp_path: Path, mode: str, src: Path, lib: Library, while_paused
     driver.write_text(DRIVER)
     marker = tmp_path / f"paused-{mode}"
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-    proc = subprocess.Popen([sys.executable, str(driver), mode, str(marker), "ingest", str(src), "-L", str(lib.root)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    proc = subprocess.Popen(
+        [sys.executable, str(driver), mode, str(marker), "ingest", str(src), "-L", str(lib.root)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
     try:
         deadline = time.monotonic() + 60
         while not marker.exists():
@@ -141,10 +150,17 @@ def _run_killed(tmp_path: Path, mode: str, src: Path, lib: Library, while_paused
     assert proc.returncode == -signal.SIGKILL
 
 
-@pytest.mark.parametrize("mode, committed", [
-    ("segment-writing", False), ("segment-renamed", False), ("hands-writing", False),
-    ("catalog-temp", False), ("catalog-replaced", True), ("index-temp", True),
-])
+@pytest.mark.parametrize(
+    "mode, committed",
+    [
+        ("segment-writing", False),
+        ("segment-renamed", False),
+        ("hands-writing", False),
+        ("catalog-temp", False),
+        ("catalog-replaced", True),
+        ("index-temp", True),
+    ],
+)
 def test_kill_midway_leaves_a_consistent_library(tmp_path, mode, committed):
     lib = Library(tmp_path / "lib")
     src = tmp_path / "src"
@@ -176,8 +192,12 @@ def test_kill_midway_leaves_a_consistent_library(tmp_path, mode, committed):
     ingest(reference, [src])
     assert _same(final, _snapshot(reference))
     # Nothing a killed writer left behind survives the next writer.
-    leftovers = [p for d in (lib.catalogs_dir, store_dir(lib), lib.domain_data("poses"), lib.domain_data("poses") / "hands")
-                 for p in d.iterdir() if p.name.startswith(".tmp-")]
+    leftovers = [
+        p
+        for d in (lib.catalogs_dir, store_dir(lib), lib.domain_data("poses"), lib.domain_data("poses") / "hands")
+        for p in d.iterdir()
+        if p.name.startswith(".tmp-")
+    ]
     assert leftovers == []
     live = {e.store.segment for e in read_catalog(lib).sequences.values()}
     assert {p.name for p in store_dir(lib).iterdir()} == live

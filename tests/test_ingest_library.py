@@ -43,8 +43,14 @@ def _segments(lib: Library) -> list[str]:
 
 # --- re-ingest, replacement ------------------------------------------------------------------
 def test_reingest_unchanged_is_a_noop(tmp_path):
-    src = make_tree(tmp_path / "src", {"DS/S1/a_poses.npz": smplh_npz(seed=1), "DS/S1/b_poses.npz": smplh_npz(seed=2),
-                                       "mano/h___L.npy": npy_bytes(np.zeros((3, 45)))})
+    src = make_tree(
+        tmp_path / "src",
+        {
+            "DS/S1/a_poses.npz": smplh_npz(seed=1),
+            "DS/S1/b_poses.npz": smplh_npz(seed=2),
+            "mano/h___L.npy": npy_bytes(np.zeros((3, 45))),
+        },
+    )
     lib = _lib(tmp_path)
     first = ingest(lib, [src])
     assert first.counts == {"ingested": 3}
@@ -60,8 +66,10 @@ def test_reingest_unchanged_is_a_noop(tmp_path):
 
 
 def test_changed_file_replaces_its_entry(tmp_path):
-    src = make_tree(tmp_path / "src", {"DS/S1/a_poses.npz": smplh_npz(frames=40, seed=1),
-                                       "DS/S1/b_poses.npz": smplh_npz(frames=40, seed=2)})
+    src = make_tree(
+        tmp_path / "src",
+        {"DS/S1/a_poses.npz": smplh_npz(frames=40, seed=1), "DS/S1/b_poses.npz": smplh_npz(frames=40, seed=2)},
+    )
     lib = _lib(tmp_path)
     ingest(lib, [src])
     before = read_catalog(lib).sequences
@@ -118,7 +126,12 @@ def test_dataset_flag_and_ids(tmp_path):
     ingest(lib, [src], IngestOptions(dataset="MyData"))
     (e,) = read_catalog(lib).sequences.values()
     assert (e.sequence_id, e.dataset, e.subject, e.name, e.source_file) == (
-        "MyData/S1/walk_poses", "MyData", "S1", "walk_poses", "S1/walk_poses.npz")
+        "MyData/S1/walk_poses",
+        "MyData",
+        "S1",
+        "walk_poses",
+        "S1/walk_poses.npz",
+    )
 
 
 def test_source_key_layouts(tmp_path):
@@ -134,10 +147,18 @@ def test_source_key_layouts(tmp_path):
 
 
 # --- hands captured ----------------------------------------------------------------------------
-@pytest.mark.parametrize("hands, left, right", [
-    ("varying", True, True), ("constant", False, False), ("zeros", False, False),
-    ("mano-mean", False, False), ("left-only", True, False), ("noise-1e-8", False, False), ("one-frame", False, False),
-])
+@pytest.mark.parametrize(
+    "hands, left, right",
+    [
+        ("varying", True, True),
+        ("constant", False, False),
+        ("zeros", False, False),
+        ("mano-mean", False, False),
+        ("left-only", True, False),
+        ("noise-1e-8", False, False),
+        ("one-frame", False, False),
+    ],
+)
 def test_hand_captured_detection(tmp_path, hands, left, right):
     kind = hands if hands in ("varying", "constant", "zeros") else "varying"
     frames = 1 if hands == "one-frame" else 20
@@ -163,14 +184,17 @@ def test_hand_captured_detection(tmp_path, hands, left, right):
 
 # --- gender and betas from subject shape files ------------------------------------------------
 def test_gender_and_betas_from_shape_npz(tmp_path):
-    src = make_tree(tmp_path / "src", {
-        "DS/S1/shape.npz": {"gender": np.array(b"female"), "betas": np.arange(16.0)},
-        "DS/S1/a_poses.npz": smplh_npz(gender=None, betas=None),
-        "DS/S1/b_poses.npz": smplh_npz(gender="male"),
-        "DS/S2/c_poses.npz": smplh_npz(gender=None),
-        "DS/S3/S3_stagei.npz": {"gender": np.array("male"), "betas": np.ones(10)},
-        "DS/S3/d_stageii.npz": {k: v for k, v in smplx_npz().items() if k != "gender"},
-    })
+    src = make_tree(
+        tmp_path / "src",
+        {
+            "DS/S1/shape.npz": {"gender": np.array(b"female"), "betas": np.arange(16.0)},
+            "DS/S1/a_poses.npz": smplh_npz(gender=None, betas=None),
+            "DS/S1/b_poses.npz": smplh_npz(gender="male"),
+            "DS/S2/c_poses.npz": smplh_npz(gender=None),
+            "DS/S3/S3_stagei.npz": {"gender": np.array("male"), "betas": np.ones(10)},
+            "DS/S3/d_stageii.npz": {k: v for k, v in smplx_npz().items() if k != "gender"},
+        },
+    )
     lib = _lib(tmp_path)
     report = ingest(lib, [src])
     assert report.counts == {"ingested": 4, "recognised": 2}
@@ -190,8 +214,13 @@ RATES = st.sampled_from([30.0, 50.0, 59.94, 60.0, 120.0, 24.0])
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(frames=st.integers(1, 150), fps=RATES, smplx=st.booleans(), target=st.sampled_from([30.0, 25.0]),
-       seed=st.integers(0, 2**16))
+@given(
+    frames=st.integers(1, 150),
+    fps=RATES,
+    smplx=st.booleans(),
+    target=st.sampled_from([30.0, 25.0]),
+    seed=st.integers(0, 2**16),
+)
 def test_frame_store_round_trip(frames, fps, smplx, target, seed):
     src_d = (smplx_npz if smplx else smplh_npz)(frames=frames, fps=fps, seed=seed)
     with tempfile.TemporaryDirectory() as tmp:
@@ -271,12 +300,16 @@ def test_libraries_are_stored(tmp_path):
     from tests.pose_fixtures import livelink_csv
 
     hands = np.random.default_rng(0).normal(0, 0.3, (5, 45))
-    src = make_tree(tmp_path / "src", {
-        "mano/handsOnly_REGISTRATIONS_r_lm___POSES___L.npy": npy_bytes(hands),
-        "expr/e.npz": npz_bytes({"weights": np.ones((4, 2)), "names": np.array(["JawOpen", "CheekPuff"]),
-                                 "jaw": np.zeros((4, 3))}),
-        "expr/take.csv": livelink_csv(frames=3),
-    })
+    src = make_tree(
+        tmp_path / "src",
+        {
+            "mano/handsOnly_REGISTRATIONS_r_lm___POSES___L.npy": npy_bytes(hands),
+            "expr/e.npz": npz_bytes(
+                {"weights": np.ones((4, 2)), "names": np.array(["JawOpen", "CheekPuff"]), "jaw": np.zeros((4, 3))}
+            ),
+            "expr/take.csv": livelink_csv(frames=3),
+        },
+    )
     lib = _lib(tmp_path)
     assert ingest(lib, [src]).counts == {"ingested": 3}
     libs = read_catalog(lib).libraries
@@ -357,7 +390,9 @@ def test_written_files_are_readable_by_others(tmp_path):
     import os
     import stat
 
-    src = make_tree(tmp_path / "src", {"DS/S1/a_poses.npz": smplh_npz(), "mano/h___L.npy": npy_bytes(np.zeros((2, 45)))})
+    src = make_tree(
+        tmp_path / "src", {"DS/S1/a_poses.npz": smplh_npz(), "mano/h___L.npy": npy_bytes(np.zeros((2, 45)))}
+    )
     lib = _lib(tmp_path)
     ingest(lib, [src])
     umask = os.umask(0)
@@ -375,8 +410,11 @@ def test_library_accepts_a_string_path(tmp_path):
 
 def test_new_source_fps_flag_reingests_a_flag_rate_sequence(tmp_path):
     rng = np.random.default_rng(0)
-    partial = {"root_orient": rng.normal(size=(61, 3)), "pose_body": rng.normal(size=(61, 63)),
-               "trans": rng.normal(size=(61, 3))}
+    partial = {
+        "root_orient": rng.normal(size=(61, 3)),
+        "pose_body": rng.normal(size=(61, 63)),
+        "trans": rng.normal(size=(61, 3)),
+    }
     src = make_tree(tmp_path / "src", {"Tool/S1/take.npz": partial, "DS/S1/a_poses.npz": smplh_npz()})
     lib = _lib(tmp_path)
     assert ingest(lib, [src], IngestOptions(source_fps=60.0)).counts == {"ingested": 2}
@@ -392,8 +430,10 @@ def test_new_source_fps_flag_reingests_a_flag_rate_sequence(tmp_path):
 
 
 def test_ingest_is_reproducible_whatever_the_worker_count(tmp_path):
-    spec = {f"DS/S{i % 3}/t{i}_poses.npz": smplh_npz(frames=20 + i, fps=(30.0, 60.0, 120.0)[i % 3], seed=i)
-            for i in range(9)}
+    spec = {
+        f"DS/S{i % 3}/t{i}_poses.npz": smplh_npz(frames=20 + i, fps=(30.0, 60.0, 120.0)[i % 3], seed=i)
+        for i in range(9)
+    }
     spec["mano/h___R.npy"] = npy_bytes(np.ones((3, 45)))
     src = make_tree(tmp_path / "src", spec)
     libs = [Library(tmp_path / f"lib{w}") for w in (1, 2, 4)]
@@ -401,8 +441,11 @@ def test_ingest_is_reproducible_whatever_the_worker_count(tmp_path):
         assert ingest(lib, [src], IngestOptions(workers=w)).counts == {"ingested": 10}
 
     def files(lib):
-        return {p.relative_to(lib.root).as_posix(): p.read_bytes() for p in sorted(lib.root.rglob("*"))
-                if p.is_file() and p.name != ".assetkit.lock"}
+        return {
+            p.relative_to(lib.root).as_posix(): p.read_bytes()
+            for p in sorted(lib.root.rglob("*"))
+            if p.is_file() and p.name != ".assetkit.lock"
+        }
 
     first = files(libs[0])
     assert "catalogs/poses.usda" in first and any(k.endswith("pose.npy") for k in first)

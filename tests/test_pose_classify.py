@@ -61,8 +61,10 @@ def test_ensure_refits_when_catalog_changes(tmp_path):
     assert ingest(lib, [tmp_path / "more"], IngestOptions()).ok
     assert load_classes(lib) is None  # stale: fitted on another catalog
     classes, refit = ensure_classes(lib, components=4)
-    assert refit and classes.klass.size == sum(e.frame_count for e in __import__(
-        "assetkit.poses.catalog", fromlist=["read_catalog"]).read_catalog(lib).sequences.values())
+    assert refit and classes.klass.size == sum(
+        e.frame_count
+        for e in __import__("assetkit.poses.catalog", fromlist=["read_catalog"]).read_catalog(lib).sequences.values()
+    )
 
 
 @pytest.mark.parametrize("kwargs, text", [({"components": 1}, "at least 2"), ({"subsample": 5}, "subsample")])
@@ -100,8 +102,10 @@ def test_fit_does_not_depend_on_the_thread_count(lib, tmp_path):
         copy = tmp_path / f"lib{threads}"
         shutil.copytree(lib.root, copy)
         env = {**os.environ, "OMP_NUM_THREADS": threads, "OPENBLAS_NUM_THREADS": threads}
-        code = ("import sys; from assetkit.library import Library; from assetkit.poses.classify import fit_classes; "
-                "L = Library(sys.argv[1]); L.lock().acquire(); fit_classes(L, components=5, seed=2)")
+        code = (
+            "import sys; from assetkit.library import Library; from assetkit.poses.classify import fit_classes; "
+            "L = Library(sys.argv[1]); L.lock().acquire(); fit_classes(L, components=5, seed=2)"
+        )
         subprocess.run([sys.executable, "-c", code, str(copy)], check=True, env=env)
         folder = copy / "data" / "poses" / "classes"
         outs.append([(folder / f).read_bytes() for f in ("class.npy", "tpose_prob.npy", "model.npz")])

@@ -70,20 +70,35 @@ def test_axis_angle_mirror_is_reflection_conjugate():
     expected = s @ axis_angle_to_matrix(aa) @ s
     mirrored = aa * [1, -1, -1]
     assert np.allclose(axis_angle_to_matrix(mirrored), expected, atol=1e-12)
-    assert np.allclose(axis_angle_to_matrix(matrix_to_axis_angle(axis_angle_to_matrix(aa))),
-                       axis_angle_to_matrix(aa), atol=1e-9)
+    assert np.allclose(
+        axis_angle_to_matrix(matrix_to_axis_angle(axis_angle_to_matrix(aa))), axis_angle_to_matrix(aa), atol=1e-9
+    )
 
 
 # A symmetric SMPL-like skeleton: parents of joints 0..21 and rest offsets (metres) from the
 # parent, left joints at +x, right joints their mirror.
 PARENTS = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19]
-_LEFT_OFFSETS = {1: [0.06, -0.09, 0.0], 4: [0.04, -0.38, 0.0], 7: [-0.01, -0.40, -0.04], 10: [0.02, -0.06, 0.12],
-                 13: [0.07, 0.11, -0.02], 16: [0.12, 0.04, -0.01], 18: [0.26, -0.01, -0.02], 20: [0.25, 0.01, 0.0]}
+_LEFT_OFFSETS = {
+    1: [0.06, -0.09, 0.0],
+    4: [0.04, -0.38, 0.0],
+    7: [-0.01, -0.40, -0.04],
+    10: [0.02, -0.06, 0.12],
+    13: [0.07, 0.11, -0.02],
+    16: [0.12, 0.04, -0.01],
+    18: [0.26, -0.01, -0.02],
+    20: [0.25, 0.01, 0.0],
+}
 
 
 def _offsets() -> np.ndarray:
     off = np.zeros((22, 3))
-    off[3], off[6], off[9], off[12], off[15] = [0, 0.1, -0.02], [0, 0.14, 0.0], [0, 0.05, 0.02], [0, 0.21, -0.03], [0, 0.09, 0.05]
+    off[3], off[6], off[9], off[12], off[15] = (
+        [0, 0.1, -0.02],
+        [0, 0.14, 0.0],
+        [0, 0.05, 0.02],
+        [0, 0.21, -0.03],
+        [0, 0.09, 0.05],
+    )
     for j, v in _LEFT_OFFSETS.items():
         off[j] = v
         off[BODY_MIRROR[j]] = [-v[0], v[1], v[2]]

@@ -58,12 +58,15 @@ def test_nd_input_is_flattened_per_frame():
     assert mean_joint_angle(body).shape == (3,)
 
 
-@pytest.mark.parametrize("kwargs, text", [
-    ({"tpose_weight": -1.0}, "tpose-weight"),
-    ({"tpose_weight": float("nan")}, "tpose-weight"),
-    ({"interest_power": float("inf")}, "interest-power"),
-    ({"balance": "subject"}, "balance must be one of none, dataset"),
-])
+@pytest.mark.parametrize(
+    "kwargs, text",
+    [
+        ({"tpose_weight": -1.0}, "tpose-weight"),
+        ({"tpose_weight": float("nan")}, "tpose-weight"),
+        ({"interest_power": float("inf")}, "interest-power"),
+        ({"balance": "subject"}, "balance must be one of none, dataset"),
+    ],
+)
 def test_bad_arguments(kwargs, text):
     with pytest.raises(BadArgument, match=text):
         frame_weights(np.zeros(2, bool), np.ones(2), **kwargs)

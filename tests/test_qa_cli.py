@@ -104,14 +104,34 @@ def test_html_report_loads_in_chromium(clean, tmp_path):
     page = out.read_text()
     # The probe is added to a copy: the report itself has no script (its CSP allows none).
     probed = tmp_path / "probed.html"
-    probed.write_text(page.replace("default-src 'none';",
-                      "default-src 'none'; script-src 'unsafe-inline';").replace("<head>", "<head>" + _PROBE, 1))
+    probed.write_text(
+        page.replace("default-src 'none';", "default-src 'none'; script-src 'unsafe-inline';").replace(
+            "<head>", "<head>" + _PROBE, 1
+        )
+    )
     with tempfile.TemporaryDirectory() as profile:
         proc = subprocess.run(
-            [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             f"--user-data-dir={profile}", "--enable-logging=stderr", "--v=0", "--virtual-time-budget=5000",
-             "--dump-dom", probed.as_uri()], capture_output=True, text=True, timeout=60)
+            [
+                chromium,
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                f"--user-data-dir={profile}",
+                "--enable-logging=stderr",
+                "--v=0",
+                "--virtual-time-budget=5000",
+                "--dump-dom",
+                probed.as_uri(),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     dom = proc.stdout
     console = [line for line in proc.stderr.splitlines() if "CONSOLE" in line]
     assert console == [], console

@@ -215,8 +215,9 @@ def test_one_hand_side_is_a_warning(tmp_path):
 def test_empty_monk_bucket_and_face_without_match(tmp_path):
     from assetkit.library import Library
 
-    root = texture_root(tmp_path / "tex", buckets=[b for b in range(1, 11) if b != 4],
-                        extra_faces={"green": ((40, 200, 40), "female")})
+    root = texture_root(
+        tmp_path / "tex", buckets=[b for b in range(1, 11) if b != 4], extra_faces={"green": ((40, 200, 40), "female")}
+    )
     lib = Library(tmp_path / "lib")
     ingest_more(lib, [root])
     report = run_qa(lib, rules=["coverage", "textures"])
@@ -255,7 +256,8 @@ def test_orphans(lib):
     assert {(f.file, f.outcome) for f in found} == {
         ("data/textures/face/m01/albedo-000000000000.png", "warning"),
         ("data/clothing/.tmp-killed.png", "warning"),
-        ("data/poses/store/seg-000099", "warning")}
+        ("data/poses/store/seg-000099", "warning"),
+    }
     assert "temp file" in [f for f in found if "tmp" in f.file][0].message
 
 
@@ -333,8 +335,15 @@ def test_ingest_checks_rerun_on_catalogued_textures_and_garments(tmp_path):
 
     tex = texture_root(tmp_path / "tex", buckets=[3])
     write_image(tex / "face" / "m03_displacement.png", np.full((32, 32), 128, np.uint8))
-    make_garment(tmp_path / "clo", "top", "shirt", maps={"displacement": np.where(np.arange(64)[:, None] < 32, 200, 128).astype(np.uint8)
-                                                   * np.ones((1, 64), np.uint8)})
+    make_garment(
+        tmp_path / "clo",
+        "top",
+        "shirt",
+        maps={
+            "displacement": np.where(np.arange(64)[:, None] < 32, 200, 128).astype(np.uint8)
+            * np.ones((1, 64), np.uint8)
+        },
+    )
     lib = Library(tmp_path / "lib")
     ingest_more(lib, [tex, tmp_path / "clo"])
     report = run_qa(lib, rules=["textures.maps", "clothing.checks"])

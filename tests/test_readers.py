@@ -22,8 +22,9 @@ def read(name: str, data: bytes, **kw):
 
 
 # --- AMASS SMPL+H --------------------------------------------------------------------------
-@pytest.mark.parametrize("gender, expected", [(np.array("male"), "male"), (np.array(b"female"), "female"),
-                                              (np.array("Neutral "), "neutral")])
+@pytest.mark.parametrize(
+    "gender, expected", [(np.array("male"), "male"), (np.array(b"female"), "female"), (np.array("Neutral "), "neutral")]
+)
 def test_smplh_reads_str_and_bytes_gender(gender, expected):
     src = smplh_npz(frames=12, fps=120.0, gender=None)
     src["gender"] = gender
@@ -100,8 +101,12 @@ def test_smplx_surface_model_smplh_is_recorded():
 
 def _partial(frames=10):
     rng = np.random.default_rng(7)
-    return {"root_orient": rng.normal(size=(frames, 3)), "pose_body": rng.normal(size=(frames, 63)),
-            "pose_hand": rng.normal(size=(frames, 90)), "trans": rng.normal(size=(frames, 3))}
+    return {
+        "root_orient": rng.normal(size=(frames, 3)),
+        "pose_body": rng.normal(size=(frames, 63)),
+        "pose_hand": rng.normal(size=(frames, 90)),
+        "trans": rng.normal(size=(frames, 3)),
+    }
 
 
 def test_partial_smplx_needs_source_fps():
@@ -195,8 +200,12 @@ def test_hand_library_needs_side_in_name():
 def test_expression_npz():
     rng = np.random.default_rng(2)
     names = np.array(["JawOpen", "EyeBlinkLeft", "MouthSmileLeft"])
-    src = {"weights": rng.random((8, 3)), "names": names, "eye_pose": rng.normal(size=(8, 6)),
-           "jaw": rng.normal(size=(8, 3))}
+    src = {
+        "weights": rng.random((8, 3)),
+        "names": names,
+        "eye_pose": rng.normal(size=(8, 6)),
+        "jaw": rng.normal(size=(8, 3)),
+    }
     e = read("expr.npz", npz_bytes(src))
     assert isinstance(e, ExpressionLibrary) and e.names == names.tolist() and e.kind == "expressions"
     np.testing.assert_array_equal(e.weights, src["weights"])
@@ -206,11 +215,14 @@ def test_expression_npz():
     assert e2.names == ["a", "b", "c"] and e2.eye_pose is None and e2.jaw is None
 
 
-@pytest.mark.parametrize("yaw, pitch, expected", [
-    (0.3, 0.0, (0.0, 0.3, 0.0)),  # R_y(yaw): axis y
-    (0.0, -0.2, (-0.2, 0.0, 0.0)),  # R_x(pitch): axis x
-    (0.0, 0.0, (0.0, 0.0, 0.0)),
-])
+@pytest.mark.parametrize(
+    "yaw, pitch, expected",
+    [
+        (0.3, 0.0, (0.0, 0.3, 0.0)),  # R_y(yaw): axis y
+        (0.0, -0.2, (-0.2, 0.0, 0.0)),  # R_x(pitch): axis x
+        (0.0, 0.0, (0.0, 0.0, 0.0)),
+    ],
+)
 def test_livelink_csv(yaw, pitch, expected):
     e = read("take.csv", livelink_csv(frames=5, yaw=yaw, pitch=pitch).encode())
     assert isinstance(e, ExpressionLibrary) and e.kind == "arkit-csv"

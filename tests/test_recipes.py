@@ -160,13 +160,16 @@ def test_usd_shards_validate_and_reference_catalogs(default_lib, tmp_path):
         assert len(rows[0].GetAttribute("assetkit:pose:bodyPose").Get()) == 63
 
 
-@pytest.mark.parametrize("kwargs, text", [
-    ({"n": 0}, "--n must be a positive integer"),
-    ({"n": 10, "frames_per_identity": 0}, "frames-per-identity"),
-    ({"n": 10, "frames_per_identity": 5, "shards": 3}, "more than the 2 identities"),
-    ({"n": 10, "gender_mix": (0, 0, 0)}, "gender mix"),
-    ({"n": 10, "body_sd": -1.0}, "body-sd"),
-])
+@pytest.mark.parametrize(
+    "kwargs, text",
+    [
+        ({"n": 0}, "--n must be a positive integer"),
+        ({"n": 10, "frames_per_identity": 0}, "frames-per-identity"),
+        ({"n": 10, "frames_per_identity": 5, "shards": 3}, "more than the 2 identities"),
+        ({"n": 10, "gender_mix": (0, 0, 0)}, "gender mix"),
+        ({"n": 10, "body_sd": -1.0}, "body-sd"),
+    ],
+)
 def test_bad_arguments(default_lib, tmp_path, kwargs, text):
     with pytest.raises(BadArgument, match=text):
         write_recipes(default_lib, RecipeParams(**kwargs), tmp_path / "x")
@@ -190,21 +193,55 @@ def test_library_without_textures_is_a_clear_error(tmp_path):
 
 def test_cli(default_lib, tmp_path):
     runner = CliRunner()
-    r = runner.invoke(app, ["sample", "--library", str(default_lib.root), "--n", "60", "--shards", "3",
-                            "--frames-per-identity", "5", "--out", str(tmp_path / "c"), "--json"])
+    r = runner.invoke(
+        app,
+        [
+            "sample",
+            "--library",
+            str(default_lib.root),
+            "--n",
+            "60",
+            "--shards",
+            "3",
+            "--frames-per-identity",
+            "5",
+            "--out",
+            str(tmp_path / "c"),
+            "--json",
+        ],
+    )
     assert r.exit_code == 0, r.output
     assert json.loads(r.stdout)["manifest"]["rows"] == 60
-    r = runner.invoke(app, ["sample", "--library", str(default_lib.root), "--n", "10", "--shards", "20",
-                            "--out", str(tmp_path / "d")])
+    r = runner.invoke(
+        app, ["sample", "--library", str(default_lib.root), "--n", "10", "--shards", "20", "--out", str(tmp_path / "d")]
+    )
     assert r.exit_code == 2 and "identities" in r.stderr
-    r = runner.invoke(app, ["sample", "--library", str(default_lib.root), "--n", "10", "--gender-mix", "1,x,1",
-                            "--out", str(tmp_path / "d")])
+    r = runner.invoke(
+        app,
+        [
+            "sample",
+            "--library",
+            str(default_lib.root),
+            "--n",
+            "10",
+            "--gender-mix",
+            "1,x,1",
+            "--out",
+            str(tmp_path / "d"),
+        ],
+    )
     assert r.exit_code == 2
 
 
-@pytest.mark.parametrize("text, message", [("[1, 2]", "not an object"), ("{", "unreadable"),
-                                           ('{"table": "poses"}', "not 'recipes'"),
-                                           ('{"table": "recipes", "schema_version": 99}', "schema version 99")])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[1, 2]", "not an object"),
+        ("{", "unreadable"),
+        ('{"table": "poses"}', "not 'recipes'"),
+        ('{"table": "recipes", "schema_version": 99}', "schema version 99"),
+    ],
+)
 def test_read_manifest_errors(tmp_path, text, message):
     from assetkit.errors import AssetkitError
 

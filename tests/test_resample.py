@@ -14,7 +14,8 @@ from assetkit.errors import BadFrameRate, EmptySequence
 from assetkit.poses.resample import resample_indices
 
 RATES = st.sampled_from([23.976, 24.0, 25.0, 29.97, 30.0, 50.0, 59.94, 60.0, 100.0, 120.0, 240.0]) | st.floats(
-    min_value=1.0, max_value=1000.0, allow_nan=False)
+    min_value=1.0, max_value=1000.0, allow_nan=False
+)
 TARGETS = st.sampled_from([24.0, 25.0, 30.0, 60.0]) | st.floats(min_value=1.0, max_value=240.0)
 N = st.integers(min_value=1, max_value=5000)
 
@@ -57,11 +58,19 @@ def test_single_frame():
     assert idx.tolist() == [0] and t.tolist() == [0.0]
 
 
-@pytest.mark.parametrize("n, src, dst, exc", [
-    (0, 30.0, 30.0, EmptySequence), (-1, 30.0, 30.0, EmptySequence),
-    (10, 0.0, 30.0, BadFrameRate), (10, -60.0, 30.0, BadFrameRate), (10, math.nan, 30.0, BadFrameRate),
-    (10, math.inf, 30.0, BadFrameRate), (10, 60.0, 0.0, BadFrameRate), (10, 60.0, math.nan, BadFrameRate),
-])
+@pytest.mark.parametrize(
+    "n, src, dst, exc",
+    [
+        (0, 30.0, 30.0, EmptySequence),
+        (-1, 30.0, 30.0, EmptySequence),
+        (10, 0.0, 30.0, BadFrameRate),
+        (10, -60.0, 30.0, BadFrameRate),
+        (10, math.nan, 30.0, BadFrameRate),
+        (10, math.inf, 30.0, BadFrameRate),
+        (10, 60.0, 0.0, BadFrameRate),
+        (10, 60.0, math.nan, BadFrameRate),
+    ],
+)
 def test_bad_arguments(n, src, dst, exc):
     with pytest.raises(exc):
         resample_indices(n, src, dst)

@@ -74,8 +74,9 @@ def test_values_are_final_store_rows_with_mirroring_and_splicing(lib, tmp_path):
     store = idx.gather("pose", g)
     mirrored = np.asarray(t.column("mirrored"))
     assert 0.4 < mirrored.mean() < 0.6
-    got = np.concatenate([_arr(t, c) for c in ("root_orient", "body_pose", "left_hand_pose", "right_hand_pose",
-                                                "eye_pose")], axis=1)
+    got = np.concatenate(
+        [_arr(t, c) for c in ("root_orient", "body_pose", "left_hand_pose", "right_hand_pose", "eye_pose")], axis=1
+    )
     unmirrored = np.where(mirrored[:, None], mirror_pose(got), got)
     # Root and body are the store's rows exactly; hands where captured; eyes come from expressions.
     assert np.array_equal(unmirrored[:, :66], store[:, :66])
@@ -165,8 +166,15 @@ def test_deterministic_bytes_and_seed_changes_output(lib, tmp_path):
 def test_schema_and_metadata(lib, tmp_path):
     result, t = _sample(lib, tmp_path, n=100, seed=3)
     s = t.schema
-    for col, width in (("root_orient", 3), ("body_pose", 63), ("left_hand_pose", 45), ("right_hand_pose", 45),
-                       ("eye_pose", 6), ("trans", 3), ("expression", 4)):
+    for col, width in (
+        ("root_orient", 3),
+        ("body_pose", 63),
+        ("left_hand_pose", 45),
+        ("right_hand_pose", 45),
+        ("eye_pose", 6),
+        ("trans", 3),
+        ("expression", 4),
+    ):
         assert s.field(col).type == pa.list_(pa.float32(), width), col
     assert s.field("sample_id").type == pa.int64() and s.field("pose_class").type == pa.int32()
     for col in ("dataset", "sequence_id", "source_file", "left_hand_source", "expression_id"):
@@ -197,16 +205,19 @@ def test_text_formats_carry_metadata_sidecar(lib, tmp_path, fmt):
     assert read_metadata(out)["parameters"]["n"] == 50
 
 
-@pytest.mark.parametrize("kwargs, text", [
-    ({"n": 0}, "--n must be a positive integer"),
-    ({"n": -5}, "--n must be a positive integer"),
-    ({"mirror_prob": 1.5}, "mirror-prob must be a probability"),
-    ({"hand_splice_prob": -0.1}, "hand-splice-prob must be a probability"),
-    ({"mirror_prob": float("nan")}, "mirror-prob"),
-    ({"seed": -1}, "seed"),
-    ({"balance": "x"}, "balance"),
-    ({"expression_power": -1.0}, "expression-power"),
-])
+@pytest.mark.parametrize(
+    "kwargs, text",
+    [
+        ({"n": 0}, "--n must be a positive integer"),
+        ({"n": -5}, "--n must be a positive integer"),
+        ({"mirror_prob": 1.5}, "mirror-prob must be a probability"),
+        ({"hand_splice_prob": -0.1}, "hand-splice-prob must be a probability"),
+        ({"mirror_prob": float("nan")}, "mirror-prob"),
+        ({"seed": -1}, "seed"),
+        ({"balance": "x"}, "balance"),
+        ({"expression_power": -1.0}, "expression-power"),
+    ],
+)
 def test_bad_arguments(lib, tmp_path, kwargs, text):
     with pytest.raises(BadArgument, match=text):
         sample_poses(lib, PoseSampleParams(**kwargs), tmp_path / "x.parquet")
@@ -224,8 +235,10 @@ def test_empty_library(tmp_path):
 def test_cli_sample_poses_and_errors(lib, tmp_path):
     runner = CliRunner()
     out = tmp_path / "cli.parquet"
-    r = runner.invoke(app, ["sample-poses", "--library", str(lib.root), "--n", "200", "--components", "6",
-                            "--out", str(out), "--json"])
+    r = runner.invoke(
+        app,
+        ["sample-poses", "--library", str(lib.root), "--n", "200", "--components", "6", "--out", str(out), "--json"],
+    )
     assert r.exit_code == 0, r.output
     assert json.loads(r.stdout)["rows"] == 200 and out.is_file()
     r = runner.invoke(app, ["sample-poses", "--library", str(lib.root), "--n", "0", "--out", str(out)])
@@ -255,8 +268,11 @@ def test_expression_libraries_of_different_width_are_weighted_by_their_own_shape
     src = build_sources(tmp_path / "src", expressions=False, n_seq=3)
     (src / "expr").mkdir()
     for name, k in (("narrow", 4), ("wide", 52)):
-        np.savez(src / "expr" / f"{name}.npz", weights=np.full((50, k), 0.5),
-                 names=np.array([f"{name}{i}" for i in range(k)]))
+        np.savez(
+            src / "expr" / f"{name}.npz",
+            weights=np.full((50, k), 0.5),
+            names=np.array([f"{name}{i}" for i in range(k)]),
+        )
     lib = Library(tmp_path / "lib")
     assert ingest(lib, [src / "amass", src / "mano", src / "expr"], IngestOptions()).ok
     _, t = _sample(lib, tmp_path, n=4000, components=3)
@@ -275,8 +291,12 @@ def test_expression_library_without_blendshapes_does_not_break_sampling(tmp_path
     from tests.sampling_fixtures import build_sources
 
     src = build_sources(tmp_path / "src", n_seq=3)
-    np.savez(src / "expr" / "eyes_only.npz", weights=np.zeros((20, 0)), names=np.array([], dtype="<U1"),
-             eye_pose=np.full((20, 6), 0.1))
+    np.savez(
+        src / "expr" / "eyes_only.npz",
+        weights=np.zeros((20, 0)),
+        names=np.array([], dtype="<U1"),
+        eye_pose=np.full((20, 6), 0.1),
+    )
     lib = Library(tmp_path / "lib")
     assert ingest(lib, [src / "amass", src / "mano", src / "expr"], IngestOptions()).ok
     _, t = _sample(lib, tmp_path, n=300, components=3)
@@ -284,8 +304,9 @@ def test_expression_library_without_blendshapes_does_not_break_sampling(tmp_path
     assert ids == {"expr/faces"}  # zero activation: never drawn with power 1, and no error
 
 
-@pytest.mark.parametrize("kwargs, text", [({"classify_seed": -1}, "--classify-seed"),
-                                          ({"classify_subsample": 5}, "--classify-subsample")])
+@pytest.mark.parametrize(
+    "kwargs, text", [({"classify_seed": -1}, "--classify-seed"), ({"classify_subsample": 5}, "--classify-subsample")]
+)
 def test_classify_options_named_in_errors(lib, tmp_path, kwargs, text):
     with pytest.raises(BadArgument, match=text):
         sample_poses(lib, PoseSampleParams(n=10, **kwargs), tmp_path / "x.parquet")

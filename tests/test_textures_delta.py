@@ -11,21 +11,29 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from assetkit.errors import BadArgument
-from assetkit.textures.delta import (ciede2000_delta, default_max_delta, delta, metric_column, redmean_delta,
-                                     validate_metric)
+from assetkit.textures.delta import (
+    ciede2000_delta,
+    default_max_delta,
+    delta,
+    metric_column,
+    redmean_delta,
+    validate_metric,
+)
 
 
 def test_redmean_hand_computed():
     # (200,100,50) vs (180,110,60): r̄ = 190, ΔR = 20, ΔG = -10, ΔB = -10
     # (2 + 190/256)·400 = 1096.875; 4·100 = 400; (2 + 65/256)·100 = 225.390625 -> sum 1722.265625
     assert float(redmean_delta(np.array([200, 100, 50]), np.array([180, 110, 60]))) == pytest.approx(
-        math.sqrt(1722.265625), rel=1e-12)
+        math.sqrt(1722.265625), rel=1e-12
+    )
 
 
 def test_redmean_hand_computed_pure_channels():
     # black vs pure red: r̄ = 127.5, ΔR = 255 -> (2 + 127.5/256)·65025 = 130050 + 32385.498046875
     assert float(redmean_delta(np.zeros(3), np.array([255.0, 0, 0]))) == pytest.approx(
-        math.sqrt(162435.498046875), rel=1e-12)
+        math.sqrt(162435.498046875), rel=1e-12
+    )
     # black vs pure green: 4·255² -> 510 exactly
     assert float(redmean_delta(np.zeros(3), np.array([0.0, 255, 0]))) == pytest.approx(510.0, rel=1e-12)
 
@@ -76,8 +84,9 @@ def test_ciede2000_published_values(lab1, lab2, expected):
 def test_ciede2000_nd():
     lab1 = np.array([p[0] for p in SHARMA])
     lab2 = np.array([p[1] for p in SHARMA])
-    np.testing.assert_allclose(ciede2000_delta(lab1.reshape(3, 1, 3), lab2.reshape(3, 1, 3))[:, 0],
-                               [p[2] for p in SHARMA], atol=1e-4)
+    np.testing.assert_allclose(
+        ciede2000_delta(lab1.reshape(3, 1, 3), lab2.reshape(3, 1, 3))[:, 0], [p[2] for p in SHARMA], atol=1e-4
+    )
 
 
 def test_metric_by_name_and_errors():

@@ -15,7 +15,6 @@ from assetkit.textures import imageio
 from assetkit.textures.catalog import read_catalog
 from assetkit.textures.ingest import claims_directory
 from assetkit.textures.skintone import linear_to_srgb8
-
 from tests.texture_fixtures import make_root, skin8, write_image
 
 
@@ -29,8 +28,11 @@ def _by_asset(report):
 
 @pytest.fixture
 def root(tmp_path):
-    return make_root(tmp_path / "src", {"f1": ((200, 150, 120), "male"), "f2": ((120, 80, 60), "female")},
-                     {"b1": ((205, 152, 118), "male"), "b2": ((110, 75, 55), None)})
+    return make_root(
+        tmp_path / "src",
+        {"f1": ((200, 150, 120), "male"), "f2": ((120, 80, 60), "female")},
+        {"b1": ((205, 152, 118), "male"), "b2": ((110, 75, 55), None)},
+    )
 
 
 def test_ingest_happy_path_and_catalog(tmp_path, root):
@@ -60,8 +62,7 @@ def test_constant_albedo_stats_by_hand(tmp_path):
     np.testing.assert_allclose(s.srgb8_mean, (200, 150, 100), atol=1e-6)
     assert max(s.std_linear) < 1e-12
     # linear mean: ((v/255 + 0.055) / 1.055) ** 2.4
-    np.testing.assert_allclose(s.mean_linear, [((v / 255 + 0.055) / 1.055) ** 2.4 for v in (200, 150, 100)],
-                               rtol=1e-6)
+    np.testing.assert_allclose(s.mean_linear, [((v / 255 + 0.055) / 1.055) ** 2.4 for v in (200, 150, 100)], rtol=1e-6)
 
 
 def test_catalog_validates_and_paths_are_relative(tmp_path, root):
@@ -261,8 +262,11 @@ def test_every_bad_set_is_rejected_alone(tmp_path):
     write_image(face / "case_albedo.png", skin8((200, 150, 120), 32))
     write_image(face / "a..b_albedo.png", skin8((200, 150, 120), 32))
     write_image(face / "back\\slash_albedo.png", skin8((200, 150, 120), 32))
-    for name, text in (("sidecar", '{"gender": "male", "colour": "x"}'), ("gender", '{"gender": "robot"}'),
-                       ("json", '{"gender": ')):
+    for name, text in (
+        ("sidecar", '{"gender": "male", "colour": "x"}'),
+        ("gender", '{"gender": "robot"}'),
+        ("json", '{"gender": '),
+    ):
         write_image(face / f"{name}_albedo.png", skin8((200, 150, 120), 32))
         (face / f"{name}.json").write_text(text)
     (face / "dirmap_albedo.png").mkdir()
@@ -379,12 +383,29 @@ def test_catalog_round_trip_with_awkward_names(tmp_path):
     def check(ids, v, monk):
         cat = TextureCatalog(stats_table="data/textures/stats-x.parquet")
         for i, name in enumerate(ids):
-            stats = SkinToneStats((v / 100, 0.2, 0.1), (0.01, 0.02, 0.03), (v, 2.0, 3.0), (50.0, v, 5.0),
-                                  (1.0, 2.0, 3.0), float(i), monk, 10 + i)
-            m = MapRecord(f"data/textures/face/{name}/albedo-abc.png", "sha256:00", f"face/{name}_albedo.png",
-                          8, 8, 3, "uint8", "sRGB")
-            cat.entries[f"face/{name}"] = TextureEntry(f"face/{name}", "face", name, "female", "src", "CC0",
-                                                        "sha256:11", {"albedo": m}, "alpha", stats, 1)
+            stats = SkinToneStats(
+                (v / 100, 0.2, 0.1),
+                (0.01, 0.02, 0.03),
+                (v, 2.0, 3.0),
+                (50.0, v, 5.0),
+                (1.0, 2.0, 3.0),
+                float(i),
+                monk,
+                10 + i,
+            )
+            m = MapRecord(
+                f"data/textures/face/{name}/albedo-abc.png",
+                "sha256:00",
+                f"face/{name}_albedo.png",
+                8,
+                8,
+                3,
+                "uint8",
+                "sRGB",
+            )
+            cat.entries[f"face/{name}"] = TextureEntry(
+                f"face/{name}", "face", name, "female", "src", "CC0", "sha256:11", {"albedo": m}, "alpha", stats, 1
+            )
         write_catalog(lib, cat)
         back = read_catalog(lib)
         assert sorted(back.entries) == sorted(cat.entries)

@@ -18,10 +18,18 @@ from assetkit.textures.match import filtered_choice, gender_compatible, match_sk
 from assetkit.textures.sample import sample_skin, write_samples
 from tests.texture_fixtures import make_root, skin8, write_image
 
-FACES = {"fm": ((200, 150, 120), "male"), "ff": ((198, 148, 118), "female"), "fn": ((120, 80, 60), "neutral"),
-         "fu": ((60, 45, 35), None)}
-BODIES = {"bm": ((202, 151, 121), "male"), "bf": ((188, 140, 110), "female"), "bn": ((125, 82, 62), "neutral"),
-          "bdark": ((40, 30, 25), "female")}
+FACES = {
+    "fm": ((200, 150, 120), "male"),
+    "ff": ((198, 148, 118), "female"),
+    "fn": ((120, 80, 60), "neutral"),
+    "fu": ((60, 45, 35), None),
+}
+BODIES = {
+    "bm": ((202, 151, 121), "male"),
+    "bf": ((188, 140, 110), "female"),
+    "bn": ((125, 82, 62), "neutral"),
+    "bdark": ((40, 30, 25), "female"),
+}
 
 
 @pytest.fixture(scope="module")
@@ -112,8 +120,9 @@ def test_sample_is_deterministic_and_coherent(index):
     ix = {t: i for i, t in enumerate(index.ids)}
     fi = np.array([ix[t] for t in a["face_texture"]])
     bi = np.array([ix[t] for t in a["body_texture"]])
-    np.testing.assert_allclose(a["adjust_scale"] * index.lab_mean[bi] + a["adjust_offset"], index.lab_mean[fi],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        a["adjust_scale"] * index.lab_mean[bi] + a["adjust_offset"], index.lab_mean[fi], atol=1e-9
+    )
     assert (a["delta_c"][a["within_bound"]] <= 40).all()
 
 
@@ -204,7 +213,11 @@ def test_bake_meets_target_and_keeps_format(tmp_path, fmt):
     src_info = imageio.read_info(lib.root / load_index(lib).files["albedo"][0], "albedo")
     info = imageio.read_info(out, "albedo")
     assert (info.width, info.height, info.channels, info.pixel_format) == (
-        src_info.width, src_info.height, src_info.channels, src_info.pixel_format)
+        src_info.width,
+        src_info.height,
+        src_info.channels,
+        src_info.pixel_format,
+    )
     assert info.tagged_colour_space == src_info.tagged_colour_space
     if fmt == "png8":
         _, px = imageio.read_full(out, "albedo")
@@ -254,8 +267,20 @@ def test_cli_match_skin(lib):
 
 def test_cli_sample_and_bake(lib, tmp_path):
     out = tmp_path / "s.parquet"
-    res = _run("sample-textures", "--library", str(lib.root), "--n", "50", "--seed", "1", "--out", str(out),
-               "--stratify", "monk", "--json")
+    res = _run(
+        "sample-textures",
+        "--library",
+        str(lib.root),
+        "--n",
+        "50",
+        "--seed",
+        "1",
+        "--out",
+        str(out),
+        "--stratify",
+        "monk",
+        "--json",
+    )
     assert res.exit_code == 0, res.stderr
     assert json.loads(res.stdout)["rows"] == 50 and out.is_file()
     csv = tmp_path / "s.csv"
@@ -290,7 +315,7 @@ def test_explicit_uniforms_make_rows_regenerable(index, seed, stratify, k):
     u = rng.random((40, N_UNIFORMS))
     g = rng.choice(np.array(["male", "female", "neutral"]), 40)
     full = sample_skin(index, face_genders=g, uniforms=u, stratify=stratify, max_delta=40)
-    one = sample_skin(index, face_genders=g[k:k + 1], uniforms=u[k:k + 1], stratify=stratify, max_delta=40)
+    one = sample_skin(index, face_genders=g[k : k + 1], uniforms=u[k : k + 1], stratify=stratify, max_delta=40)
     for key in ("face_texture", "body_texture", "delta_c", "within_bound", "adjust_scale"):
         np.testing.assert_array_equal(one[key][0], full[key][k])
     with pytest.raises(BadArgument, match="uniforms must have shape"):
@@ -308,8 +333,15 @@ def test_quantisation_variance_lab_reference():
     assert (v8 > 0).all()
 
 
-@pytest.mark.parametrize("face, body", [("face/f08_0", "body/b08_0"), ("face/f10_1", "body/b10_0"),
-                                        ("face/f01_0", "body/b10_1"), ("face/f10_0", "body/b01_0")])
+@pytest.mark.parametrize(
+    "face, body",
+    [
+        ("face/f08_0", "body/b08_0"),
+        ("face/f10_1", "body/b10_0"),
+        ("face/f01_0", "body/b10_1"),
+        ("face/f10_0", "body/b01_0"),
+    ],
+)
 def test_bake_meets_the_target_for_dark_and_extreme_pairs(default_lib, tmp_path, face, body):
     """Dark tones vary by about one 8-bit code: rounding must be part of the adjustment."""
     from assetkit.textures.bake import bake_skin

@@ -9,9 +9,18 @@ from hypothesis import strategies as st
 
 from assetkit.errors import BadImage
 from assetkit.textures import mask as M
-from assetkit.textures.skintone import (MONK_SWATCHES_HEX, decoding_lut, encoded_to_linear, ita_degrees,
-                                        lab_to_linear, linear_to_lab, linear_to_srgb8, monk_bucket,
-                                        monk_swatches_lab, skin_tone_stats)
+from assetkit.textures.skintone import (
+    MONK_SWATCHES_HEX,
+    decoding_lut,
+    encoded_to_linear,
+    ita_degrees,
+    lab_to_linear,
+    linear_to_lab,
+    linear_to_srgb8,
+    monk_bucket,
+    monk_swatches_lab,
+    skin_tone_stats,
+)
 from assetkit.textures.transfer import apply_transfer, lab_transfer
 
 
@@ -34,7 +43,8 @@ def test_srgb_decoding_reference_points():
     assert lut[0] == 0 and lut[255] == pytest.approx(1.0)
     # IEC 61966-2-1: 0.5 encoded -> ((0.5 + 0.055) / 1.055) ** 2.4 = 0.21404114
     assert float(encoded_to_linear(np.array([[[0.5, 0.5, 0.5]]], np.float32), "sRGB")[0, 0, 0]) == pytest.approx(
-        0.21404114, abs=1e-6)
+        0.21404114, abs=1e-6
+    )
     assert lut[10] == pytest.approx(10 / 255 / 12.92, rel=1e-6)  # linear segment below 0.04045
 
 
@@ -76,8 +86,11 @@ def test_resample_nearest_region_mask():
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.floats(0.5, 3.0), min_size=3, max_size=3), st.lists(st.floats(-20, 20), min_size=3, max_size=3),
-       st.integers(0, 2**31))
+@given(
+    st.lists(st.floats(0.5, 3.0), min_size=3, max_size=3),
+    st.lists(st.floats(-20, 20), min_size=3, max_size=3),
+    st.integers(0, 2**31),
+)
 def test_transfer_matches_mean_and_std(scale_face, shift, seed):
     rng = np.random.default_rng(seed)
     body = rng.normal([60, 15, 20], [3, 2, 2], (500, 3))
@@ -89,8 +102,7 @@ def test_transfer_matches_mean_and_std(scale_face, shift, seed):
 
 
 def test_transfer_constant_body_channel_keeps_scale_one():
-    s, o = lab_transfer(np.array([50.0, 10, 10]), np.array([2.0, 1, 1]), np.array([40.0, 5, 5]),
-                        np.array([0.0, 1, 1]))
+    s, o = lab_transfer(np.array([50.0, 10, 10]), np.array([2.0, 1, 1]), np.array([40.0, 5, 5]), np.array([0.0, 1, 1]))
     assert s[0] == 1.0 and o[0] == pytest.approx(10.0)
 
 

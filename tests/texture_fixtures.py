@@ -33,7 +33,9 @@ def make_root(root: Path, faces: dict[str, tuple], bodies: dict[str, tuple], siz
     """A texture root: ``faces``/``bodies`` map name -> (rgb, gender or None)."""
     for region, sets in (("face", faces), ("body", bodies)):
         for i, (name, (rgb, gender)) in enumerate(sorted(sets.items())):
-            write_image(root / region / f"{name}_albedo.png", skin8(rgb, size, seed=i + (100 if region == "body" else 0)))
+            write_image(
+                root / region / f"{name}_albedo.png", skin8(rgb, size, seed=i + (100 if region == "body" else 0))
+            )
             if gender:
                 sidecar(root / region / f"{name}.json", gender=gender, source="test", licence="CC0")
     return root

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-from . import ingest as _ingest  # noqa: F401  (registers commands)
-from . import info as _info  # noqa: F401
-from . import poses as _poses  # noqa: F401
-from . import identity as _identity  # noqa: F401
-from . import textures as _textures  # noqa: F401
 from . import clothing as _clothing  # noqa: F401
-from . import qa as _qa  # noqa: F401
 from . import export as _export  # noqa: F401
+from . import identity as _identity  # noqa: F401
+from . import info as _info  # noqa: F401
+from . import ingest as _ingest  # noqa: F401  (registers commands)
+from . import poses as _poses  # noqa: F401
+from . import qa as _qa  # noqa: F401
 from . import recipes as _recipes  # noqa: F401
+from . import textures as _textures  # noqa: F401
 from .app import app
 
 

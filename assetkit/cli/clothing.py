@@ -28,19 +28,36 @@ def _parse_probs(items: list[str]) -> dict[str, float]:
 @command("sample-clothing")
 def sample_clothing_cmd(
     library: LibraryOpt = None,
-    n: Annotated[int | None, typer.Option("--n", help="Outfits (rows) to sample. Default 100000, or one per "
-                                                      "row of --identities.", show_default=False)] = None,
+    n: Annotated[
+        int | None,
+        typer.Option(
+            "--n", help="Outfits (rows) to sample. Default 100000, or one per row of --identities.", show_default=False
+        ),
+    ] = None,
     seed: Annotated[int, typer.Option(help="Seed: same library, options and seed give the same bytes.")] = 0,
     out: Annotated[Path, typer.Option(help="Output table.")] = Path("outfits.parquet"),
     fmt: Annotated[str | None, typer.Option("--format", help="parquet | csv | jsonl (default: from --out).")] = None,
-    config: Annotated[Path | None, typer.Option(help="JSON or TOML file: {\"probabilities\": {name: p}}.")] = None,
-    prob: Annotated[list[str] | None, typer.Option(
-        "--prob", help="Override one probability, NAME=P; names: one_piece gloves watch bracelet ring "
-                       "headwear facewear glasses. Repeatable; wins over --config.")] = None,
-    gender: Annotated[str | None, typer.Option(help="Gender of every identity (male | female | neutral): "
-                                                    "only garments that fit it. Default: not given.")] = None,
-    identities: Annotated[Path | None, typer.Option(help="Identity table (e.g. from sample-identities): one "
-                                                         "outfit per row, fitted to its gender column.")] = None,
+    config: Annotated[Path | None, typer.Option(help='JSON or TOML file: {"probabilities": {name: p}}.')] = None,
+    prob: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--prob",
+            help="Override one probability, NAME=P; names: one_piece gloves watch bracelet ring "
+            "headwear facewear glasses. Repeatable; wins over --config.",
+        ),
+    ] = None,
+    gender: Annotated[
+        str | None,
+        typer.Option(
+            help="Gender of every identity (male | female | neutral): only garments that fit it. Default: not given."
+        ),
+    ] = None,
+    identities: Annotated[
+        Path | None,
+        typer.Option(
+            help="Identity table (e.g. from sample-identities): one outfit per row, fitted to its gender column."
+        ),
+    ] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Sample outfits: one top and bottom (or one-piece) plus optional accessories per row.
@@ -63,8 +80,14 @@ def sample_clothing_cmd(
     lib = resolve_library(library)
     result = write_outfit_table(lib, n, seed, out, cfg, gender=gender, fmt=fmt, identities=identities)
     if json_out:
-        emit_json({"path": str(result.path), "rows": result.rows, "slot_counts": result.slot_counts,
-                   "metadata": result.metadata})
+        emit_json(
+            {
+                "path": str(result.path),
+                "rows": result.rows,
+                "slot_counts": result.slot_counts,
+                "metadata": result.metadata,
+            }
+        )
         return
     typer.echo(f"{result.path}: {result.rows:,} outfits")
     for slot, count in result.slot_counts.items():

@@ -12,19 +12,32 @@ from .app import EXIT_REJECTED, JsonOpt, command, emit_json, err
 
 @command("export-pose")
 def export_pose_cmd(
-    table: Annotated[Path, typer.Argument(help="Pose table (sample-poses), recipe table (sample), or a recipe "
-                                               "output folder with manifest.json.", show_default=False,
-                                         metavar="TABLE")],
-    row: Annotated[int, typer.Option("--row", help="Row to export (0-based; global across shards).",
-                                     show_default=False)],
-    fmt: Annotated[str, typer.Option("--format", help="smpl (Meshcapade .smpl, SMPL-H) | usd (UsdSkel "
-                                                      "animation).", show_default=False)],
-    out: Annotated[Path | None, typer.Option(help="Output file. Default: <table>_row<I>.smpl / .usda here; "
-                                                  "usd also writes .usdc / .usd by suffix.",
-                                             show_default=False)] = None,
+    table: Annotated[
+        Path,
+        typer.Argument(
+            help="Pose table (sample-poses), recipe table (sample), or a recipe output folder with manifest.json.",
+            show_default=False,
+            metavar="TABLE",
+        ),
+    ],
+    row: Annotated[
+        int, typer.Option("--row", help="Row to export (0-based; global across shards).", show_default=False)
+    ],
+    fmt: Annotated[
+        str,
+        typer.Option("--format", help="smpl (Meshcapade .smpl, SMPL-H) | usd (UsdSkel animation).", show_default=False),
+    ],
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="Output file. Default: <table>_row<I>.smpl / .usda here; usd also writes .usdc / .usd by suffix.",
+            show_default=False,
+        ),
+    ] = None,
     eyes: Annotated[bool, typer.Option("--eyes", help="usd: add the two eye joints to the skeleton.")] = False,
-    validate: Annotated[bool, typer.Option("--validate", help="usd: run the USD validators on the result; "
-                                                              "exit 1 on errors.")] = False,
+    validate: Annotated[
+        bool, typer.Option("--validate", help="usd: run the USD validators on the result; exit 1 on errors.")
+    ] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Write one sampled row as a .smpl file or a UsdSkel animation, to view it in existing tools."""
@@ -41,7 +54,9 @@ def export_pose_cmd(
     if json_out:
         emit_json({**result.to_dict(), "validation_errors": len(errors)})
     else:
-        typer.echo(f"wrote row {result.row} of {result.source} ({result.kind}, {result.gender}) to {result.path} "
-                   f"[{result.format}, {result.joints} joints]")
+        typer.echo(
+            f"wrote row {result.row} of {result.source} ({result.kind}, {result.gender}) to {result.path} "
+            f"[{result.format}, {result.joints} joints]"
+        )
     if errors:
         raise typer.Exit(EXIT_REJECTED)

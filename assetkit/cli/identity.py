@@ -49,8 +49,9 @@ def fit_body_cmd(
     from ..library import resolve_library
 
     lib = resolve_library(library)
-    stored = fit_body_into(lib, {"male": male, "female": female, "neutral": neutral}, samples=samples,
-                           seed=seed, lock_timeout=lock_timeout)
+    stored = fit_body_into(
+        lib, {"male": male, "female": female, "neutral": neutral}, samples=samples, seed=seed, lock_timeout=lock_timeout
+    )
     if json_out:
         emit_json({"path": str(stored.path), "fit_hash": stored.fit_hash, **stored.fit.report()})
         return
@@ -60,21 +61,36 @@ def fit_body_cmd(
     typer.echo(f"  neutral {n['name']}: {n['vertices']} vertices, {n['betas']} betas")
     for g, t in fit.genders.items():
         r, e = t.residuals, t.transfer_error
-        typer.echo(f"  {g} ({fit.inputs[g]['name']}, {t.matrix.shape[0]} betas): template residual "
-                   f"{r['template_rms_mm']:.3f} mm RMS ({r['template_relative']:.2%} of the offset), basis "
-                   f"residual up to {max(r['basis_relative']):.2%}; transfer error over {e['samples']} random shapes "
-                   f"{e['rms_mm']:.3f} mm RMS, {e['max_mm']:.3f} mm max")
+        typer.echo(
+            f"  {g} ({fit.inputs[g]['name']}, {t.matrix.shape[0]} betas): template residual "
+            f"{r['template_rms_mm']:.3f} mm RMS ({r['template_relative']:.2%} of the offset), basis "
+            f"residual up to {max(r['basis_relative']):.2%}; transfer error over {e['samples']} random shapes "
+            f"{e['rms_mm']:.3f} mm RMS, {e['max_mm']:.3f} mm max"
+        )
 
 
 @_identity_command("transfer-betas", context_settings={"ignore_unknown_options": True})
 def transfer_betas_cmd(
-    betas: Annotated[list[float] | None, typer.Argument(
-        help="Gendered betas (fewer than the model has: the rest are 0). Negative values need no quoting.",
-        show_default=False)] = None,
-    gender: Annotated[str | None, typer.Option(help="Gender of the betas: male, female or neutral (neutral "
-                                                    "passes them through). Default: the --from-file's.")] = None,
-    from_file: Annotated[Path | None, typer.Option(help="Take the betas (and gender) from an AMASS/MoSh file: "
-                                                        "shape.npz, *_stagei.npz, *_poses.npz, ...")] = None,
+    betas: Annotated[
+        list[float] | None,
+        typer.Argument(
+            help="Gendered betas (fewer than the model has: the rest are 0). Negative values need no quoting.",
+            show_default=False,
+        ),
+    ] = None,
+    gender: Annotated[
+        str | None,
+        typer.Option(
+            help="Gender of the betas: male, female or neutral (neutral "
+            "passes them through). Default: the --from-file's."
+        ),
+    ] = None,
+    from_file: Annotated[
+        Path | None,
+        typer.Option(
+            help="Take the betas (and gender) from an AMASS/MoSh file: shape.npz, *_stagei.npz, *_poses.npz, ..."
+        ),
+    ] = None,
     library: LibraryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
@@ -101,10 +117,16 @@ def transfer_betas_cmd(
 
 @_identity_command("fit-face")
 def fit_face_cmd(
-    table: Annotated[Path | None, typer.Argument(help="Face identity table (Parquet, CSV or npz) with a gender "
-                                                      "column; default: the embedded default library's.")] = None,
-    shrinkage: Annotated[str, typer.Option(help="auto (Ledoit-Wolf when rows < 10 × dims), ledoit-wolf or none.")
-                         ] = "auto",
+    table: Annotated[
+        Path | None,
+        typer.Argument(
+            help="Face identity table (Parquet, CSV or npz) with a gender "
+            "column; default: the embedded default library's."
+        ),
+    ] = None,
+    shrinkage: Annotated[
+        str, typer.Option(help="auto (Ledoit-Wolf when rows < 10 × dims), ledoit-wolf or none.")
+    ] = "auto",
     library: LibraryOpt = None,
     lock_timeout: LockTimeoutOpt = 60.0,
     json_out: JsonOpt = False,
@@ -119,21 +141,26 @@ def fit_face_cmd(
         return
     fit = stored.fit
     typer.echo(f"{stored.path}: face Gaussians {stored.fit_hash}")
-    typer.echo(f"  table {fit.table['name']}: {fit.table['rows']} rows × {fit.dims} coefficients; labels "
-               + ", ".join(f"{k} {v}" for k, v in fit.table["label_counts"].items()))
+    typer.echo(
+        f"  table {fit.table['name']}: {fit.table['rows']} rows × {fit.dims} coefficients; labels "
+        + ", ".join(f"{k} {v}" for k, v in fit.table["label_counts"].items())
+    )
     for k, f in fit.fits.items():
         how = f"Ledoit-Wolf shrinkage {f.shrinkage:.3f}" if f.method == "ledoit-wolf" else "empirical, no shrinkage"
         jitter = f", jitter {f.jitter:.3g}" if f.jitter else ""
-        typer.echo(f"  {k}: {f.rows} rows, {how}{jitter}; min eigenvalue {f.min_eigenvalue:.3g}, "
-                   f"condition {f.condition_number:.3g}")
+        typer.echo(
+            f"  {k}: {f.rows} rows, {how}{jitter}; min eigenvalue {f.min_eigenvalue:.3g}, "
+            f"condition {f.condition_number:.3g}"
+        )
 
 
 @command("sample-identities")
 def sample_identities_cmd(
     n: Annotated[int, typer.Option("--n", help="Number of identities.")],
     seed: Annotated[int, typer.Option(help="Random seed (same library fits + args + seed: same bytes).")] = 0,
-    gender_mix: Annotated[str, typer.Option(help="Weights male,female,neutral; counts are split exactly as far "
-                                                 "as integers allow.")] = "1,1,1",
+    gender_mix: Annotated[
+        str, typer.Option(help="Weights male,female,neutral; counts are split exactly as far as integers allow.")
+    ] = "1,1,1",
     body_sd: Annotated[float, typer.Option(help="Scale of the body shape draws β ~ N(0, sd² I).")] = 1.0,
     out: Annotated[Path, typer.Option(help="Output table (.parquet, .csv or .jsonl).")] = Path("identities.parquet"),
     fmt: Annotated[str | None, typer.Option("--format", help="parquet, csv or jsonl (default: from --out).")] = None,
@@ -146,8 +173,9 @@ def sample_identities_cmd(
 
     lib = resolve_library(library)
     with progress_sink() as sink:
-        result = write_identities(lib, out, n, seed=seed, gender_mix=gender_mix, body_sd=body_sd, fmt=fmt,
-                                  progress=sink)
+        result = write_identities(
+            lib, out, n, seed=seed, gender_mix=gender_mix, body_sd=body_sd, fmt=fmt, progress=sink
+        )
     if json_out:
         emit_json(result.to_dict())
     else:

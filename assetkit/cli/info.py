@@ -21,12 +21,16 @@ def info_cmd(library: LibraryOpt = None, json_out: JsonOpt = False) -> None:
     typer.echo(f"library {info['library']}")
     typer.echo(f"  content hash {info['content_hash']}")
     at = f" at {p['stored_fps']} fps" if p["frames"] else ""  # no rate to show in a library without sequences
-    typer.echo(f"  poses: {p['sequences']} sequences, {p['frames']:,} frames{at}, "
-               f"{p['hours']:.2f} h; hands captured in {p['hands_captured_sequences']} sequences "
-               f"({p['hands_captured_frame_share']:.0%} of frames)")
+    typer.echo(
+        f"  poses: {p['sequences']} sequences, {p['frames']:,} frames{at}, "
+        f"{p['hours']:.2f} h; hands captured in {p['hands_captured_sequences']} sequences "
+        f"({p['hands_captured_frame_share']:.0%} of frames)"
+    )
     for name, d in p["datasets"].items():
-        typer.echo(f"    {name}: {d['sequences']} sequences, {d['frames']:,} frames, {d['hours']:.2f} h, "
-                   f"hands captured {d['hands_captured_sequences']}/{d['sequences']}")
+        typer.echo(
+            f"    {name}: {d['sequences']} sequences, {d['frames']:,} frames, {d['hours']:.2f} h, "
+            f"hands captured {d['hands_captured_sequences']}/{d['sequences']}"
+        )
     typer.echo(f"  hand libraries: {p['hand_libraries']}; expression libraries: {p['expression_libraries']}")
     for domain, summary in info.items():
         if domain in ("library", "content_hash", "poses"):

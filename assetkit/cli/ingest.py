@@ -12,12 +12,19 @@ from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, pr
 
 @command("ingest")
 def ingest_cmd(
-    sources: Annotated[list[Path], typer.Argument(help="Files or folders to ingest (AMASS/MoSh mocap, MANO hand "
-                                                       "libraries, expression libraries, texture and clothing roots).")],
+    sources: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Files or folders to ingest (AMASS/MoSh mocap, MANO hand "
+            "libraries, expression libraries, texture and clothing roots)."
+        ),
+    ],
     library: LibraryOpt = None,
     fps: Annotated[float, typer.Option(help="Frame rate to store pose sequences at.")] = 30.0,
-    dataset: Annotated[str | None, typer.Option(help="Dataset name for all pose files (default: the first "
-                                                     "folder under each ingested path).")] = None,
+    dataset: Annotated[
+        str | None,
+        typer.Option(help="Dataset name for all pose files (default: the first folder under each ingested path)."),
+    ] = None,
     source_fps: Annotated[float | None, typer.Option(help="Frame rate of files that do not carry one.")] = None,
     face_mask: Annotated[Path | None, typer.Option(help="Skin mask image for face textures without their own.")] = None,
     body_mask: Annotated[Path | None, typer.Option(help="Skin mask image for body textures without their own.")] = None,
@@ -37,11 +44,20 @@ def ingest_cmd(
     if library is None:
         # The embedded default library is a generated cache; ingesting into it would silently
         # change what every other command sees as "the default".
-        raise BadArgument("ingest needs a target: pass --library DIR (or set $ASSETKIT_LIBRARY); the embedded "
-                          "default library is generated and read-only")
+        raise BadArgument(
+            "ingest needs a target: pass --library DIR (or set $ASSETKIT_LIBRARY); the embedded "
+            "default library is generated and read-only"
+        )
     lib = resolve_library(library, create=True)
-    options = IngestOptions(fps=fps, dataset=dataset, source_fps=source_fps, lock_timeout=lock_timeout,
-                            workers=workers, face_mask=face_mask, body_mask=body_mask)
+    options = IngestOptions(
+        fps=fps,
+        dataset=dataset,
+        source_fps=source_fps,
+        lock_timeout=lock_timeout,
+        workers=workers,
+        face_mask=face_mask,
+        body_mask=body_mask,
+    )
     with progress_sink() as sink:
         report = ingest(lib, sources, options, sink)
     for o in report.rejected:
@@ -50,9 +66,9 @@ def ingest_cmd(
         emit_json({"library": str(lib.root), **report.to_dict()})
     else:
         counts = report.counts
-        summary = ", ".join(f"{counts.get(k, 0)} {k}" for k in ("ingested", "unchanged", "rejected")
-                            ) + "".join(f", {v} {k}" for k, v in counts.items()
-                                        if k not in ("ingested", "unchanged", "rejected"))
+        summary = ", ".join(f"{counts.get(k, 0)} {k}" for k in ("ingested", "unchanged", "rejected")) + "".join(
+            f", {v} {k}" for k, v in counts.items() if k not in ("ingested", "unchanged", "rejected")
+        )
         typer.echo(f"{lib.root}: {summary}")
         reasons: dict[str, int] = {}
         for o in report.rejected:

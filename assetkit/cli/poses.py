@@ -16,12 +16,12 @@ InterestPowerOpt = Annotated[float, typer.Option(help="Power p of the mean joint
 BalanceOpt = Annotated[str, typer.Option(help="none | dataset (equal total weight per dataset).")]
 MirrorProbOpt = Annotated[float, typer.Option(help="Probability of mirroring a row left/right.")]
 HandSpliceProbOpt = Annotated[float, typer.Option(help="Probability of splicing MANO hands over captured ones.")]
-ExpressionPowerOpt = Annotated[float, typer.Option(help="Power of mean blendshape activation in expression "
-                                                        "weights.")]
+ExpressionPowerOpt = Annotated[float, typer.Option(help="Power of mean blendshape activation in expression weights.")]
 ComponentsOpt = Annotated[int, typer.Option(help="Pose classes (refits when different from the stored fit).")]
 ClassifySeedOpt = Annotated[int, typer.Option(help="Seed of the pose-class fit (refits when different).")]
-ClassifySubsampleOpt = Annotated[int, typer.Option(help="Frames the pose classes are fitted on (refits when "
-                                                        "different).")]
+ClassifySubsampleOpt = Annotated[
+    int, typer.Option(help="Frames the pose classes are fitted on (refits when different).")
+]
 
 
 @command("classify-poses")
@@ -44,8 +44,10 @@ def classify_poses_cmd(
     if json_out:
         emit_json(meta)
         return
-    typer.echo(f"{meta['frames']:,} frames in {components} classes (fitted on {meta['subsample']:,}); "
-               f"T-pose class {meta['tpose_class']} holds {meta['tpose_share']:.1%} of frames")
+    typer.echo(
+        f"{meta['frames']:,} frames in {components} classes (fitted on {meta['subsample']:,}); "
+        f"T-pose class {meta['tpose_class']} holds {meta['tpose_share']:.1%} of frames"
+    )
     for k, count in meta["counts"].items():
         mark = "  <- T-pose" if int(k) == meta["tpose_class"] else ""
         typer.echo(f"  class {k}: {count:,} frames ({count / meta['frames']:.1%}){mark}")
@@ -75,10 +77,19 @@ def sample_poses_cmd(
     from ..poses.sample import PoseSampleParams, sample_poses
 
     lib = resolve_library(library)
-    params = PoseSampleParams(n=n, seed=seed, tpose_weight=tpose_weight, interest_power=interest_power,
-                              balance=balance, mirror_prob=mirror_prob, hand_splice_prob=hand_splice_prob,
-                              expression_power=expression_power, components=components,
-                              classify_seed=classify_seed, classify_subsample=classify_subsample)
+    params = PoseSampleParams(
+        n=n,
+        seed=seed,
+        tpose_weight=tpose_weight,
+        interest_power=interest_power,
+        balance=balance,
+        mirror_prob=mirror_prob,
+        hand_splice_prob=hand_splice_prob,
+        expression_power=expression_power,
+        components=components,
+        classify_seed=classify_seed,
+        classify_subsample=classify_subsample,
+    )
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)
         result = sample_poses(lib, params, out, fmt, progress=sink)
@@ -90,7 +101,9 @@ def sample_poses_cmd(
         return
     ws = result.weight_summary
     typer.echo(f"wrote {result.rows:,} rows to {result.path}")
-    typer.echo(f"effective sample size {ws['ess_before']:,.0f} -> {ws['ess_after']:,.0f} frames; "
-               f"T-pose share {ws['tpose_share_before']:.1%} -> {ws['tpose_share_after']:.2%}"
-               + (" (pose classes refitted)" if result.refitted else ""))
+    typer.echo(
+        f"effective sample size {ws['ess_before']:,.0f} -> {ws['ess_after']:,.0f} frames; "
+        f"T-pose share {ws['tpose_share_before']:.1%} -> {ws['tpose_share_after']:.2%}"
+        + (" (pose classes refitted)" if result.refitted else "")
+    )
     typer.echo("rows per dataset: " + ", ".join(f"{k} {v:,}" for k, v in result.dataset_counts_samples.items()))

@@ -54,18 +54,37 @@ def _print_summary(report) -> None:
 @command("qa")
 def qa_cmd(
     library: LibraryOpt = None,
-    list_rules: Annotated[bool, typer.Option("--list-rules", help="Print every rule (id, severity, what it checks) "
-                                                                  "and exit.")] = False,
-    rules: Annotated[str | None, typer.Option("--rules", help="Run only these rules: ids or groups, comma-separated "
-                                                              "(e.g. integrity,poses.finite).")] = None,
-    skip: Annotated[str | None, typer.Option("--skip", help="Skip these rules (ids or groups, comma-separated).")] = None,
-    fail_on: Annotated[str, typer.Option("--fail-on", help="Exit 1 when a finding reaches this level: error "
-                                                           "(failed, or could not check an error rule) | warning "
-                                                           "(any finding).")] = "error",
+    list_rules: Annotated[
+        bool, typer.Option("--list-rules", help="Print every rule (id, severity, what it checks) and exit.")
+    ] = False,
+    rules: Annotated[
+        str | None,
+        typer.Option(
+            "--rules", help="Run only these rules: ids or groups, comma-separated (e.g. integrity,poses.finite)."
+        ),
+    ] = None,
+    skip: Annotated[
+        str | None, typer.Option("--skip", help="Skip these rules (ids or groups, comma-separated).")
+    ] = None,
+    fail_on: Annotated[
+        str,
+        typer.Option(
+            "--fail-on",
+            help="Exit 1 when a finding reaches this level: error "
+            "(failed, or could not check an error rule) | warning "
+            "(any finding).",
+        ),
+    ] = "error",
     out: Annotated[Path | None, typer.Option("--out", help="Write the self-contained HTML report here.")] = None,
-    json_path: Annotated[Path | None, typer.Option("--json", help="Write the JSON report here ('-' for stdout).")] = None,
-    no_fit_classes: Annotated[bool, typer.Option("--no-fit-classes", help="Do not fit pose classes when missing "
-                                                                          "(coverage.poses then could not check).")] = False,
+    json_path: Annotated[
+        Path | None, typer.Option("--json", help="Write the JSON report here ('-' for stdout).")
+    ] = None,
+    no_fit_classes: Annotated[
+        bool,
+        typer.Option(
+            "--no-fit-classes", help="Do not fit pose classes when missing (coverage.poses then could not check)."
+        ),
+    ] = False,
 ) -> None:
     """Check every catalog of the library: files present and intact, USD valid, maps and poses
     sane, coverage of skin tones, genders and poses. Exit 0 clean, 1 findings at or above
@@ -102,4 +121,3 @@ def qa_cmd(
     if n:
         err(f"{n} finding(s) at or above --fail-on {fail_on}")
         raise typer.Exit(EXIT_REJECTED)
-

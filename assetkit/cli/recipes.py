@@ -9,8 +9,17 @@ from typing import Annotated
 import typer
 
 from .app import JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
-from .poses import (BalanceOpt, ClassifySeedOpt, ClassifySubsampleOpt, ComponentsOpt, ExpressionPowerOpt,
-                    HandSpliceProbOpt, InterestPowerOpt, MirrorProbOpt, TposeWeightOpt)
+from .poses import (
+    BalanceOpt,
+    ClassifySeedOpt,
+    ClassifySubsampleOpt,
+    ComponentsOpt,
+    ExpressionPowerOpt,
+    HandSpliceProbOpt,
+    InterestPowerOpt,
+    MirrorProbOpt,
+    TposeWeightOpt,
+)
 
 
 @command("sample")
@@ -22,12 +31,14 @@ def sample_cmd(
     shards: Annotated[int, typer.Option(help="Parquet shards of near-equal size (one per render worker).")] = 1,
     frames_per_identity: Annotated[int, typer.Option(help="Rows per identity, each with its own pose.")] = 1,
     gender_mix: Annotated[str, typer.Option(help="Weights male,female,neutral.")] = "1,1,1",
-    max_delta: Annotated[float | None, typer.Option(help="Skin-tone bound for face/body matching "
-                                                         "(default: the metric's).")] = None,
+    max_delta: Annotated[
+        float | None, typer.Option(help="Skin-tone bound for face/body matching (default: the metric's).")
+    ] = None,
     metric: Annotated[str, typer.Option(help="redmean | ciede2000.")] = "redmean",
     outfit_config: Annotated[Path | None, typer.Option(help="Outfit probabilities file (JSON/TOML).")] = None,
-    prob: Annotated[list[str] | None, typer.Option("--prob", help="Outfit probability override NAME=P "
-                                                                  "(repeatable).")] = None,
+    prob: Annotated[
+        list[str] | None, typer.Option("--prob", help="Outfit probability override NAME=P (repeatable).")
+    ] = None,
     outfit_per_frame: Annotated[bool, typer.Option(help="A new outfit for every row, not per identity.")] = False,
     body_sd: Annotated[float, typer.Option(help="Scale of the body-shape draws.")] = 1.0,
     usd: Annotated[bool, typer.Option("--usd", help="Also write a USD layer per shard.")] = False,
@@ -60,13 +71,28 @@ def sample_cmd(
             cfg = cfg.with_overrides(_parse_probs(prob))
         probs = dict(cfg.probabilities)
     params = RecipeParams(
-        n=n, seed=seed, shards=shards, frames_per_identity=frames_per_identity,
-        gender_mix=tuple(float(x) for x in parse_mix(gender_mix)), max_delta=max_delta, metric=metric,
-        outfit_probabilities=probs, outfit_per_frame=outfit_per_frame, body_sd=body_sd,
-        pose=PoseSampleParams(tpose_weight=tpose_weight, interest_power=interest_power, balance=balance,
-                              mirror_prob=mirror_prob, hand_splice_prob=hand_splice_prob,
-                              expression_power=expression_power, components=components,
-                              classify_seed=classify_seed, classify_subsample=classify_subsample))
+        n=n,
+        seed=seed,
+        shards=shards,
+        frames_per_identity=frames_per_identity,
+        gender_mix=tuple(float(x) for x in parse_mix(gender_mix)),
+        max_delta=max_delta,
+        metric=metric,
+        outfit_probabilities=probs,
+        outfit_per_frame=outfit_per_frame,
+        body_sd=body_sd,
+        pose=PoseSampleParams(
+            tpose_weight=tpose_weight,
+            interest_power=interest_power,
+            balance=balance,
+            mirror_prob=mirror_prob,
+            hand_splice_prob=hand_splice_prob,
+            expression_power=expression_power,
+            components=components,
+            classify_seed=classify_seed,
+            classify_subsample=classify_subsample,
+        ),
+    )
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)
         result = write_recipes(lib, params, out, usd=usd, progress=sink)
@@ -77,8 +103,11 @@ def sample_cmd(
     if json_out:
         emit_json(result.to_dict())
         return
-    typer.echo(f"wrote {m['rows']:,} rows ({m['identities']:,} identities) in {len(m['shards'])} shard(s) "
-               f"to {result.out_dir}")
+    typer.echo(
+        f"wrote {m['rows']:,} rows ({m['identities']:,} identities) in {len(m['shards'])} shard(s) to {result.out_dir}"
+    )
     g = m["counts"]["gender"]
-    typer.echo(f"identities: male {g['male']:,}, female {g['female']:,}, neutral {g['neutral']:,}; "
-               f"skin within bound in {m['counts']['within_bound'] / m['rows']:.1%} of rows")
+    typer.echo(
+        f"identities: male {g['male']:,}, female {g['female']:,}, neutral {g['neutral']:,}; "
+        f"skin within bound in {m['counts']['within_bound'] / m['rows']:.1%} of rows"
+    )

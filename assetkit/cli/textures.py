@@ -9,8 +9,12 @@ import typer
 
 from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err
 
-MaxDeltaOpt = Annotated[float | None, typer.Option(
-    "--max-delta", help="Largest colour difference accepted (default: redmean 20, ciede2000 3).", show_default=False)]
+MaxDeltaOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--max-delta", help="Largest colour difference accepted (default: redmean 20, ciede2000 3).", show_default=False
+    ),
+]
 MetricOpt = Annotated[str, typer.Option("--metric", help="redmean (ΔC on 8-bit sRGB) | ciede2000 (ΔE00 on CIELAB).")]
 
 
@@ -34,15 +38,19 @@ def match_skin_cmd(
     if json_out:
         emit_json(result.to_dict())
     else:
-        typer.echo(f"{result.face_texture} ({result.face_gender}, Monk {result.face_monk}): "
-                   f"{len(result.matches)} body texture(s) within {result.metric} {result.max_delta:g}")
+        typer.echo(
+            f"{result.face_texture} ({result.face_gender}, Monk {result.face_monk}): "
+            f"{len(result.matches)} body texture(s) within {result.metric} {result.max_delta:g}"
+        )
         for m in result.matches:
             flag = "" if m.gender_compatible else "  (gender differs)"
             typer.echo(f"  {m.body_texture:<32} {m.delta:8.2f}  {m.gender:<8} Monk {m.monk}{flag}")
     if not result.matches:
         if result.nearest is not None:
-            err(f"no body texture within {result.max_delta:g}; nearest is {result.nearest.body_texture} "
-                f"at {result.nearest.delta:.2f}")
+            err(
+                f"no body texture within {result.max_delta:g}; nearest is {result.nearest.body_texture} "
+                f"at {result.nearest.delta:.2f}"
+            )
         raise typer.Exit(EXIT_REJECTED)
 
 
@@ -50,8 +58,12 @@ def match_skin_cmd(
 def bake_skin_cmd(
     face_id: Annotated[str, typer.Argument(help="Face texture id (face/<name>).")],
     body_id: Annotated[str, typer.Argument(help="Body texture id (body/<name>).")],
-    out: Annotated[Path, typer.Option("--out", help="Output image (.png .tif .exr .jpg); bit depth and colour "
-                                                    "space follow the body albedo.")],
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out", help="Output image (.png .tif .exr .jpg); bit depth and colour space follow the body albedo."
+        ),
+    ],
     library: LibraryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
@@ -66,14 +78,17 @@ def bake_skin_cmd(
     if json_out:
         emit_json(result.to_dict())
     else:
-        typer.echo(f"wrote {result.out} ({result.width}x{result.height} {result.pixel_format} "
-                   f"{result.colour_space}); ΔE2000 to the face {result.delta_e2000_before:.2f} -> "
-                   f"{result.delta_e2000_after:.2f}, std error "
-                   + "/".join(f"{v:.1%}" for v in result.std_rel_error_after))
+        typer.echo(
+            f"wrote {result.out} ({result.width}x{result.height} {result.pixel_format} "
+            f"{result.colour_space}); ΔE2000 to the face {result.delta_e2000_before:.2f} -> "
+            f"{result.delta_e2000_after:.2f}, std error " + "/".join(f"{v:.1%}" for v in result.std_rel_error_after)
+        )
     if not result.meets_target:
-        err("warning: the baked tone misses the target (1.0 ΔE2000, each std within 5%); for this pair the "
+        err(
+            "warning: the baked tone misses the target (1.0 ΔE2000, each std within 5%); for this pair the "
             "adjusted colours clip at the encodable range or round too coarsely at this bit depth. The "
-            "shader parameters in sampling rows are unaffected.")
+            "shader parameters in sampling rows are unaffected."
+        )
         raise typer.Exit(EXIT_REJECTED)
 
 
@@ -96,10 +111,20 @@ def sample_textures_cmd(
 
     if stratify not in ("none", "monk"):
         raise BadArgument(f"--stratify must be none or monk, got {stratify!r}")
-    result = write_samples(resolve_library(library), out, n=n, seed=seed, max_delta=max_delta, metric=metric,
-                           stratify=None if stratify == "none" else stratify, fmt=fmt)
+    result = write_samples(
+        resolve_library(library),
+        out,
+        n=n,
+        seed=seed,
+        max_delta=max_delta,
+        metric=metric,
+        stratify=None if stratify == "none" else stratify,
+        fmt=fmt,
+    )
     if json_out:
         emit_json(result)
         return
-    typer.echo(f"wrote {result['rows']:,} rows to {result['path']}; {result['within_bound']:,} within "
-               f"{metric} {result['parameters']['max_delta']:g}, {result['gender_match']:,} gender-coherent")
+    typer.echo(
+        f"wrote {result['rows']:,} rows to {result['path']}; {result['within_bound']:,} within "
+        f"{metric} {result['parameters']['max_delta']:g}, {result['gender_match']:,} gender-coherent"
+    )

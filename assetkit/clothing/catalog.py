@@ -100,8 +100,7 @@ def _rel_from_catalog(rel: str) -> str:
 def _author_material(stage, prim_path: str, entry: ClothingEntry) -> None:
     s = entry.sidecar
     textures = {role: _rel_from_catalog(rel) for role, rel in entry.maps.items()}
-    author_preview_material(stage, f"{prim_path}/Material", textures,
-                            (s.displacement_scale, s.displacement_midlevel))
+    author_preview_material(stage, f"{prim_path}/Material", textures, (s.displacement_scale, s.displacement_midlevel))
 
 
 def _set_common_attrs(spec, entry: ClothingEntry) -> None:
@@ -193,9 +192,14 @@ def read_catalog(library: Library) -> ClothingCatalog:
             continue
         sidecar = Sidecar.from_dict(json.loads(a["sidecarJson"]))
         entry = ClothingEntry(
-            asset_id=a["assetId"], sidecar=sidecar, source_sha256=a["sourceSha256"], data_dir=a["dataDir"],
-            files=dict(zip(a["file:paths"], a["file:sha256"])), warnings=list(a["check:warnings"]),
-            infos=list(a["check:infos"]), prim_path=str(spec.path),
+            asset_id=a["assetId"],
+            sidecar=sidecar,
+            source_sha256=a["sourceSha256"],
+            data_dir=a["dataDir"],
+            files=dict(zip(a["file:paths"], a["file:sha256"])),
+            warnings=list(a["check:warnings"]),
+            infos=list(a["check:infos"]),
+            prim_path=str(spec.path),
         )
         if sidecar.kind == GARMENT:
             entry.maps = dict(zip(a["map:roles"], a["map:paths"]))
@@ -204,9 +208,13 @@ def read_catalog(library: Library) -> ClothingCatalog:
             entry.covered_share = float(a["check:coveredShare"])
         elif sidecar.kind == ACCESSORY:
             entry.payload = a["payload"]
-            entry.mesh_stats = {"vertices": a["check:vertices"], "faces": a["check:faces"],
-                                "components": a["check:components"], "boundary_edges": a["check:boundaryEdges"],
-                                "size_m": a["check:sizeMetres"]}
+            entry.mesh_stats = {
+                "vertices": a["check:vertices"],
+                "faces": a["check:faces"],
+                "components": a["check:components"],
+                "boundary_edges": a["check:boundaryEdges"],
+                "size_m": a["check:sizeMetres"],
+            }
         catalog.entries[entry.asset_id] = entry
     return catalog
 

@@ -26,8 +26,9 @@ def displacement_tolerance(bits: int | None) -> float:
     return 1.5 / float((1 << bits) - 1)
 
 
-def coverage_texels(displacement: np.ndarray, midlevel: float, tolerance: float,
-                    opacity: np.ndarray | None = None) -> np.ndarray:
+def coverage_texels(
+    displacement: np.ndarray, midlevel: float, tolerance: float, opacity: np.ndarray | None = None
+) -> np.ndarray:
     """Covered texels, bool (H,W): displacement (H,W), normalised units, differs from
     ``midlevel`` by more than ``tolerance``, or ``opacity`` (H,W) in [0,1] is above zero."""
     mask = np.abs(displacement.astype(np.float64) - midlevel) > tolerance

@@ -41,7 +41,7 @@ MAX_MESSAGES = 4  # error messages quoted in a rejection; the rest are counted
 
 
 def _root_kind(path: Path) -> str:
-    """"root" (holds ``<category>/<name>/asset.json``), "category" (a known category's folder
+    """ "root" (holds ``<category>/<name>/asset.json``), "category" (a known category's folder
     holding ``<name>/asset.json``), "asset" (``asset.json`` inside, in a known category's
     folder) or "" (not clothing)."""
     try:
@@ -119,8 +119,9 @@ def _save_npy(path: Path, arr: np.ndarray) -> None:
     path.write_bytes(buf.getvalue())
 
 
-def _store(library: Library, folder: Path, asset_id: str, source_sha: str, files: list[str],
-           derive) -> tuple[str, Path]:
+def _store(
+    library: Library, folder: Path, asset_id: str, source_sha: str, files: list[str], derive
+) -> tuple[str, Path]:
     """Copy the asset into its version folder (built under a temp name, then renamed into
     place, so a killed ingest leaves no half folder). ``derive(tmp_dir)`` writes derived files.
     Returns (folder relative to the library root, absolute folder)."""
@@ -147,8 +148,15 @@ def _store(library: Library, folder: Path, asset_id: str, source_sha: str, files
     return rel, final
 
 
-def process_asset(library: Library, folder: Path, category_name: str, name: str,
-                  files: list[str], shas: dict[str, str], source_sha: str) -> tuple[ClothingEntry, list[Finding]]:
+def process_asset(
+    library: Library,
+    folder: Path,
+    category_name: str,
+    name: str,
+    files: list[str],
+    shas: dict[str, str],
+    source_sha: str,
+) -> tuple[ClothingEntry, list[Finding]]:
     """Validate, check and store one asset folder; raise an :class:`AssetkitError` if rejected."""
     asset_id = f"{category_name}/{name}"
     sidecar = read_sidecar(folder / SIDECAR_NAME, category_name, name)
@@ -171,8 +179,16 @@ def process_asset(library: Library, folder: Path, category_name: str, name: str,
         maps = {role: f"{rel}/files/{img.file}" for role, img in mc.images.items()}
         if len(derived) > 1:
             maps["normal"] = f"{rel}/{derived[1]}"
-        entry = ClothingEntry(asset_id, sidecar, source_sha, rel, maps=maps, resolution=mc.resolution,
-                              coverage=f"{rel}/coverage.npy", covered_share=mc.covered_share)
+        entry = ClothingEntry(
+            asset_id,
+            sidecar,
+            source_sha,
+            rel,
+            maps=maps,
+            resolution=mc.resolution,
+            coverage=f"{rel}/coverage.npy",
+            covered_share=mc.covered_share,
+        )
     else:
         mesh, findings = check_accessory_folder(folder, asset_id)
         findings += check_textures(folder, asset_id)
@@ -182,20 +198,25 @@ def process_asset(library: Library, folder: Path, category_name: str, name: str,
         if mesh is None or errors(findings):
             raise BadMesh(_reject_message(findings), path=folder, asset_id=asset_id)
         rel_tex = {role: f"./files/{fname}" for role, fname in textures.items()}
-        rel, final = _store(library, folder, asset_id, source_sha, files,
-                            lambda tmp: write_payload(mesh, tmp / "payload.usdc", rel_tex))
+        rel, final = _store(
+            library, folder, asset_id, source_sha, files, lambda tmp: write_payload(mesh, tmp / "payload.usdc", rel_tex)
+        )
         t = mesh.topology
-        stats = {"vertices": len(mesh.points), "faces": len(mesh.faces),
-                 "components": int(t.get("connected_components_number", 1)),
-                 "boundary_edges": int(t.get("boundary_edges", 0)),
-                 "size_m": float(np.ptp(mesh.points, axis=0).max())}
+        stats = {
+            "vertices": len(mesh.points),
+            "faces": len(mesh.faces),
+            "components": int(t.get("connected_components_number", 1)),
+            "boundary_edges": int(t.get("boundary_edges", 0)),
+            "size_m": float(np.ptp(mesh.points, axis=0).max()),
+        }
         entry = ClothingEntry(asset_id, sidecar, source_sha, rel, payload=f"{rel}/payload.usdc", mesh_stats=stats)
         derived = ["payload.usdc"]
     stored = {f: sha256_file(final / "files" / f) for f in files}
     moved = sorted(f for f in files if stored[f] != shas[f])
     if moved:  # the version folder is left unreferenced; garbage collection removes it
-        raise UnreadableFile(f"{', '.join(moved)} changed while being ingested; ingest again", path=folder,
-                             asset_id=asset_id)
+        raise UnreadableFile(
+            f"{', '.join(moved)} changed while being ingested; ingest again", path=folder, asset_id=asset_id
+        )
     entry.files = {f"{rel}/files/{f}": stored[f] for f in files}
     entry.files.update({f"{rel}/{d}": sha256_file(final / d) for d in derived})
     entry.warnings = [f.text() for f in findings if f.severity == "warning"]
@@ -211,20 +232,25 @@ def _discover(root: Path, outcomes: list[Outcome]) -> list[tuple[Path, str, str]
     cat_dirs = [root] if kind == "category" else sorted(p for p in root.iterdir() if not p.name.startswith("."))
     for cat_dir in cat_dirs:
         if not cat_dir.is_dir():
-            outcomes.append(Outcome(str(cat_dir), "ignored", message="a file at the top of a clothing root; "
-                                    "assets sit in <category>/<name>/ folders"))
+            outcomes.append(
+                Outcome(
+                    str(cat_dir),
+                    "ignored",
+                    message="a file at the top of a clothing root; assets sit in <category>/<name>/ folders",
+                )
+            )
             continue
         for asset_dir in sorted(p for p in cat_dir.iterdir() if not p.name.startswith(".")):
             if asset_dir.is_dir():
                 found.append((asset_dir, cat_dir.name, asset_dir.name))
             else:
-                outcomes.append(Outcome(str(asset_dir), "ignored", message="not inside a <category>/<name>/ "
-                                        "asset folder"))
+                outcomes.append(
+                    Outcome(str(asset_dir), "ignored", message="not inside a <category>/<name>/ asset folder")
+                )
     return found
 
 
-def ingest_roots(library: Library, roots: list[Path], options: IngestOptions,
-                 progress: ProgressSink) -> list[Outcome]:
+def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, progress: ProgressSink) -> list[Outcome]:
     """Ingest clothing roots; the caller holds the library lock. One outcome per asset."""
     catalog = read_catalog(library)
     outcomes: list[Outcome] = []
@@ -233,8 +259,14 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions,
         try:
             assets += _discover(Path(root), outcomes)
         except OSError as exc:
-            outcomes.append(Outcome(str(root), "rejected", error="UnreadableFile",
-                                    message=f"folder cannot be listed ({exc.strerror or exc})"))
+            outcomes.append(
+                Outcome(
+                    str(root),
+                    "rejected",
+                    error="UnreadableFile",
+                    message=f"folder cannot be listed ({exc.strerror or exc})",
+                )
+            )
     seen: dict[str, str] = {}
     changed = False
     with progress.task("clothing assets", total=len(assets), unit="assets") as task:
@@ -243,8 +275,15 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions,
             asset_id = f"{cat}/{name}"
             path = str(folder)
             if asset_id in seen:
-                outcomes.append(Outcome(path, "rejected", asset_id=asset_id, error="DuplicateAsset",
-                                        message=f"same asset id {asset_id!r} as {seen[asset_id]}"))
+                outcomes.append(
+                    Outcome(
+                        path,
+                        "rejected",
+                        asset_id=asset_id,
+                        error="DuplicateAsset",
+                        message=f"same asset id {asset_id!r} as {seen[asset_id]}",
+                    )
+                )
                 continue
             seen[asset_id] = path
             try:
@@ -253,33 +292,51 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions,
                     raise BadSidecar(f"no {SIDECAR_NAME} in the asset folder", path=folder)
                 sha, shas = source_hash(folder, files)
             except OSError as exc:
-                outcomes.append(Outcome(path, "rejected", asset_id=asset_id, error="UnreadableFile",
-                                        message=f"asset files cannot be read ({exc.strerror or exc})"))
+                outcomes.append(
+                    Outcome(
+                        path,
+                        "rejected",
+                        asset_id=asset_id,
+                        error="UnreadableFile",
+                        message=f"asset files cannot be read ({exc.strerror or exc})",
+                    )
+                )
                 continue
             except AssetkitError as exc:
-                outcomes.append(Outcome(path, "rejected", asset_id=asset_id, error=type(exc).__name__,
-                                        message=exc.message))
+                outcomes.append(
+                    Outcome(path, "rejected", asset_id=asset_id, error=type(exc).__name__, message=exc.message)
+                )
                 continue
             prev = catalog.entries.get(asset_id)
             if prev is not None and prev.source_sha256 == sha:
-                outcomes.append(Outcome(path, "unchanged", kind=prev.kind, asset_id=asset_id,
-                                        message="same content as catalogued"))
+                outcomes.append(
+                    Outcome(path, "unchanged", kind=prev.kind, asset_id=asset_id, message="same content as catalogued")
+                )
                 continue
             try:
                 entry, findings = process_asset(library, folder, cat, name, files, shas, sha)
             except AssetkitError as exc:
                 kept = "; the catalogued version is kept" if prev is not None else ""
-                outcomes.append(Outcome(path, "rejected", asset_id=asset_id, error=type(exc).__name__,
-                                        message=exc.message + kept))
+                outcomes.append(
+                    Outcome(path, "rejected", asset_id=asset_id, error=type(exc).__name__, message=exc.message + kept)
+                )
                 continue
             except OSError as exc:
-                outcomes.append(Outcome(path, "rejected", asset_id=asset_id, error="UnreadableFile",
-                                        message=f"cannot be read or stored ({exc.strerror or exc})"))
+                outcomes.append(
+                    Outcome(
+                        path,
+                        "rejected",
+                        asset_id=asset_id,
+                        error="UnreadableFile",
+                        message=f"cannot be read or stored ({exc.strerror or exc})",
+                    )
+                )
                 continue
             catalog.entries[asset_id] = entry
             changed = True
-            outcomes.append(Outcome(path, "ingested", kind=entry.kind, asset_id=asset_id,
-                                    message=_ingested_message(entry)))
+            outcomes.append(
+                Outcome(path, "ingested", kind=entry.kind, asset_id=asset_id, message=_ingested_message(entry))
+            )
     if changed:
         write_catalog(library, catalog)
     garbage_collect(library, {e.data_dir for e in catalog.entries.values()})

@@ -86,8 +86,9 @@ def read_map(path: str | Path, role: str, max_pixels: int | None = None) -> MapI
     inp = oiio.ImageInput.open(str(path), straight_alpha_config())  # opacity must not darken the maps
     if inp is None:
         msg = oiio.geterror().strip().splitlines()
-        raise UnreadableFile(f"{role} map cannot be read as an image ({msg[-1] if msg else 'unknown format'})",
-                             path=path)
+        raise UnreadableFile(
+            f"{role} map cannot be read as an image ({msg[-1] if msg else 'unknown format'})", path=path
+        )
     try:
         spec = inp.spec()
         pixels = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
@@ -117,8 +118,7 @@ def _reject_signed(path: Path, role: str) -> None:
     if fmt in ("int8", "int16", "int32", "int64"):
         from ..errors import BadImage
 
-        raise BadImage(f"{role} map stores signed integers ({fmt}); save it as unsigned 8/16-bit or float",
-                       path=path)
+        raise BadImage(f"{role} map stores signed integers ({fmt}); save it as unsigned 8/16-bit or float", path=path)
 
 
 def _read_map_subsampled(path: Path, role: str, max_pixels: int) -> MapImage | None:
@@ -144,12 +144,13 @@ def _read_map_subsampled(path: Path, role: str, max_pixels: int) -> MapImage | N
         for _, y0, chunk in tio.iter_rows(path, role):
             if chunk.dtype.kind == "f":
                 nonfinite += int(chunk.size - np.count_nonzero(np.isfinite(chunk)))
-            parts.append(tio.to_unit_float(chunk[(-y0) % step::step, ::step]))
+            parts.append(tio.to_unit_float(chunk[(-y0) % step :: step, ::step]))
     except BadImage as exc:
         raise UnreadableFile(f"{role} map pixels cannot be decoded ({exc.message})", path=path) from None
     pixels = np.concatenate(parts, axis=0).astype(np.float32)
-    return MapImage(role, path.name, width, height, channels, fmt, _BITS.get(fmt), tag, has_icc, alpha, pixels,
-                    step, nonfinite)
+    return MapImage(
+        role, path.name, width, height, channels, fmt, _BITS.get(fmt), tag, has_icc, alpha, pixels, step, nonfinite
+    )
 
 
 def find_maps(folder: str | Path, asset_id: str = "") -> tuple[dict[str, Path], list[Finding]]:
@@ -162,12 +163,24 @@ def find_maps(folder: str | Path, asset_id: str = "") -> tuple[dict[str, Path], 
     findings = []
     for role in REQUIRED_MAPS:
         if role not in found:
-            findings.append(Finding("error", "maps.present", f"required {role} map is missing "
-                                    f"(expected {role}.png, .exr, .tif or .jpg)", asset_id))
+            findings.append(
+                Finding(
+                    "error",
+                    "maps.present",
+                    f"required {role} map is missing (expected {role}.png, .exr, .tif or .jpg)",
+                    asset_id,
+                )
+            )
     for role, paths in found.items():
         if len(paths) > 1:
-            findings.append(Finding("error", "maps.present", f"{len(paths)} files for the {role} map "
-                                    f"({', '.join(p.name for p in paths)}); keep one", asset_id))
+            findings.append(
+                Finding(
+                    "error",
+                    "maps.present",
+                    f"{len(paths)} files for the {role} map ({', '.join(p.name for p in paths)}); keep one",
+                    asset_id,
+                )
+            )
     return {r: ps[0] for r, ps in found.items() if len(ps) == 1}, findings
 
 
@@ -188,8 +201,15 @@ def check_resolution(images: dict[str, MapImage], asset_id: str = "") -> list[Fi
         out.append(Finding("error", "maps.resolution", f"maps differ in resolution: {listing}", asset_id))
     for r, (w, h) in sorted(sizes.items()):
         if min(w, h) < MIN_RESOLUTION:
-            out.append(Finding("error", "maps.resolution", f"{w}x{h} is below the minimum "
-                               f"{MIN_RESOLUTION}x{MIN_RESOLUTION}", asset_id, images[r].file))
+            out.append(
+                Finding(
+                    "error",
+                    "maps.resolution",
+                    f"{w}x{h} is below the minimum {MIN_RESOLUTION}x{MIN_RESOLUTION}",
+                    asset_id,
+                    images[r].file,
+                )
+            )
     return out
 
 
@@ -205,8 +225,10 @@ def check_channels(img: MapImage, asset_id: str = "") -> list[Finding]:
     elif img.role in SCALAR_ROLES and c > 1:
         spread = float(np.ptp(px.astype(np.float64), axis=2).max())
         if spread > CHANNEL_TOL:
-            bad = (f"{img.role} map has {c} different channels (up to {spread:.3f} apart); "
-                   "expected one channel (or identical channels)")
+            bad = (
+                f"{img.role} map has {c} different channels (up to {spread:.3f} apart); "
+                "expected one channel (or identical channels)"
+            )
     return [Finding("error", "maps.channels", bad, asset_id, img.file)] if bad else []
 
 
@@ -224,8 +246,15 @@ def check_finite(img: MapImage, asset_id: str = "") -> list[Finding]:
 def check_displacement_depth(img: MapImage, asset_id: str = "") -> list[Finding]:
     """16-bit or float displacement; 8-bit is a warning (256 levels band on a lit surface)."""
     if img.bits is not None and img.bits < 16:
-        return [Finding("warning", "maps.displacement_depth", f"displacement is {img.bits}-bit; use 16-bit or "
-                        "float to avoid visible banding", asset_id, img.file)]
+        return [
+            Finding(
+                "warning",
+                "maps.displacement_depth",
+                f"displacement is {img.bits}-bit; use 16-bit or float to avoid visible banding",
+                asset_id,
+                img.file,
+            )
+        ]
     return []
 
 
@@ -234,15 +263,36 @@ def check_colour_space(img: MapImage, asset_id: str = "") -> list[Finding]:
     tag = img.tag.lower()
     if img.role == "albedo":
         if img.bits is None:
-            return [Finding("error", "maps.colour_space", f"albedo is stored as linear {img.format}; albedo must be "
-                            "an sRGB-encoded 8- or 16-bit image", asset_id, img.file)]
+            return [
+                Finding(
+                    "error",
+                    "maps.colour_space",
+                    f"albedo is stored as linear {img.format}; albedo must be an sRGB-encoded 8- or 16-bit image",
+                    asset_id,
+                    img.file,
+                )
+            ]
         if ("lin" in tag or "raw" in tag or "acescg" in tag) and "srgb" not in tag:
-            return [Finding("error", "maps.colour_space", f"albedo is tagged {img.tag!r}; albedo must be "
-                            "sRGB-encoded", asset_id, img.file)]
+            return [
+                Finding(
+                    "error",
+                    "maps.colour_space",
+                    f"albedo is tagged {img.tag!r}; albedo must be sRGB-encoded",
+                    asset_id,
+                    img.file,
+                )
+            ]
         return []
     if img.has_icc:
-        return [Finding("warning", "maps.colour_space", f"{img.role} map carries an ICC profile; it is data and "
-                        "will be read raw (no colour conversion)", asset_id, img.file)]
+        return [
+            Finding(
+                "warning",
+                "maps.colour_space",
+                f"{img.role} map carries an ICC profile; it is data and will be read raw (no colour conversion)",
+                asset_id,
+                img.file,
+            )
+        ]
     return []
 
 
@@ -263,12 +313,27 @@ def check_normal_map(img: MapImage, convention: str, asset_id: str = "") -> list
     n = decode_normals(img, convention).astype(np.float64)
     length_err = float(np.mean(np.abs(np.linalg.norm(n, axis=2) - 1.0)))
     if length_err > NORMAL_LENGTH_TOL:
-        return [Finding("error", "maps.normal", f"normal map does not decode to unit vectors (mean | |n| - 1 | = "
-                        f"{length_err:.2f}); is it a normal map?", asset_id, img.file)]
+        return [
+            Finding(
+                "error",
+                "maps.normal",
+                f"normal map does not decode to unit vectors (mean | |n| - 1 | = "
+                f"{length_err:.2f}); is it a normal map?",
+                asset_id,
+                img.file,
+            )
+        ]
     mean_z = float(n[..., 2].mean())
     if mean_z <= 0.0:
-        return [Finding("error", "maps.normal", f"normal map has z <= 0 on average (mean z = {mean_z:.2f}): it is "
-                        "flipped or not a tangent-space map", asset_id, img.file)]
+        return [
+            Finding(
+                "error",
+                "maps.normal",
+                f"normal map has z <= 0 on average (mean z = {mean_z:.2f}): it is flipped or not a tangent-space map",
+                asset_id,
+                img.file,
+            )
+        ]
     return []
 
 
@@ -277,8 +342,15 @@ def check_unit_range(img: MapImage, asset_id: str = "") -> list[Finding]:
     px = scalar(img)
     lo, hi = float(px.min()), float(px.max())
     if lo < -1e-6 or hi > 1.0 + 1e-6:
-        return [Finding("error", "maps.range", f"{img.role} values span [{lo:.3g}, {hi:.3g}]; expected [0, 1]",
-                        asset_id, img.file)]
+        return [
+            Finding(
+                "error",
+                "maps.range",
+                f"{img.role} values span [{lo:.3g}, {hi:.3g}]; expected [0, 1]",
+                asset_id,
+                img.file,
+            )
+        ]
     return []
 
 
@@ -326,13 +398,21 @@ def check_garment_maps(folder: str | Path, sidecar: Sidecar, asset_id: str = "")
         return result
     disp = images["displacement"]
     opacity = scalar(images["opacity"]) if "opacity" in images else None
-    mask = cov.coverage_texels(scalar(disp), sidecar.displacement_midlevel, cov.displacement_tolerance(disp.bits),
-                               opacity)
+    mask = cov.coverage_texels(
+        scalar(disp), sidecar.displacement_midlevel, cov.displacement_tolerance(disp.bits), opacity
+    )
     result.covered_share = float(mask.mean())
     if not mask.any():
-        findings.append(Finding("error", "maps.coverage", "coverage is empty: displacement equals the midlevel "
-                                f"({sidecar.displacement_midlevel:g}) everywhere and no opacity is above 0",
-                                asset_id, disp.file))
+        findings.append(
+            Finding(
+                "error",
+                "maps.coverage",
+                "coverage is empty: displacement equals the midlevel "
+                f"({sidecar.displacement_midlevel:g}) everywhere and no opacity is above 0",
+                asset_id,
+                disp.file,
+            )
+        )
         return result
     result.coverage = cov.downsample(mask)
     return result

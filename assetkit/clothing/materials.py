@@ -8,8 +8,9 @@ from __future__ import annotations
 MATERIAL_ROLES = ("albedo", "normal", "roughness", "metallic", "displacement", "opacity")
 
 
-def author_preview_material(stage, path: str, textures: dict[str, str],
-                            displacement: tuple[float, float] | None = None):
+def author_preview_material(
+    stage, path: str, textures: dict[str, str], displacement: tuple[float, float] | None = None
+):
     """Define ``path`` (a ``UsdShade.Material``) on ``stage`` wired to ``textures``
     (role -> asset path as written in the layer); ``displacement`` = (scale m, midlevel)."""
     from pxr import Gf, Sdf, UsdShade

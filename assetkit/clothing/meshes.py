@@ -122,8 +122,9 @@ def _declared_counts(path: Path) -> tuple[int, int] | None:
                     try:
                         xyz = [float(w) for w in words[1:4]]
                     except ValueError:
-                        raise BadMesh(f"line {lineno}: vertex {v} has a coordinate that is not a number",
-                                      path=path) from None
+                        raise BadMesh(
+                            f"line {lineno}: vertex {v} has a coordinate that is not a number", path=path
+                        ) from None
                     if len(xyz) < 3 or not all(np.isfinite(xyz)):
                         raise BadMesh(f"line {lineno}: vertex {v} has a NaN, Inf or missing coordinate", path=path)
                 elif words[0] == b"f":
@@ -134,8 +135,11 @@ def _declared_counts(path: Path) -> tuple[int, int] | None:
                     resolved = [i if i > 0 else v + 1 + i for i in idx]  # negative indices count back
                     bad = [i for i, r in zip(idx, resolved) if not 1 <= r <= v]
                     if bad:
-                        raise BadMesh(f"line {lineno}: face references vertex {bad[0]}, but only {v} vertices "
-                                      "are defined before it", path=path)
+                        raise BadMesh(
+                            f"line {lineno}: face references vertex {bad[0]}, but only {v} vertices "
+                            "are defined before it",
+                            path=path,
+                        )
                     if len(set(resolved)) >= 3:
                         f += 1
         return v, f
@@ -184,11 +188,15 @@ def load_mesh(path: str | Path) -> MeshData:
     if declared is not None:
         dv, df = declared
         if m.vertex_number() < dv:
-            raise BadMesh(f"the file declares {dv} vertices but only {m.vertex_number()} load: some have invalid "
-                          "(NaN/Inf or unparsable) coordinates", path=path)
+            raise BadMesh(
+                f"the file declares {dv} vertices but only {m.vertex_number()} load: some have invalid "
+                "(NaN/Inf or unparsable) coordinates",
+                path=path,
+            )
         if df >= 0 and m.face_number() < df:  # polygons are triangulated on load, so more faces is fine
-            raise BadMesh(f"the file declares {df} valid faces but only {m.face_number()} load: faces were "
-                          "dropped", path=path)
+            raise BadMesh(
+                f"the file declares {df} valid faces but only {m.face_number()} load: faces were dropped", path=path
+            )
     topology = dict(ms.get_topological_measures())
     if not had_normals:
         ms.compute_normal_per_vertex(weightmode="By Angle")
@@ -223,8 +231,15 @@ def check_size(mesh: MeshData, asset_id: str = "", file: str = "") -> list[Findi
         hint = "it looks like millimetres; export in metres (scale 0.001)"
     else:
         hint = "no head accessory is that size"
-    return [Finding("error", "mesh.size", f"bounding box is {size:.4g} units across; expected {lo:g}-{hi:g} m "
-                    f"for a head accessory: {hint}", asset_id, file)]
+    return [
+        Finding(
+            "error",
+            "mesh.size",
+            f"bounding box is {size:.4g} units across; expected {lo:g}-{hi:g} m for a head accessory: {hint}",
+            asset_id,
+            file,
+        )
+    ]
 
 
 def check_mesh(mesh: MeshData, asset_id: str = "", file: str = "") -> list[Finding]:
@@ -250,8 +265,13 @@ def check_mesh(mesh: MeshData, asset_id: str = "", file: str = "") -> list[Findi
         add("warning", "mesh.unreferenced", f"{t['unreferenced_vertices']} vertices are used by no face")
     if t.get("boundary_edges", 0):
         holes = t.get("number_holes", -1)
-        add("info", "mesh.boundary", f"{t['boundary_edges']} boundary edges"
-            + (f", {holes} holes" if holes is not None and holes >= 0 else "") + " (an open shell)")
+        add(
+            "info",
+            "mesh.boundary",
+            f"{t['boundary_edges']} boundary edges"
+            + (f", {holes} holes" if holes is not None and holes >= 0 else "")
+            + " (an open shell)",
+        )
     comps = t.get("connected_components_number", 1)
     if comps > 1:
         add("info", "mesh.components", f"{comps} connected components")
@@ -267,8 +287,16 @@ def check_mesh(mesh: MeshData, asset_id: str = "", file: str = "") -> list[Findi
 def check_uv(mesh: MeshData, textures: dict[str, str], asset_id: str = "", file: str = "") -> list[Finding]:
     """Material textures (role -> file) need texture coordinates to be bound."""
     if textures and mesh.uv is None:
-        return [Finding("warning", "mesh.uv", f"{', '.join(sorted(textures.values()))} cannot be bound: the mesh "
-                        "has no texture coordinates (stored, not used by the payload's material)", asset_id, file)]
+        return [
+            Finding(
+                "warning",
+                "mesh.uv",
+                f"{', '.join(sorted(textures.values()))} cannot be bound: the mesh "
+                "has no texture coordinates (stored, not used by the payload's material)",
+                asset_id,
+                file,
+            )
+        ]
     if mesh.uv is not None and not np.isfinite(mesh.uv).all():
         return [Finding("error", "mesh.uv", "texture coordinates hold NaN or Inf", asset_id, file)]
     return []
@@ -279,11 +307,18 @@ def check_accessory_folder(folder: str | Path, asset_id: str = "") -> tuple[Mesh
     folder = Path(folder)
     meshes = find_mesh(folder)
     if not meshes:
-        return None, [Finding("error", "mesh.present", f"no mesh file (expected one of {', '.join(MESH_NAMES)})",
-                              asset_id)]
+        return None, [
+            Finding("error", "mesh.present", f"no mesh file (expected one of {', '.join(MESH_NAMES)})", asset_id)
+        ]
     if len(meshes) > 1:
-        return None, [Finding("error", "mesh.present", f"{len(meshes)} mesh files "
-                              f"({', '.join(p.name for p in meshes)}); keep one", asset_id)]
+        return None, [
+            Finding(
+                "error",
+                "mesh.present",
+                f"{len(meshes)} mesh files ({', '.join(p.name for p in meshes)}); keep one",
+                asset_id,
+            )
+        ]
     try:
         mesh = load_mesh(meshes[0])
     except (BadMesh, UnreadableFile) as exc:

@@ -41,11 +41,24 @@ from .coverage import COVERAGE_SIZE, conflict_matrix
 OPTIONAL = ("gloves", "watch", "bracelet", "ring", "headwear", "facewear", "glasses")
 SIDED = ("gloves", "watch", "bracelet", "ring")
 DEFAULT_PROBABILITIES = {
-    "one_piece": 0.15, "gloves": 0.08, "watch": 0.35, "bracelet": 0.2, "ring": 0.25,
-    "headwear": 0.3, "facewear": 0.06, "glasses": 0.25,
+    "one_piece": 0.15,
+    "gloves": 0.08,
+    "watch": 0.35,
+    "bracelet": 0.2,
+    "ring": 0.25,
+    "headwear": 0.3,
+    "facewear": 0.06,
+    "glasses": 0.25,
 }
-SLOTS = ("top", "bottom", "one_piece", *(f"{c}_{s}" for c in SIDED for s in ("left", "right")),
-         "headwear", "facewear", "glasses")
+SLOTS = (
+    "top",
+    "bottom",
+    "one_piece",
+    *(f"{c}_{s}" for c in SIDED for s in ("left", "right")),
+    "headwear",
+    "facewear",
+    "glasses",
+)
 GENDERS = ("male", "female", "neutral")
 _UNKNOWN = 3  # gender code of a row whose identity's gender is not given
 _FITS = {"male": ("male", "unisex"), "female": ("female", "unisex"), "neutral": ("unisex",)}
@@ -135,8 +148,7 @@ def gender_codes(genders, n: int) -> np.ndarray:
 class OutfitSampler:
     """Samples outfits from a catalog; build once, call :meth:`sample` per batch of identities."""
 
-    def __init__(self, catalog: ClothingCatalog, coverages: dict[str, np.ndarray],
-                 config: OutfitConfig | None = None):
+    def __init__(self, catalog: ClothingCatalog, coverages: dict[str, np.ndarray], config: OutfitConfig | None = None):
         self.config = config or OutfitConfig()
         entries = catalog.sorted_entries()
         self.ids = np.array([e.asset_id for e in entries], dtype=object)  # (N,) asset ids, sorted
@@ -162,8 +174,13 @@ class OutfitSampler:
         self.by_category = {c: np.flatnonzero(self.category == c) for c in OPTIONAL}
         # usable_top[g, k]: top k has at least one bottom gender g may wear without conflict.
         pair_ok = ~self.conflict[np.ix_(self.tops, self.bottoms)]
-        self.usable_top = np.stack([self.ok[g][self.tops] & (pair_ok & self.ok[g][self.bottoms][None, :]).any(axis=1)
-                                    for g in range(4)]) if len(self.tops) else np.zeros((4, 0), dtype=bool)
+        self.usable_top = (
+            np.stack(
+                [self.ok[g][self.tops] & (pair_ok & self.ok[g][self.bottoms][None, :]).any(axis=1) for g in range(4)]
+            )
+            if len(self.tops)
+            else np.zeros((4, 0), dtype=bool)
+        )
 
     @classmethod
     def from_library(cls, library: Library, config: OutfitConfig | None = None) -> OutfitSampler:
@@ -175,11 +192,15 @@ class OutfitSampler:
             try:
                 arr = np.load(path, allow_pickle=False)
             except (OSError, ValueError) as exc:
-                raise LibraryError(f"coverage mask of {e.asset_id} cannot be read ({exc}); re-ingest it",
-                                   path=path) from None
+                raise LibraryError(
+                    f"coverage mask of {e.asset_id} cannot be read ({exc}); re-ingest it", path=path
+                ) from None
             if arr.shape != (COVERAGE_SIZE, COVERAGE_SIZE) or arr.dtype != np.uint8:
-                raise LibraryError(f"coverage mask of {e.asset_id} has shape {arr.shape} {arr.dtype}; expected "
-                                   f"({COVERAGE_SIZE}, {COVERAGE_SIZE}) uint8", path=path)
+                raise LibraryError(
+                    f"coverage mask of {e.asset_id} has shape {arr.shape} {arr.dtype}; expected "
+                    f"({COVERAGE_SIZE}, {COVERAGE_SIZE}) uint8",
+                    path=path,
+                )
             coverages[e.asset_id] = arr
         return cls(catalog, coverages, config)
 
@@ -188,11 +209,13 @@ class OutfitSampler:
         for g in np.unique(codes):
             if not (self.usable_top[g].any() or self.ok[g][self.one_pieces].any()):
                 who = "any identity" if g == _UNKNOWN else f"gender {GENDERS[g]!r}"
-                raise EmptyLibrary(f"no top + bottom pair (without a coverage conflict) or one-piece fits {who}; "
-                                   "ingest more garments")
+                raise EmptyLibrary(
+                    f"no top + bottom pair (without a coverage conflict) or one-piece fits {who}; ingest more garments"
+                )
 
-    def sample_indices(self, n: int, rng: np.random.Generator | None, genders=None,
-                       uniforms: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    def sample_indices(
+        self, n: int, rng: np.random.Generator | None, genders=None, uniforms: np.ndarray | None = None
+    ) -> dict[str, np.ndarray]:
         """Asset indices (into :attr:`ids`) per slot, int64 (n,), -1 where the slot is empty.
 
         ``uniforms`` (n, :data:`N_UNIFORMS`) in [0, 1) replaces the draws from ``rng`` (render
@@ -305,8 +328,9 @@ def outfit_schema():
     return pa.schema([("outfit", pa.int64()), ("gender", pa.string()), *((s, pa.string()) for s in SLOTS)])
 
 
-def sample_outfits(library: Library, n: int, rng: np.random.Generator, genders=None,
-                   config: OutfitConfig | None = None):
+def sample_outfits(
+    library: Library, n: int, rng: np.random.Generator, genders=None, config: OutfitConfig | None = None
+):
     """``n`` outfits from ``library`` as a ``pyarrow.Table`` (see :meth:`OutfitSampler.sample`).
     ``genders``: None, one gender for all rows, or an array (n,) of male/female/neutral/None."""
     return OutfitSampler.from_library(library, config).sample(n, rng, genders)
@@ -355,9 +379,16 @@ def read_identity_genders(path: str | os.PathLike) -> np.ndarray:
     return np.array(table.column("gender").to_pylist(), dtype=object)
 
 
-def write_outfit_table(library: Library, n: int | None, seed: int, out: str | os.PathLike,
-                       config: OutfitConfig | None = None, gender: str | None = None,
-                       fmt: str | None = None, identities: str | os.PathLike | None = None) -> OutfitTableResult:
+def write_outfit_table(
+    library: Library,
+    n: int | None,
+    seed: int,
+    out: str | os.PathLike,
+    config: OutfitConfig | None = None,
+    gender: str | None = None,
+    fmt: str | None = None,
+    identities: str | os.PathLike | None = None,
+) -> OutfitTableResult:
     """Sample outfits with ``seed`` and write them with provenance (``table = clothing``).
 
     ``identities``: an identity table; one outfit per row, fitted to its ``gender`` column
@@ -383,8 +414,12 @@ def write_outfit_table(library: Library, n: int | None, seed: int, out: str | os
     table = sample_outfits(library, n, np.random.default_rng(seed), genders, config)
     counts = {s: int(table.num_rows - table.column(s).null_count) for s in SLOTS}
     meta = table_metadata(
-        table="clothing", schema_version=TABLE_SCHEMA_VERSIONS["clothing"], parameters=dict(sorted(params.items())),
-        seed=int(seed), library_content_hash=library.content_hash(), extra={"slot_counts": counts},
+        table="clothing",
+        schema_version=TABLE_SCHEMA_VERSIONS["clothing"],
+        parameters=dict(sorted(params.items())),
+        seed=int(seed),
+        library_content_hash=library.content_hash(),
+        extra={"slot_counts": counts},
     )
     path = write_table(out, table, meta, fmt)
     return OutfitTableResult(Path(path), table.num_rows, counts, meta)

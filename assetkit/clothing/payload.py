@@ -38,8 +38,9 @@ def write_payload(mesh: MeshData, path: str | Path, textures: dict[str, str] | N
     geom.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
     geom.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(np.stack([points.min(axis=0), points.max(axis=0)])))
     if mesh.uv is not None:
-        st = UsdGeom.PrimvarsAPI(geom).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
-                                                     UsdGeom.Tokens.faceVarying)
+        st = UsdGeom.PrimvarsAPI(geom).CreatePrimvar(
+            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+        )
         # Indexed (unique values + per-corner indices): corners share UVs, and validators ask for it.
         values, index = np.unique(mesh.uv.reshape(-1, 2).astype(np.float32), axis=0, return_inverse=True)
         st.Set(Vt.Vec2fArray.FromNumpy(np.ascontiguousarray(values)))

@@ -90,7 +90,8 @@ def _is_number(v) -> bool:
 
 def _type_name(v) -> str:
     return {dict: "object", list: "array", str: "string", bool: "boolean", type(None): "null"}.get(
-        type(v), "number" if isinstance(v, (int, float)) else type(v).__name__)
+        type(v), "number" if isinstance(v, (int, float)) else type(v).__name__
+    )
 
 
 def parse_sidecar(data: dict, folder_category: str | None = None, folder_name: str | None = None) -> Sidecar:
@@ -138,24 +139,37 @@ def parse_sidecar(data: dict, folder_category: str | None = None, folder_name: s
     if name is not None and folder_name is not None and name != folder_name:
         problems.append(f"name {name!r} does not match the folder {folder_name!r}")
     licence = need("licence", lambda v: isinstance(v, str) and v.strip() != "", "a non-empty string")
-    tags = need("tags", lambda v: isinstance(v, list) and all(isinstance(t, str) for t in v),
-                "an array of strings", required=False)
+    tags = need(
+        "tags",
+        lambda v: isinstance(v, list) and all(isinstance(t, str) for t in v),
+        "an array of strings",
+        required=False,
+    )
     gender_fit = need("gender_fit", lambda v: v in GENDER_FITS, f"one of {', '.join(GENDER_FITS)}", required=False)
     values: dict = {}
     if cat is not None and cat.kind == GARMENT:
         values["displacement_scale"] = need(
-            "displacement_scale", lambda v: _is_number(v) and 0 < v <= MAX_DISPLACEMENT_SCALE,
-            f"a number of metres in (0, {MAX_DISPLACEMENT_SCALE:g}] (is it in centimetres?)")
-        values["displacement_midlevel"] = need("displacement_midlevel", lambda v: _is_number(v) and 0 <= v <= 1,
-                                               "a number in [0, 1]")
-        values["normal_convention"] = need("normal_convention", lambda v: v in NORMAL_CONVENTIONS,
-                                           f"one of {', '.join(NORMAL_CONVENTIONS)}")
-        values["layer"] = need("layer", lambda v: isinstance(v, int) and not isinstance(v, bool) and -100 <= v <= 100,
-                               "an integer in [-100, 100]")
+            "displacement_scale",
+            lambda v: _is_number(v) and 0 < v <= MAX_DISPLACEMENT_SCALE,
+            f"a number of metres in (0, {MAX_DISPLACEMENT_SCALE:g}] (is it in centimetres?)",
+        )
+        values["displacement_midlevel"] = need(
+            "displacement_midlevel", lambda v: _is_number(v) and 0 <= v <= 1, "a number in [0, 1]"
+        )
+        values["normal_convention"] = need(
+            "normal_convention", lambda v: v in NORMAL_CONVENTIONS, f"one of {', '.join(NORMAL_CONVENTIONS)}"
+        )
+        values["layer"] = need(
+            "layer",
+            lambda v: isinstance(v, int) and not isinstance(v, bool) and -100 <= v <= 100,
+            "an integer in [-100, 100]",
+        )
         if cat.sided:
             values["side"] = need("side", lambda v: v in SIDES, f"one of {', '.join(SIDES)}")
         elif "side" in data:
-            problems.append(f"key 'side' applies only to {', '.join(c for c in category_names(GARMENT) if category(c).sided)}")
+            problems.append(
+                f"key 'side' applies only to {', '.join(c for c in category_names(GARMENT) if category(c).sided)}"
+            )
         if "one_piece" in data:
             if cat.name != "top":
                 problems.append("key 'one_piece' applies only to category 'top'")

@@ -24,8 +24,15 @@ def verify_files(library: Library, entry: ClothingEntry) -> list[Finding]:
             continue
         found = sha256_file(path)
         if found != sha:
-            out.append(Finding("error", "files.sha256", f"content changed since ingest: expected {sha}, "
-                               f"found {found}", entry.asset_id, rel))
+            out.append(
+                Finding(
+                    "error",
+                    "files.sha256",
+                    f"content changed since ingest: expected {sha}, found {found}",
+                    entry.asset_id,
+                    rel,
+                )
+            )
     return out
 
 

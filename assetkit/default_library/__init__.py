@@ -49,11 +49,20 @@ def build_key(seed: int = DEFAULT_SEED) -> str:
     pkg = Path(__file__).parent
     for path in sorted(pkg.glob("*.py")):
         h.update(path.name.encode() + b"\0" + path.read_bytes())
-    for modname in ("assetkit.poses.ingest", "assetkit.poses.catalog", "assetkit.poses.store",
-                    "assetkit.identity.body_transfer", "assetkit.identity.face_gaussians",
-                    "assetkit.identity.store",
-                    "assetkit.clothing.ingest", "assetkit.clothing.catalog", "assetkit.clothing.maps",
-                    "assetkit.clothing.meshes", "assetkit.clothing.payload", "assetkit.clothing.sidecar"):
+    for modname in (
+        "assetkit.poses.ingest",
+        "assetkit.poses.catalog",
+        "assetkit.poses.store",
+        "assetkit.identity.body_transfer",
+        "assetkit.identity.face_gaussians",
+        "assetkit.identity.store",
+        "assetkit.clothing.ingest",
+        "assetkit.clothing.catalog",
+        "assetkit.clothing.maps",
+        "assetkit.clothing.meshes",
+        "assetkit.clothing.payload",
+        "assetkit.clothing.sidecar",
+    ):
         mod = importlib.import_module(modname)
         h.update(Path(mod.__file__).read_bytes())
     return h.hexdigest()[:16]

@@ -22,15 +22,24 @@ RES = 256
 LICENCE = "CC0-1.0 (synthetic, assetkit embedded default library)"
 # (u0, v0, u1, v1) in UV space; the left/right names are the body's.
 UV_REGIONS = {
-    "torso": (0.02, 0.55, 0.40, 0.98), "pelvis": (0.02, 0.40, 0.40, 0.53),
-    "upper_arm_l": (0.42, 0.76, 0.56, 0.98), "upper_arm_r": (0.42, 0.52, 0.56, 0.74),
-    "forearm_l": (0.58, 0.76, 0.70, 0.98), "forearm_r": (0.58, 0.52, 0.70, 0.74),
-    "wrist_l": (0.72, 0.76, 0.77, 0.98), "wrist_r": (0.72, 0.52, 0.77, 0.74),
-    "hand_l": (0.79, 0.76, 0.88, 0.98), "hand_r": (0.79, 0.52, 0.88, 0.74),
-    "finger_l": (0.90, 0.76, 0.98, 0.98), "finger_r": (0.90, 0.52, 0.98, 0.74),
-    "thigh_l": (0.02, 0.20, 0.20, 0.38), "thigh_r": (0.22, 0.20, 0.40, 0.38),
-    "shin_l": (0.42, 0.20, 0.60, 0.38), "shin_r": (0.62, 0.20, 0.80, 0.38),
-    "foot_l": (0.42, 0.02, 0.60, 0.18), "foot_r": (0.62, 0.02, 0.80, 0.18),
+    "torso": (0.02, 0.55, 0.40, 0.98),
+    "pelvis": (0.02, 0.40, 0.40, 0.53),
+    "upper_arm_l": (0.42, 0.76, 0.56, 0.98),
+    "upper_arm_r": (0.42, 0.52, 0.56, 0.74),
+    "forearm_l": (0.58, 0.76, 0.70, 0.98),
+    "forearm_r": (0.58, 0.52, 0.70, 0.74),
+    "wrist_l": (0.72, 0.76, 0.77, 0.98),
+    "wrist_r": (0.72, 0.52, 0.77, 0.74),
+    "hand_l": (0.79, 0.76, 0.88, 0.98),
+    "hand_r": (0.79, 0.52, 0.88, 0.74),
+    "finger_l": (0.90, 0.76, 0.98, 0.98),
+    "finger_r": (0.90, 0.52, 0.98, 0.74),
+    "thigh_l": (0.02, 0.20, 0.20, 0.38),
+    "thigh_r": (0.22, 0.20, 0.40, 0.38),
+    "shin_l": (0.42, 0.20, 0.60, 0.38),
+    "shin_r": (0.62, 0.20, 0.80, 0.38),
+    "foot_l": (0.42, 0.02, 0.60, 0.18),
+    "foot_r": (0.62, 0.02, 0.80, 0.18),
 }
 _LEGS = ["pelvis", "thigh_l", "thigh_r", "shin_l", "shin_r"]
 _FEET = ["foot_l", "foot_r"]
@@ -38,35 +47,119 @@ _FEET = ["foot_l", "foot_r"]
 # name -> (category, regions, sidecar extras, albedo sRGB, roughness, metallic, displacement format)
 GARMENTS = {
     "top/tshirt": ("top", ["torso", "upper_arm_l", "upper_arm_r"], {"layer": 1}, (0.85, 0.85, 0.82), 0.8, 0.0, "png16"),
-    "top/longsleeve": ("top", ["torso", "upper_arm_l", "upper_arm_r", "forearm_l", "forearm_r"], {"layer": 1},
-                       (0.20, 0.28, 0.45), 0.75, 0.0, "exr"),
-    "top/blouse": ("top", ["torso", "upper_arm_l", "upper_arm_r"], {"layer": 1, "gender_fit": "female",
-                   "normal_convention": "directx"}, (0.90, 0.70, 0.75), 0.6, 0.0, "png16"),
+    "top/longsleeve": (
+        "top",
+        ["torso", "upper_arm_l", "upper_arm_r", "forearm_l", "forearm_r"],
+        {"layer": 1},
+        (0.20, 0.28, 0.45),
+        0.75,
+        0.0,
+        "exr",
+    ),
+    "top/blouse": (
+        "top",
+        ["torso", "upper_arm_l", "upper_arm_r"],
+        {"layer": 1, "gender_fit": "female", "normal_convention": "directx"},
+        (0.90, 0.70, 0.75),
+        0.6,
+        0.0,
+        "png16",
+    ),
     "top/tunic": ("top", ["torso", "pelvis"], {"layer": 1}, (0.55, 0.40, 0.25), 0.85, 0.0, "png16"),
-    "top/dress": ("top", ["torso", "pelvis", "thigh_l", "thigh_r"], {"layer": 1, "one_piece": True,
-                  "gender_fit": "female"}, (0.60, 0.10, 0.15), 0.7, 0.0, "exr"),
-    "top/overall": ("top", ["torso", *_LEGS, *_FEET], {"layer": 1, "one_piece": True, "gender_fit": "male"},
-                    (0.25, 0.30, 0.35), 0.9, 0.0, "png16"),
+    "top/dress": (
+        "top",
+        ["torso", "pelvis", "thigh_l", "thigh_r"],
+        {"layer": 1, "one_piece": True, "gender_fit": "female"},
+        (0.60, 0.10, 0.15),
+        0.7,
+        0.0,
+        "exr",
+    ),
+    "top/overall": (
+        "top",
+        ["torso", *_LEGS, *_FEET],
+        {"layer": 1, "one_piece": True, "gender_fit": "male"},
+        (0.25, 0.30, 0.35),
+        0.9,
+        0.0,
+        "png16",
+    ),
     "bottom/jeans_sneakers": ("bottom", [*_LEGS, *_FEET], {"layer": 1}, (0.15, 0.22, 0.40), 0.85, 0.0, "png16"),
-    "bottom/shorts_sandals": ("bottom", ["pelvis", "thigh_l", "thigh_r", *_FEET], {"layer": 1},
-                              (0.75, 0.65, 0.45), 0.8, 0.0, "exr"),
-    "bottom/skirt_boots": ("bottom", ["pelvis", "thigh_l", "thigh_r", *_FEET], {"layer": 2, "gender_fit": "female"},
-                           (0.10, 0.10, 0.12), 0.6, 0.0, "png16"),
-    "bottom/chinos_loafers": ("bottom", [*_LEGS, *_FEET], {"layer": 1, "gender_fit": "male"},
-                              (0.70, 0.60, 0.45), 0.8, 0.0, "png16"),
-    "gloves/wool_pair": ("gloves", ["hand_l", "hand_r", "finger_l", "finger_r"], {"layer": 2, "side": "both"},
-                         (0.30, 0.30, 0.32), 0.95, 0.0, "png16"),
-    "gloves/work_left": ("gloves", ["hand_l", "finger_l"], {"layer": 2, "side": "left"}, (0.55, 0.45, 0.30),
-                         0.9, 0.0, "png16"),
+    "bottom/shorts_sandals": (
+        "bottom",
+        ["pelvis", "thigh_l", "thigh_r", *_FEET],
+        {"layer": 1},
+        (0.75, 0.65, 0.45),
+        0.8,
+        0.0,
+        "exr",
+    ),
+    "bottom/skirt_boots": (
+        "bottom",
+        ["pelvis", "thigh_l", "thigh_r", *_FEET],
+        {"layer": 2, "gender_fit": "female"},
+        (0.10, 0.10, 0.12),
+        0.6,
+        0.0,
+        "png16",
+    ),
+    "bottom/chinos_loafers": (
+        "bottom",
+        [*_LEGS, *_FEET],
+        {"layer": 1, "gender_fit": "male"},
+        (0.70, 0.60, 0.45),
+        0.8,
+        0.0,
+        "png16",
+    ),
+    "gloves/wool_pair": (
+        "gloves",
+        ["hand_l", "hand_r", "finger_l", "finger_r"],
+        {"layer": 2, "side": "both"},
+        (0.30, 0.30, 0.32),
+        0.95,
+        0.0,
+        "png16",
+    ),
+    "gloves/work_left": (
+        "gloves",
+        ["hand_l", "finger_l"],
+        {"layer": 2, "side": "left"},
+        (0.55, 0.45, 0.30),
+        0.9,
+        0.0,
+        "png16",
+    ),
     "watch/steel_left": ("watch", ["wrist_l"], {"layer": 3, "side": "left"}, (0.75, 0.75, 0.78), 0.3, 1.0, "exr"),
     "watch/sport_right": ("watch", ["wrist_r"], {"layer": 3, "side": "right"}, (0.10, 0.10, 0.10), 0.5, 0.0, "png16"),
-    "bracelet/beads_pair": ("bracelet", ["wrist_l", "wrist_r"], {"layer": 4, "side": "both"}, (0.50, 0.30, 0.20),
-                            0.5, 0.0, "png16"),
-    "bracelet/cuff_right": ("bracelet", ["wrist_r"], {"layer": 4, "side": "right"}, (0.85, 0.70, 0.30), 0.25, 1.0,
-                            "png16"),
+    "bracelet/beads_pair": (
+        "bracelet",
+        ["wrist_l", "wrist_r"],
+        {"layer": 4, "side": "both"},
+        (0.50, 0.30, 0.20),
+        0.5,
+        0.0,
+        "png16",
+    ),
+    "bracelet/cuff_right": (
+        "bracelet",
+        ["wrist_r"],
+        {"layer": 4, "side": "right"},
+        (0.85, 0.70, 0.30),
+        0.25,
+        1.0,
+        "png16",
+    ),
     "ring/gold_band_left": ("ring", ["finger_l"], {"layer": 3, "side": "left"}, (0.90, 0.75, 0.35), 0.2, 1.0, "png16"),
-    "ring/silver_pair": ("ring", ["finger_l", "finger_r"], {"layer": 3, "side": "both"}, (0.80, 0.80, 0.82), 0.2,
-                         1.0, "exr"),
+    "ring/silver_pair": (
+        "ring",
+        ["finger_l", "finger_r"],
+        {"layer": 3, "side": "both"},
+        (0.80, 0.80, 0.82),
+        0.2,
+        1.0,
+        "exr",
+    ),
 }
 
 
@@ -104,8 +197,16 @@ def _write(path: Path, pixels: np.ndarray, fmt: str) -> None:
     out.close()
 
 
-def garment_maps(regions: list[str], albedo_rgb, roughness: float, metallic: float, convention: str,
-                 rng: np.random.Generator, midlevel: float = 0.5, scale: float = 0.01) -> dict[str, np.ndarray]:
+def garment_maps(
+    regions: list[str],
+    albedo_rgb,
+    roughness: float,
+    metallic: float,
+    convention: str,
+    rng: np.random.Generator,
+    midlevel: float = 0.5,
+    scale: float = 0.01,
+) -> dict[str, np.ndarray]:
     """Maps of one garment, float (RES,RES[,3]) in [0,1]: albedo sRGB-encoded, the rest raw.
     Displacement ``d`` means ``(d - midlevel) * scale`` metres off the skin."""
     mask = _region_mask(regions)
@@ -127,8 +228,14 @@ def garment_maps(regions: list[str], albedo_rgb, roughness: float, metallic: flo
     albedo = np.where(mask[..., None], albedo, 0.5)
     rough = np.where(mask, np.clip(roughness + 0.05 * (weave - 0.5), 0.0, 1.0), 1.0)
     metal = np.where(mask, metallic, 0.0)
-    return {"albedo": albedo, "displacement": disp, "normal": 0.5 * (n + 1.0), "roughness": rough,
-            "metallic": metal, "opacity": mask.astype(np.float64)}
+    return {
+        "albedo": albedo,
+        "displacement": disp,
+        "normal": 0.5 * (n + 1.0),
+        "roughness": rough,
+        "metallic": metal,
+        "opacity": mask.astype(np.float64),
+    }
 
 
 def _make_garments(root: Path, rng: np.random.Generator) -> None:
@@ -137,10 +244,18 @@ def _make_garments(root: Path, rng: np.random.Generator) -> None:
         folder.mkdir(parents=True, exist_ok=True)
         name = asset_id.split("/")[1]
         side = {"side": extras["side"]} if "side" in extras else {}
-        sidecar = {"category": cat, "name": name, "licence": LICENCE, "tags": ["synthetic", cat],
-                   "gender_fit": extras.get("gender_fit", "unisex"), "displacement_scale": 0.01,
-                   "displacement_midlevel": 0.5, "normal_convention": extras.get("normal_convention", "opengl"),
-                   "layer": extras["layer"], **side}
+        sidecar = {
+            "category": cat,
+            "name": name,
+            "licence": LICENCE,
+            "tags": ["synthetic", cat],
+            "gender_fit": extras.get("gender_fit", "unisex"),
+            "displacement_scale": 0.01,
+            "displacement_midlevel": 0.5,
+            "normal_convention": extras.get("normal_convention", "opengl"),
+            "layer": extras["layer"],
+            **side,
+        }
         if extras.get("one_piece"):
             sidecar["one_piece"] = True
         (folder / "asset.json").write_text(json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
@@ -158,8 +273,16 @@ def _make_garments(root: Path, rng: np.random.Generator) -> None:
 
 def _transform(ms, t=(0.0, 0.0, 0.0), r=(0.0, 0.0, 0.0), s=(1.0, 1.0, 1.0)) -> None:
     ms.compute_matrix_from_translation_rotation_scale(
-        translationx=t[0], translationy=t[1], translationz=t[2], rotationx=r[0], rotationy=r[1], rotationz=r[2],
-        scalex=s[0], scaley=s[1], scalez=s[2])
+        translationx=t[0],
+        translationy=t[1],
+        translationz=t[2],
+        rotationx=r[0],
+        rotationy=r[1],
+        rotationz=r[2],
+        scalex=s[0],
+        scaley=s[1],
+        scalez=s[2],
+    )
 
 
 def cap_mesh():
@@ -243,16 +366,23 @@ def _make_accessories(root: Path) -> None:
         folder = root / asset_id
         folder.mkdir(parents=True, exist_ok=True)
         attach = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [*translate, 1.0]]
-        sidecar = {"category": cat, "name": name, "licence": LICENCE, "tags": ["synthetic", cat],
-                   "gender_fit": "unisex", "attach": attach}
+        sidecar = {
+            "category": cat,
+            "name": name,
+            "licence": LICENCE,
+            "tags": ["synthetic", cat],
+            "gender_fit": "unisex",
+            "attach": attach,
+        }
         (folder / "asset.json").write_text(json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
         ms = build()
         _planar_uvs(ms)
         if mesh_name.endswith(".usda"):
             _write_usd_mesh(ms, folder / mesh_name)
         elif mesh_name.endswith(".ply"):
-            ms.save_current_mesh(str(folder / mesh_name), binary=False, save_vertex_normal=True,
-                                 save_wedge_texcoord=True)
+            ms.save_current_mesh(
+                str(folder / mesh_name), binary=False, save_vertex_normal=True, save_wedge_texcoord=True
+            )
         else:
             ms.save_current_mesh(str(folder / mesh_name), save_vertex_normal=True, save_wedge_texcoord=True)
         _write(folder / "albedo.png", np.broadcast_to(np.asarray(rgb), (64, 64, 3)), "uint8")

@@ -50,8 +50,13 @@ def _tube() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 
 def _smooth_fields(h: np.ndarray, theta: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
     """``count`` smooth displacement fields (3V, count), each of RMS length 1 per vertex."""
-    feats = np.column_stack([h**p * trig for p in range(4)
-                             for trig in (np.ones_like(theta), np.cos(theta), np.sin(theta), np.cos(2 * theta))])
+    feats = np.column_stack(
+        [
+            h**p * trig
+            for p in range(4)
+            for trig in (np.ones_like(theta), np.cos(theta), np.sin(theta), np.cos(2 * theta))
+        ]
+    )
     radial = np.column_stack([np.cos(theta), np.zeros_like(theta), np.sin(theta)])
     up = np.array([0.0, 1.0, 0.0])
     out = np.empty((h.size * 3, count))
@@ -83,8 +88,16 @@ def planted(seed: int) -> dict:
         e = extra[:, 0] * (RESIDUAL_MM / 1000.0) / np.sqrt(np.mean(np.sum(extra[:, 0].reshape(-1, 3) ** 2, 1)))
         big = 0.03 * np.linalg.norm(s_n, axis=0).mean()  # the basis's unexplained part: ~3 % of its size
         ee = extra[:, 1:] / np.linalg.norm(extra[:, 1:], axis=0) * big * 0.8 ** np.arange(BETAS)
-        out.update({f"o_{g}": o, f"M_{g}": m, f"e_{g}": e, f"E_{g}": ee,
-                    f"T_{g}": v.reshape(-1) + s_n @ o + e, f"S_{g}": s_n @ m.T + ee})
+        out.update(
+            {
+                f"o_{g}": o,
+                f"M_{g}": m,
+                f"e_{g}": e,
+                f"E_{g}": ee,
+                f"T_{g}": v.reshape(-1) + s_n @ o + e,
+                f"S_{g}": s_n @ m.T + ee,
+            }
+        )
     return out
 
 

@@ -134,8 +134,15 @@ def make_sources(folder: Path, seed: int) -> list[Path]:
                     captured = "zeros"
                 poses, trans = _sequence(kind, fps, rng.uniform(4.0, 9.0), captured, rng)
                 g = np.array(gender) if k % 2 else np.array(gender.encode())  # str or bytes, as AMASS varies
-                np.savez(sub / f"{subject}_{kind}{k:02d}_poses.npz", poses=poses, trans=trans, betas=betas,
-                         gender=g, mocap_framerate=np.array(fps), dmpls=np.zeros((poses.shape[0], 8)))
+                np.savez(
+                    sub / f"{subject}_{kind}{k:02d}_poses.npz",
+                    poses=poses,
+                    trans=trans,
+                    betas=betas,
+                    gender=g,
+                    mocap_framerate=np.array(fps),
+                    dmpls=np.zeros((poses.shape[0], 8)),
+                )
                 count += 1
     mano = folder / "mano"
     mano.mkdir(parents=True, exist_ok=True)
@@ -158,15 +165,28 @@ def make_sources(folder: Path, seed: int) -> list[Path]:
     jaw[:, 0] = 0.4 * weights[:, ARKIT_BLENDSHAPES.index("JawOpen")]
     eye = rng.normal(0, 0.12, (f, 6))
     eye[:, 2::3] = 0.0
-    np.savez(expr / "synthetic_expressions.npz", weights=weights, names=np.array(ARKIT_BLENDSHAPES),
-             eye_pose=eye, jaw=jaw)
+    np.savez(
+        expr / "synthetic_expressions.npz", weights=weights, names=np.array(ARKIT_BLENDSHAPES), eye_pose=eye, jaw=jaw
+    )
     _write_livelink_csv(expr / "livelink_take.csv", rng)
     return [amass, mano, expr]
 
 
 def _write_livelink_csv(path: Path, rng: np.random.Generator) -> None:
-    head = ["Timecode", "BlendShapeCount", *ARKIT_BLENDSHAPES, "HeadYaw", "HeadPitch", "HeadRoll",
-            "LeftEyeYaw", "LeftEyePitch", "LeftEyeRoll", "RightEyeYaw", "RightEyePitch", "RightEyeRoll"]
+    head = [
+        "Timecode",
+        "BlendShapeCount",
+        *ARKIT_BLENDSHAPES,
+        "HeadYaw",
+        "HeadPitch",
+        "HeadRoll",
+        "LeftEyeYaw",
+        "LeftEyePitch",
+        "LeftEyeRoll",
+        "RightEyeYaw",
+        "RightEyePitch",
+        "RightEyeRoll",
+    ]
     lines = [",".join(head)]
     n = 120
     t = np.arange(n) / 60.0
@@ -179,7 +199,19 @@ def _write_livelink_csv(path: Path, rng: np.random.Generator) -> None:
         w[ARKIT_BLENDSHAPES.index("EyeBlinkRight")] = float(i % 40 < 3)
         yaw, pitch = 0.2 * np.sin(2 * np.pi * 0.3 * t[i]), 0.1 * np.cos(2 * np.pi * 0.2 * t[i])
         frame = f"10:00:{i // 60:02d}:{i % 60:02d}.000"
-        vals = [frame, str(len(ARKIT_BLENDSHAPES)), *(f"{v:.6f}" for v in w),
-                "0.0", "0.0", "0.0", f"{yaw:.6f}", f"{pitch:.6f}", "0.0", f"{yaw:.6f}", f"{pitch:.6f}", "0.0"]
+        vals = [
+            frame,
+            str(len(ARKIT_BLENDSHAPES)),
+            *(f"{v:.6f}" for v in w),
+            "0.0",
+            "0.0",
+            "0.0",
+            f"{yaw:.6f}",
+            f"{pitch:.6f}",
+            "0.0",
+            f"{yaw:.6f}",
+            f"{pitch:.6f}",
+            "0.0",
+        ]
         lines.append(",".join(vals))
     path.write_text("\n".join(lines) + "\n")

@@ -58,7 +58,7 @@ def _encode8(linear: np.ndarray) -> np.ndarray:
 def _swatches_linear() -> np.ndarray:
     from ..textures.skintone import MONK_SWATCHES_HEX, decoding_lut
 
-    rgb8 = np.array([[int(h[i:i + 2], 16) for i in (1, 3, 5)] for h in MONK_SWATCHES_HEX])
+    rgb8 = np.array([[int(h[i : i + 2], 16) for i in (1, 3, 5)] for h in MONK_SWATCHES_HEX])
     return decoding_lut(8)[rgb8].astype(np.float64)
 
 
@@ -87,8 +87,9 @@ def make_sources(folder: Path, seed: int) -> list[Path]:
             mask = (~(lips | brows | eyes | gutter)).astype(np.uint8)[..., None] * 255
             _write(face_dir / f"{name}_mask.png", mask)
             gender = GENDERS[count % 3]
-            (face_dir / f"{name}.json").write_text(json.dumps(
-                {"gender": gender, "source": "assetkit synthetic", "licence": "CC0-1.0"}, indent=1) + "\n")
+            (face_dir / f"{name}.json").write_text(
+                json.dumps({"gender": gender, "source": "assetkit synthetic", "licence": "CC0-1.0"}, indent=1) + "\n"
+            )
             count += 1
         # Two bodies per tone: a neutral one (matches faces of every gender) and a gendered one,
         # so every face has a gender-compatible body of its own Monk tone.
@@ -104,8 +105,15 @@ def make_sources(folder: Path, seed: int) -> list[Path]:
                 _write(body_dir / f"{name}_normal.png", normal)
                 disp = (32768 + 2000 * _blotches(rng, SIZE)).clip(0, 65535).astype(np.uint16)[..., None]
                 _write(body_dir / f"{name}_displacement.png", disp, "uint16")
-            (body_dir / f"{name}.json").write_text(json.dumps(
-                {"gender": "neutral" if k == 0 else ("male" if m % 2 else "female"), "source": "assetkit synthetic",
-                 "licence": "CC0-1.0"},
-                indent=1) + "\n")
+            (body_dir / f"{name}.json").write_text(
+                json.dumps(
+                    {
+                        "gender": "neutral" if k == 0 else ("male" if m % 2 else "female"),
+                        "source": "assetkit synthetic",
+                        "licence": "CC0-1.0",
+                    },
+                    indent=1,
+                )
+                + "\n"
+            )
     return [root]

@@ -63,13 +63,16 @@ class BodyTransferFit:
             "inputs": self.inputs,
             "error_samples": self.error_samples,
             "error_seed": self.error_seed,
-            "genders": {g: {"betas": int(t.matrix.shape[0]), "residuals": t.residuals,
-                            "transfer_error": t.transfer_error} for g, t in self.genders.items()},
+            "genders": {
+                g: {"betas": int(t.matrix.shape[0]), "residuals": t.residuals, "transfer_error": t.transfer_error}
+                for g, t in self.genders.items()
+            },
         }
 
 
-def fit_gender_transfer(gendered: ShapeModel, neutral: ShapeModel, gender: str,
-                        samples: int = ERROR_SAMPLES, seed: int = ERROR_SEED) -> GenderTransfer:
+def fit_gender_transfer(
+    gendered: ShapeModel, neutral: ShapeModel, gender: str, samples: int = ERROR_SAMPLES, seed: int = ERROR_SEED
+) -> GenderTransfer:
     """Least-squares ``o_g``, ``M_g`` mapping ``gendered``'s betas into ``neutral``'s."""
     check_same_vertices({gender: gendered, "neutral": neutral})
     s_n = neutral.basis_flat()
@@ -77,7 +80,9 @@ def fit_gender_transfer(gendered: ShapeModel, neutral: ShapeModel, gender: str,
     if rank < neutral.betas:
         raise InsufficientData(
             f"the neutral shape basis has rank {rank} < {neutral.betas} betas, so the transfer "
-            "is not unique; use a model whose shapedirs are linearly independent", path=neutral.path)
+            "is not unique; use a model whose shapedirs are linearly independent",
+            path=neutral.path,
+        )
     d_t = gendered.template_flat() - neutral.template_flat()
     s_g = gendered.basis_flat()
     # One factorisation for the offset and every basis vector: columns [T_g − T_n, S_g].
@@ -91,15 +96,17 @@ def fit_gender_transfer(gendered: ShapeModel, neutral: ShapeModel, gender: str,
         "template_rms_mm": 1000.0 * float(np.sqrt(np.mean(t_dist**2))),
         "template_max_mm": 1000.0 * float(t_dist.max()),
         "template_relative": _ratio(np.linalg.norm(r_t), np.linalg.norm(d_t)),
-        "basis_relative": [_ratio(a, b) for a, b in zip(np.linalg.norm(r_s, axis=0), np.linalg.norm(s_g, axis=0),
-                                                        strict=True)],
+        "basis_relative": [
+            _ratio(a, b) for a, b in zip(np.linalg.norm(r_s, axis=0), np.linalg.norm(s_g, axis=0), strict=True)
+        ],
     }
     error = transfer_error(r_t, r_s, samples, seed)
     return GenderTransfer(gender, offset, matrix, residuals, error)
 
 
-def fit_body_transfer(models: dict[str, ShapeModel], samples: int = ERROR_SAMPLES,
-                      seed: int = ERROR_SEED) -> BodyTransferFit:
+def fit_body_transfer(
+    models: dict[str, ShapeModel], samples: int = ERROR_SAMPLES, seed: int = ERROR_SEED
+) -> BodyTransferFit:
     """Fit male and female into the neutral model: ``models`` maps male/female/neutral → model."""
     for key in (*GENDERED, "neutral"):
         if key not in models:
@@ -109,8 +116,7 @@ def fit_body_transfer(models: dict[str, ShapeModel], samples: int = ERROR_SAMPLE
     check_same_vertices(models)
     neutral = models["neutral"]
     genders = {g: fit_gender_transfer(models[g], neutral, g, samples, seed) for g in GENDERED}
-    return BodyTransferFit(neutral.betas, genders, {g: m.info() for g, m in sorted(models.items())},
-                           samples, seed)
+    return BodyTransferFit(neutral.betas, genders, {g: m.info() for g, m in sorted(models.items())}, samples, seed)
 
 
 def transfer_error(r_template: np.ndarray, r_basis: np.ndarray, samples: int, seed: int) -> dict:
@@ -124,13 +130,17 @@ def transfer_error(r_template: np.ndarray, r_basis: np.ndarray, samples: int, se
     betas = rng.standard_normal((samples, r_basis.shape[1]))
     sq_sum, worst, count = 0.0, 0.0, 0
     for start in range(0, samples, _CHUNK):
-        err = r_template[None] + betas[start:start + _CHUNK] @ r_basis.T  # (B, 3V)
+        err = r_template[None] + betas[start : start + _CHUNK] @ r_basis.T  # (B, 3V)
         dist2 = np.square(err.reshape(err.shape[0], -1, 3)).sum(axis=2)  # (B, V) m²
         sq_sum += float(dist2.sum())
         worst = max(worst, float(dist2.max()))
         count += dist2.size
-    return {"rms_mm": 1000.0 * float(np.sqrt(sq_sum / count)), "max_mm": 1000.0 * float(np.sqrt(worst)),
-            "samples": samples, "seed": seed}
+    return {
+        "rms_mm": 1000.0 * float(np.sqrt(sq_sum / count)),
+        "max_mm": 1000.0 * float(np.sqrt(worst)),
+        "samples": samples,
+        "seed": seed,
+    }
 
 
 def transfer_betas(offset: np.ndarray, matrix: np.ndarray, betas: np.ndarray) -> np.ndarray:

@@ -92,8 +92,14 @@ class GaussianFit:
     condition_number: float
 
     def report(self) -> dict:
-        return {"rows": self.rows, "method": self.method, "shrinkage": self.shrinkage, "jitter": self.jitter,
-                "min_eigenvalue": self.min_eigenvalue, "condition_number": self.condition_number}
+        return {
+            "rows": self.rows,
+            "method": self.method,
+            "shrinkage": self.shrinkage,
+            "jitter": self.jitter,
+            "min_eigenvalue": self.min_eigenvalue,
+            "condition_number": self.condition_number,
+        }
 
 
 @dataclass(frozen=True)
@@ -106,8 +112,12 @@ class FaceGaussians:
     shrinkage_mode: str
 
     def report(self) -> dict:
-        return {"dims": self.dims, "table": self.table, "shrinkage_mode": self.shrinkage_mode,
-                "fits": {k: f.report() for k, f in self.fits.items()}}
+        return {
+            "dims": self.dims,
+            "table": self.table,
+            "shrinkage_mode": self.shrinkage_mode,
+            "fits": {k: f.report() for k, f in self.fits.items()},
+        }
 
 
 # --- reading ---------------------------------------------------------------------------------
@@ -136,8 +146,11 @@ def read_face_table(path: str | Path) -> FaceTable:
         raise BadShape("face identity table has no coefficient columns", path=p)
     bad = ~np.isfinite(coeffs).all(axis=1)
     if bad.any():
-        raise NonFiniteValues(f"coefficients hold NaN, Inf or missing values in {int(bad.sum())} row(s), "
-                              f"first at row {int(np.flatnonzero(bad)[0])}", path=p)
+        raise NonFiniteValues(
+            f"coefficients hold NaN, Inf or missing values in {int(bad.sum())} row(s), "
+            f"first at row {int(np.flatnonzero(bad)[0])}",
+            path=p,
+        )
     genders = _normalise_labels(labels, p)
     return FaceTable(p, path.name, sha256_bytes(data), coeffs, genders, columns)
 
@@ -174,24 +187,32 @@ def _from_arrow(table, p: str) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]
         raise BadShape("face identity table has no coefficient columns", path=p)
     labels = np.array([("" if v is None else str(v)) for v in table.column(gender_col).to_pylist()], dtype=object)
     types = {c: table.schema.field(c).type for c in value_cols}
-    lists = [c for c, t in types.items() if pa.types.is_list(t) or pa.types.is_fixed_size_list(t)
-             or pa.types.is_large_list(t)]
+    lists = [
+        c
+        for c, t in types.items()
+        if pa.types.is_list(t) or pa.types.is_fixed_size_list(t) or pa.types.is_large_list(t)
+    ]
     if lists:
         if len(value_cols) != 1:
-            raise BadShape(f"list column {lists[0]!r} must be the only coefficient column "
-                           f"(found also {', '.join(c for c in value_cols if c != lists[0])})", path=p)
+            raise BadShape(
+                f"list column {lists[0]!r} must be the only coefficient column "
+                f"(found also {', '.join(c for c in value_cols if c != lists[0])})",
+                path=p,
+            )
         return _from_list_column(table.column(lists[0]), lists[0], p), labels, (lists[0],)
     for c, t in types.items():
         if not (pa.types.is_integer(t) or pa.types.is_floating(t)):
-            raise BadShape(f"column {c!r} is {t}, not numbers; a face identity table holds a 'gender' column, "
-                           f"an optional '{ID_COLUMN}' column and numeric coefficient columns only", path=p)
+            raise BadShape(
+                f"column {c!r} is {t}, not numbers; a face identity table holds a 'gender' column, "
+                f"an optional '{ID_COLUMN}' column and numeric coefficient columns only",
+                path=p,
+            )
     cols = []
     for c in value_cols:
         col = table.column(c)
         if col.null_count:
             first = int(np.flatnonzero(np.asarray(col.is_null()))[0])
-            raise NonFiniteValues(f"column {c!r} has {col.null_count} missing value(s), first at row {first}",
-                                  path=p)
+            raise NonFiniteValues(f"column {c!r} has {col.null_count} missing value(s), first at row {first}", path=p)
         cols.append(col.to_numpy().astype(np.float64))
     return np.column_stack(cols), labels, tuple(value_cols)
 
@@ -207,8 +228,9 @@ def _from_list_column(col, name: str, p: str) -> np.ndarray:
         raise NonFiniteValues(f"list column {name!r} has {col.null_count} missing row(s)", path=p)
     lengths = np.asarray(col.value_lengths())
     if lengths.size and (lengths != lengths[0]).any():
-        raise BadShape(f"list column {name!r} has rows of different lengths "
-                       f"({int(lengths.min())} to {int(lengths.max())})", path=p)
+        raise BadShape(
+            f"list column {name!r} has rows of different lengths ({int(lengths.min())} to {int(lengths.max())})", path=p
+        )
     flat = col.flatten()
     if flat.null_count:
         raise NonFiniteValues(f"list column {name!r} has missing values inside rows", path=p)
@@ -236,8 +258,11 @@ def _from_npz(data: bytes, p: str) -> tuple[np.ndarray, np.ndarray, tuple[str, .
     if coeffs.ndim != 2:
         raise BadShape(f"coefficients have shape {coeffs.shape}, expected (N, D)", path=p)
     if labels.dtype.kind not in "US" or labels.shape != (coeffs.shape[0],):
-        raise BadShape(f"gender has shape {labels.shape} and dtype {labels.dtype}; expected ({coeffs.shape[0]},) "
-                       "strings, one per row of coefficients", path=p)
+        raise BadShape(
+            f"gender has shape {labels.shape} and dtype {labels.dtype}; expected ({coeffs.shape[0]},) "
+            "strings, one per row of coefficients",
+            path=p,
+        )
     if labels.dtype.kind == "S":
         labels = np.char.decode(labels, "utf-8", errors="replace")
     width = coeffs.shape[1]
@@ -253,7 +278,8 @@ def _normalise_labels(labels: np.ndarray, p: str) -> np.ndarray:
         raise UnknownGender(
             f"gender label {labels[first]!r} at row {first} ({int(bad.sum())} row(s) with unknown labels) is not "
             f"one of male, female or {', '.join(sorted(OTHER_LABELS))} (those count towards the combined fit only)",
-            path=p)
+            path=p,
+        )
     return lower.astype(str)
 
 
@@ -294,14 +320,20 @@ def fit_face_gaussians(table: FaceTable, shrinkage: str = "auto") -> FaceGaussia
         rows = table.coefficients if key == COMBINED else table.coefficients[table.genders == key]
         if rows.shape[0] < MIN_ROWS:
             raise InsufficientData(
-                f"{rows.shape[0]} {key} row(s); the {key} Gaussian needs at least {MIN_ROWS}", path=table.path)
+                f"{rows.shape[0]} {key} row(s); the {key} Gaussian needs at least {MIN_ROWS}", path=table.path
+            )
         try:
             fits[key] = fit_gaussian(rows, shrinkage)
         except InsufficientData as exc:
             raise InsufficientData(f"{key} fit: {exc.message}", path=table.path) from None
     labels, counts = np.unique(table.genders, return_counts=True)
-    info = {"name": table.name, "sha256": table.sha256, "rows": table.rows, "dims": table.dims,
-            "label_counts": {str(k): int(v) for k, v in zip(labels, counts, strict=True)}}
+    info = {
+        "name": table.name,
+        "sha256": table.sha256,
+        "rows": table.rows,
+        "dims": table.dims,
+        "label_counts": {str(k): int(v) for k, v in zip(labels, counts, strict=True)},
+    }
     return FaceGaussians(table.dims, fits, info, shrinkage)
 
 

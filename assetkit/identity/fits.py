@@ -28,8 +28,10 @@ def embedded_model_files(library: Library) -> dict[str, Path]:
     folder = library.root / EMBEDDED
     files = {g: folder / name for g, name in MODEL_FILES.items()}
     if not all(p.is_file() for p in files.values()):
-        raise BadArgument("no model files given, and this library has no embedded synthetic models (only the "
-                          "embedded default library has); pass --male, --female and --neutral")
+        raise BadArgument(
+            "no model files given, and this library has no embedded synthetic models (only the "
+            "embedded default library has); pass --male, --female and --neutral"
+        )
     return files
 
 
@@ -37,13 +39,21 @@ def embedded_face_table(library: Library) -> Path:
     """The synthetic face identity table of the embedded default library."""
     path = library.root / EMBEDDED / FACE_TABLE
     if not path.is_file():
-        raise BadArgument("no face table given, and this library has no embedded synthetic face table (only the "
-                          "embedded default library has); pass TABLE")
+        raise BadArgument(
+            "no face table given, and this library has no embedded synthetic face table (only the "
+            "embedded default library has); pass TABLE"
+        )
     return path
 
 
-def fit_body_into(library: Library, files: dict[str, str | Path | None] | None = None, *,
-                  samples: int = ERROR_SAMPLES, seed: int = ERROR_SEED, lock_timeout: float | None = 60.0) -> Stored:
+def fit_body_into(
+    library: Library,
+    files: dict[str, str | Path | None] | None = None,
+    *,
+    samples: int = ERROR_SAMPLES,
+    seed: int = ERROR_SEED,
+    lock_timeout: float | None = 60.0,
+) -> Stored:
     """Fit gendered → neutral transfer from ``files`` (male/female/neutral → path) and store it.
 
     Every file is read and validated, and the fit made, before anything is written.
@@ -61,8 +71,9 @@ def fit_body_into(library: Library, files: dict[str, str | Path | None] | None =
         return save_body_fit(library, fit)
 
 
-def fit_face_into(library: Library, table: str | Path | None = None, *, shrinkage: str = "auto",
-                  lock_timeout: float | None = 60.0) -> Stored:
+def fit_face_into(
+    library: Library, table: str | Path | None = None, *, shrinkage: str = "auto", lock_timeout: float | None = 60.0
+) -> Stored:
     """Fit the face identity Gaussians from ``table`` and store them."""
     path = embedded_face_table(library) if table is None else Path(table)
     fit = fit_face_gaussians(read_face_table(path), shrinkage=shrinkage)

@@ -55,13 +55,13 @@ def parse_mix(mix: Sequence[float] | str) -> np.ndarray:
         try:
             mix = [float(x) for x in mix.split(",")]
         except ValueError:
-            raise BadArgument(f"gender mix {mix!r} is not three comma-separated numbers "
-                              "(male,female,neutral)") from None
+            raise BadArgument(
+                f"gender mix {mix!r} is not three comma-separated numbers (male,female,neutral)"
+            ) from None
     arr = np.asarray(mix, dtype=np.float64).reshape(-1)
     if arr.shape != (3,) or not np.isfinite(arr).all() or (arr < 0).any() or arr.sum() <= 0:
         shown = ",".join(f"{x:g}" for x in arr)
-        raise BadArgument(f"gender mix {shown} must be three weights >= 0 "
-                          "(male, female, neutral), not all zero")
+        raise BadArgument(f"gender mix {shown} must be three weights >= 0 (male, female, neutral), not all zero")
     return arr
 
 
@@ -69,14 +69,16 @@ def identities_schema(body_betas: int, face_dims: int):
     """The ``pyarrow`` schema of an identities table (fixed-size float32 lists)."""
     import pyarrow as pa
 
-    return pa.schema([
-        pa.field("identity_id", pa.int64(), nullable=False),
-        pa.field("gender", pa.string(), nullable=False),
-        pa.field("body_betas", pa.list_(pa.float32(), body_betas), nullable=False),
-        pa.field("face_identity", pa.list_(pa.float32(), face_dims), nullable=False),
-        pa.field("body_fit", pa.string(), nullable=False),
-        pa.field("face_fit", pa.string(), nullable=False),
-    ])
+    return pa.schema(
+        [
+            pa.field("identity_id", pa.int64(), nullable=False),
+            pa.field("gender", pa.string(), nullable=False),
+            pa.field("body_betas", pa.list_(pa.float32(), body_betas), nullable=False),
+            pa.field("face_identity", pa.list_(pa.float32(), face_dims), nullable=False),
+            pa.field("body_fit", pa.string(), nullable=False),
+            pa.field("face_fit", pa.string(), nullable=False),
+        ]
+    )
 
 
 @dataclass
@@ -97,8 +99,10 @@ class IdentitySampler:
         b, f = body.fit, face.fit
         source = {"male": "male", "female": "female", "neutral": COMBINED}
         return cls(
-            body.fit_hash, face.fit_hash,
-            {g: t.offset for g, t in b.genders.items()}, {g: t.matrix for g, t in b.genders.items()},
+            body.fit_hash,
+            face.fit_hash,
+            {g: t.offset for g, t in b.genders.items()},
+            {g: t.matrix for g, t in b.genders.items()},
             b.neutral_betas,
             {g: f.fits[k].mean for g, k in source.items()},
             {g: np.linalg.cholesky(f.fits[k].covariance) for g, k in source.items()},
@@ -109,8 +113,9 @@ class IdentitySampler:
         """Normal draws one identity's body needs at most (the widest gendered or neutral basis)."""
         return max([self.neutral_betas, *(m.shape[0] for m in self.matrices.values())])
 
-    def draw(self, codes: np.ndarray, z_body: np.ndarray, z_face: np.ndarray, body_sd: float = 1.0
-             ) -> tuple[np.ndarray, np.ndarray]:
+    def draw(
+        self, codes: np.ndarray, z_body: np.ndarray, z_face: np.ndarray, body_sd: float = 1.0
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Identities from given standard normals: ``codes`` (m,) gender codes (0 male, 1 female,
         2 neutral), ``z_body`` (m, :attr:`max_body_inputs`), ``z_face`` (m, D). Returns neutral
         ``body_betas`` (m, K_n) and ``face_identity`` (m, D), float64 — the same maps as
@@ -121,9 +126,9 @@ class IdentitySampler:
         for c, g in enumerate(GENDERS):
             idx = np.flatnonzero(codes == c)
             if g == "neutral":
-                body[idx] = body_sd * z_body[idx, :self.neutral_betas]
+                body[idx] = body_sd * z_body[idx, : self.neutral_betas]
             else:
-                body[idx] = self.offsets[g] + (body_sd * z_body[idx, :self.matrices[g].shape[0]]) @ self.matrices[g]
+                body[idx] = self.offsets[g] + (body_sd * z_body[idx, : self.matrices[g].shape[0]]) @ self.matrices[g]
             face[idx] = self.means[g] + z_face[idx] @ self.factors[g].T
         return body, face
 
@@ -134,8 +139,7 @@ class IdentitySampler:
     def schema(self):
         return identities_schema(self.neutral_betas, self.face_dims)
 
-    def batches(self, n: int, rng: np.random.Generator, gender_mix=(1, 1, 1), body_sd: float = 1.0
-                ) -> Iterator:
+    def batches(self, n: int, rng: np.random.Generator, gender_mix=(1, 1, 1), body_sd: float = 1.0) -> Iterator:
         """Yield ``pyarrow.RecordBatch`` blocks of at most :data:`BATCH_ROWS` rows, ``n`` in all."""
         import pyarrow as pa
 
@@ -147,7 +151,7 @@ class IdentitySampler:
         schema = self.schema()
         names = pa.array(GENDERS)
         for start in range(0, n, BATCH_ROWS):
-            block = codes[start:start + BATCH_ROWS]
+            block = codes[start : start + BATCH_ROWS]
             m = block.size
             body = np.empty((m, k_n), dtype=np.float64)
             face = np.empty((m, d), dtype=np.float64)
@@ -212,8 +216,16 @@ class SampleResult:
         return {"path": str(self.path), "rows": self.rows, "counts": self.counts, "metadata": self.metadata}
 
 
-def write_identities(library: Library, out: str | Path, n: int, seed: int = 0, gender_mix=(1, 1, 1),
-                     body_sd: float = 1.0, fmt: str | None = None, progress=None) -> SampleResult:
+def write_identities(
+    library: Library,
+    out: str | Path,
+    n: int,
+    seed: int = 0,
+    gender_mix=(1, 1, 1),
+    body_sd: float = 1.0,
+    fmt: str | None = None,
+    progress=None,
+) -> SampleResult:
     """Sample ``n`` identities and write them (Parquet/CSV/JSONL) atomically with provenance."""
     from ..progress import NULL_PROGRESS
 
@@ -225,19 +237,24 @@ def write_identities(library: Library, out: str | Path, n: int, seed: int = 0, g
     rng, seed = _rng(seed)
     counts = allocate_genders(n, mix)
     meta = table_metadata(
-        table=TABLE, schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
+        table=TABLE,
+        schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
         parameters={"n": n, "gender_mix": [float(x) for x in mix], "body_sd": float(body_sd)},
-        seed=seed, library_content_hash=library.content_hash(),
+        seed=seed,
+        library_content_hash=library.content_hash(),
         extra={
             "fits": {"body_transfer": sampler.body_fit_hash, "face_gaussians": sampler.face_fit_hash},
             "counts": {g: int(c) for g, c in zip(GENDERS, counts, strict=True)},
-            "body_betas": sampler.neutral_betas, "face_dims": sampler.face_dims,
+            "body_betas": sampler.neutral_betas,
+            "face_dims": sampler.face_dims,
             "gender_allocation": "largest remainder, then a seeded permutation",
         },
     )
     out = Path(out)
-    with TableWriter(out, sampler.schema(), format_from_path(out, fmt)) as writer, \
-            progress.task("identities", total=n, unit="row") as task:
+    with (
+        TableWriter(out, sampler.schema(), format_from_path(out, fmt)) as writer,
+        progress.task("identities", total=n, unit="row") as task,
+    ):
         for batch in sampler.batches(n, rng, mix, body_sd):
             writer.write(batch)
             task.advance(batch.num_rows)

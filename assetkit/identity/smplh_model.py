@@ -104,8 +104,9 @@ def read_shape_model(path: str | Path) -> ShapeModel:
     missing = [k for k in REQUIRED if k not in members]
     if missing:
         raise MissingKey(
-            f"missing key {missing[0]!r}: not an SMPL-H model file "
-            f"(has: {', '.join(sorted(members)) or 'nothing'})", path=p)
+            f"missing key {missing[0]!r}: not an SMPL-H model file (has: {', '.join(sorted(members)) or 'nothing'})",
+            path=p,
+        )
     v_template = _numeric(_member(npz, "v_template", p), "v_template", p)
     shapedirs = _numeric(_member(npz, "shapedirs", p), "shapedirs", p)
     if v_template.ndim != 2 or v_template.shape[1] != 3 or v_template.shape[0] == 0:
@@ -114,14 +115,14 @@ def read_shape_model(path: str | Path) -> ShapeModel:
     if shapedirs.ndim != 3 or shapedirs.shape[1] != 3 or shapedirs.shape[2] == 0:
         raise BadShape(f"shapedirs has shape {shapedirs.shape}, expected (V, 3, K)", path=p)
     if shapedirs.shape[0] != v:
-        raise BadShape(
-            f"shapedirs has {shapedirs.shape[0]} vertices but v_template has {v}", path=p)
+        raise BadShape(f"shapedirs has {shapedirs.shape[0]} vertices but v_template has {v}", path=p)
     for key, arr in (("v_template", v_template), ("shapedirs", shapedirs)):
         bad = ~np.isfinite(arr.reshape(v, -1)).all(axis=1)
         if bad.any():
             raise NonFiniteValues(
-                f"{key} holds NaN or Inf at {int(bad.sum())} vertex(es), first at vertex "
-                f"{int(np.flatnonzero(bad)[0])}", path=p)
+                f"{key} holds NaN or Inf at {int(bad.sum())} vertex(es), first at vertex {int(np.flatnonzero(bad)[0])}",
+                path=p,
+            )
     _check_optional_members(data, members, v, p)
     return ShapeModel(p, path.name, sha256_bytes(data), v_template, shapedirs)
 
@@ -133,7 +134,9 @@ def check_same_vertices(models: dict[str, ShapeModel], reference: str = "neutral
         if model.vertices != ref.vertices:
             raise BadShape(
                 f"the {gender} model has {model.vertices} vertices but the {reference} model "
-                f"({ref.name}) has {ref.vertices}; the models must share one mesh topology", path=model.path)
+                f"({ref.name}) has {ref.vertices}; the models must share one mesh topology",
+                path=model.path,
+            )
 
 
 def _member(npz, key: str, p: str) -> np.ndarray:
@@ -141,8 +144,9 @@ def _member(npz, key: str, p: str) -> np.ndarray:
         return npz[key]
     except ValueError as exc:
         if "allow_pickle" in str(exc):
-            raise UnreadableFile(f"member {key!r} is an object array (pickled Python objects); refused",
-                                 path=p) from None
+            raise UnreadableFile(
+                f"member {key!r} is an object array (pickled Python objects); refused", path=p
+            ) from None
         raise UnreadableFile(f"member {key!r} is unreadable ({exc})", path=p) from None
     except (zipfile.BadZipFile, EOFError, OSError, zlib.error) as exc:
         raise UnreadableFile(f"member {key!r} is truncated or corrupt ({exc})", path=p) from None
@@ -164,8 +168,11 @@ def _check_optional_members(data: bytes, members: set[str], v: int, p: str) -> N
             try:
                 with z.open(key + ".npy") as fh:
                     version = np.lib.format.read_magic(fh)
-                    read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                            else np.lib.format.read_array_header_2_0)
+                    read = (
+                        np.lib.format.read_array_header_1_0
+                        if version == (1, 0)
+                        else np.lib.format.read_array_header_2_0
+                    )
                     shape, _, dtype = read(fh)
             except (KeyError, ValueError, zipfile.BadZipFile, EOFError, OSError, zlib.error) as exc:
                 raise UnreadableFile(f"member {key!r} is unreadable ({exc})", path=p) from None
@@ -176,7 +183,8 @@ def _check_optional_members(data: bytes, members: set[str], v: int, p: str) -> N
     for key, axis in VERTEX_AXIS.items():
         shape = shapes.get(key)
         if shape is not None and (len(shape) <= axis or shape[axis] != v):
-            raise BadShape(f"{key} has shape {shape}, whose vertex axis does not match "
-                           f"v_template's {v} vertices", path=p)
+            raise BadShape(
+                f"{key} has shape {shape}, whose vertex axis does not match v_template's {v} vertices", path=p
+            )
     if "f" in shapes and (len(shapes["f"]) != 2 or shapes["f"][1] != 3):
         raise BadShape(f"f (faces) has shape {shapes['f']}, expected (F, 3)", path=p)

@@ -125,10 +125,12 @@ def load_body_fit(library: Library) -> Stored:
     genders = {}
     for g in GENDERED:
         rep = meta["genders"][g]
-        genders[g] = GenderTransfer(g, arrays[f"offset_{g}"], arrays[f"matrix_{g}"], rep["residuals"],
-                                    rep["transfer_error"])
-    fit = BodyTransferFit(int(meta["neutral_betas"]), genders, meta["inputs"], int(meta["error_samples"]),
-                          int(meta["error_seed"]))
+        genders[g] = GenderTransfer(
+            g, arrays[f"offset_{g}"], arrays[f"matrix_{g}"], rep["residuals"], rep["transfer_error"]
+        )
+    fit = BodyTransferFit(
+        int(meta["neutral_betas"]), genders, meta["inputs"], int(meta["error_samples"]), int(meta["error_seed"])
+    )
     return Stored(fit, meta["fit_hash"], path, meta)
 
 
@@ -139,9 +141,16 @@ def load_face_fit(library: Library) -> Stored:
     fits = {}
     for k in FACE_KEYS:
         rep = meta["fits"][k]
-        fits[k] = GaussianFit(int(rep["rows"]), arrays[f"mean_{k}"], arrays[f"covariance_{k}"], rep["method"],
-                              float(rep["shrinkage"]), float(rep["jitter"]), float(rep["min_eigenvalue"]),
-                              float(rep["condition_number"]))
+        fits[k] = GaussianFit(
+            int(rep["rows"]),
+            arrays[f"mean_{k}"],
+            arrays[f"covariance_{k}"],
+            rep["method"],
+            float(rep["shrinkage"]),
+            float(rep["jitter"]),
+            float(rep["min_eigenvalue"]),
+            float(rep["condition_number"]),
+        )
     fit = FaceGaussians(int(meta["dims"]), fits, meta["table"], meta["shrinkage_mode"])
     return Stored(fit, meta["fit_hash"], path, meta)
 
@@ -159,6 +168,7 @@ def _load(path: Path, kind: str, how: str) -> tuple[dict[str, np.ndarray], dict]
     if meta.get("kind") != kind:
         raise UnreadableFile(f"holds a {meta.get('kind')!r} fit, expected {kind!r}", path=path)
     if fit_hash(arrays, meta) != meta.get("fit_hash"):
-        raise UnreadableFile(f"{kind} fit does not match its recorded fit_hash (modified or corrupt); "
-                             f"re-run `{how}`", path=path)
+        raise UnreadableFile(
+            f"{kind} fit does not match its recorded fit_hash (modified or corrupt); re-run `{how}`", path=path
+        )
     return arrays, meta

@@ -33,9 +33,17 @@ class ExportResult:
     joints: int  # joints written: 22 body + 2 x 15 hand (+ 2 eyes for usd with eyes)
 
     def to_dict(self) -> dict:
-        return {"path": str(self.path), "format": self.format, "row": self.row, "source": str(self.source),
-                "row_in_file": self.row_in_file, "kind": self.kind, "gender": self.gender,
-                "frame_rate": self.frame_rate, "joints": self.joints}
+        return {
+            "path": str(self.path),
+            "format": self.format,
+            "row": self.row,
+            "source": str(self.source),
+            "row_in_file": self.row_in_file,
+            "kind": self.kind,
+            "gender": self.gender,
+            "frame_rate": self.frame_rate,
+            "joints": self.joints,
+        }
 
 
 def default_out(table: str | Path, row: int, fmt: str) -> Path:
@@ -44,8 +52,9 @@ def default_out(table: str | Path, row: int, fmt: str) -> Path:
     return Path(f"{stem or 'table'}_row{row}{DEFAULT_SUFFIX[fmt]}")
 
 
-def export_pose(table: str | Path, row: int, fmt: str, out: str | Path | None = None, *,
-                eyes: bool = False) -> ExportResult:
+def export_pose(
+    table: str | Path, row: int, fmt: str, out: str | Path | None = None, *, eyes: bool = False
+) -> ExportResult:
     """Write row ``row`` of ``table`` (pose table, recipe table, or recipe folder) as ``fmt``.
 
     ``fmt``: ``"smpl"`` (smplcodec, SMPL-H) or ``"usd"`` (UsdSkel; ``eyes`` adds the eye joints).
@@ -68,8 +77,17 @@ def export_pose(table: str | Path, row: int, fmt: str, out: str | Path | None = 
 
         path = write_usdskel(pose, target, eyes=eyes)
         joints = 54 if eyes else 52
-    return ExportResult(path=path, format=fmt, row=pose.row, source=pose.source, row_in_file=pose.row_in_file,
-                        kind=pose.kind, gender=pose.gender, frame_rate=pose.frame_rate, joints=joints)
+    return ExportResult(
+        path=path,
+        format=fmt,
+        row=pose.row,
+        source=pose.source,
+        row_in_file=pose.row_in_file,
+        kind=pose.kind,
+        gender=pose.gender,
+        frame_rate=pose.frame_rate,
+        joints=joints,
+    )
 
 
 __all__ = ["FORMATS", "ExportResult", "PoseRow", "default_out", "export_pose", "read_pose_row"]

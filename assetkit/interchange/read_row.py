@@ -117,8 +117,9 @@ def _shard_of(manifest: Path, row: int) -> tuple[Path, int]:
         name = entry.get("file") if isinstance(entry, dict) else None
         ints = isinstance(rows, list) and len(rows) == 2 and all(type(v) is int for v in rows)
         if not isinstance(name, str) or not ints or not 0 <= rows[0] <= rows[1]:
-            raise BadManifest(f"shard {i} needs 'file' (string) and 'rows' [start, stop) with 0 <= start <= stop",
-                              path=manifest)
+            raise BadManifest(
+                f"shard {i} needs 'file' (string) and 'rows' [start, stop) with 0 <= start <= stop", path=manifest
+            )
         start, stop = rows
         total = max(total, stop)
         if start <= row < stop:
@@ -145,10 +146,18 @@ def _columns_wanted(names: list[str], path: Path) -> tuple[str, list[str]]:
     prefix = RECIPE_PREFIX if RECIPE_PREFIX + "root_orient" in names else ""
     missing = [prefix + c for c in REQUIRED if prefix + c not in names]
     if missing:
-        raise MissingKey(f"not a pose or recipe table: missing column(s) {', '.join(missing)} "
-                         f"(expected the columns of 'assetkit sample-poses' or 'assetkit sample')", path=path)
-    wanted = [prefix + c for c in (*REQUIRED, *OPTIONAL)] + [prefix + "expression", "expression",
-                                                                prefix + "gender", "gender", "body_betas"]
+        raise MissingKey(
+            f"not a pose or recipe table: missing column(s) {', '.join(missing)} "
+            f"(expected the columns of 'assetkit sample-poses' or 'assetkit sample')",
+            path=path,
+        )
+    wanted = [prefix + c for c in (*REQUIRED, *OPTIONAL)] + [
+        prefix + "expression",
+        "expression",
+        prefix + "gender",
+        "gender",
+        "body_betas",
+    ]
     return prefix, [c for c in dict.fromkeys(wanted) if c in names]
 
 
@@ -220,8 +229,9 @@ def _read_text_row(path: Path, local: int, suffix: str) -> tuple[dict, dict]:
                         return rec, meta
     except (UnicodeDecodeError, json.JSONDecodeError, csv.Error) as exc:
         raise UnreadableFile(f"table does not parse ({exc})", path=path) from None
-    raise BadArgument(f"row {local} is out of range: the table has {count} rows"
-                      + (f" (0..{count - 1})" if count else ""), path=path)
+    raise BadArgument(
+        f"row {local} is out of range: the table has {count} rows" + (f" (0..{count - 1})" if count else ""), path=path
+    )
 
 
 def _csv_value(cell: str | None):
@@ -282,8 +292,10 @@ def _frame_rate(meta: dict) -> float:
 def _to_pose_row(record: dict, meta: dict, path: Path, row: int, local: int) -> PoseRow:
     prefix, _ = _columns_wanted(list(record), path)
     req = {name: _vector(record, prefix + name, width, path, local) for name, width in REQUIRED.items()}
-    opt = {name: (_vector(record, prefix + name, width, path, local)
-                  if record.get(prefix + name) is not None else None) for name, width in OPTIONAL.items()}
+    opt = {
+        name: (_vector(record, prefix + name, width, path, local) if record.get(prefix + name) is not None else None)
+        for name, width in OPTIONAL.items()
+    }
     gender = record.get("gender", record.get(prefix + "gender"))
     gender = "neutral" if gender is None else str(gender).strip().lower()
     if gender not in L.GENDERS:
@@ -300,11 +312,20 @@ def _to_pose_row(record: dict, meta: dict, path: Path, row: int, local: int) -> 
     named = isinstance(names, list) and expr is not None and len(names) == expr.size
     names = tuple(str(n) for n in names) if named else ()
     return PoseRow(
-        source=path, row=row, row_in_file=local, kind="recipes" if prefix else "poses", gender=gender,
-        root_orient=req["root_orient"], body_pose=req["body_pose"].reshape(21, 3),
-        left_hand_pose=req["left_hand_pose"].reshape(15, 3), right_hand_pose=req["right_hand_pose"].reshape(15, 3),
+        source=path,
+        row=row,
+        row_in_file=local,
+        kind="recipes" if prefix else "poses",
+        gender=gender,
+        root_orient=req["root_orient"],
+        body_pose=req["body_pose"].reshape(21, 3),
+        left_hand_pose=req["left_hand_pose"].reshape(15, 3),
+        right_hand_pose=req["right_hand_pose"].reshape(15, 3),
         trans=req["trans"],
-        eye_pose=None if opt["eye_pose"] is None else opt["eye_pose"].reshape(2, 3), jaw_pose=opt["jaw_pose"],
-        betas=betas, expression=expr, expression_names=names, frame_rate=_frame_rate(meta),
+        eye_pose=None if opt["eye_pose"] is None else opt["eye_pose"].reshape(2, 3),
+        jaw_pose=opt["jaw_pose"],
+        betas=betas,
+        expression=expr,
+        expression_names=names,
+        frame_rate=_frame_rate(meta),
     )
-

@@ -34,7 +34,7 @@ def _hand_parents(wrist: int, first: int) -> tuple[int, ...]:
     return tuple(out)
 
 
-PARENTS = (BODY_PARENTS + _hand_parents(LEFT_WRIST, 22) + _hand_parents(RIGHT_WRIST, 37) + (HEAD, HEAD))
+PARENTS = BODY_PARENTS + _hand_parents(LEFT_WRIST, 22) + _hand_parents(RIGHT_WRIST, 37) + (HEAD, HEAD)
 """Parent of each of the 54 joints of :data:`assetkit.poses.layout.JOINT_NAMES` (-1: root)."""
 
 # World positions of the body joints (metres, T-pose), left side; the right side mirrors x.

@@ -115,7 +115,8 @@ def _build_stage(row: PoseRow, eyes: bool):
     trans = row_joint_translations(row, eyes)
     anim.CreateJointsAttr(joints)
     anim.CreateRotationsAttr().Set(
-        Vt.QuatfArray([Gf.Quatf(float(q[0]), Gf.Vec3f(float(q[1]), float(q[2]), float(q[3]))) for q in quats]), TIME)
+        Vt.QuatfArray([Gf.Quatf(float(q[0]), Gf.Vec3f(float(q[1]), float(q[2]), float(q[3]))) for q in quats]), TIME
+    )
     anim.CreateTranslationsAttr().Set(Vt.Vec3fArray([Gf.Vec3f(*map(float, t)) for t in trans]), TIME)
     anim.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0, 1.0, 1.0)] * n))
     if row.expression is not None:

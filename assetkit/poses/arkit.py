@@ -74,6 +74,7 @@ def read_arkit_csv(path: Path, data: bytes):
             raise BadShape(f"non-numeric eye rotation ({exc})", path=p) from None
         if not np.isfinite(e).all():
             raise NonFiniteValues("eye rotations hold NaN or Inf", path=p)
-        eye_pose = np.concatenate([euler_yx_to_axis_angle(e[:, 0], e[:, 1]),
-                                   euler_yx_to_axis_angle(e[:, 2], e[:, 3])], axis=1)
+        eye_pose = np.concatenate(
+            [euler_yx_to_axis_angle(e[:, 0], e[:, 1]), euler_yx_to_axis_angle(e[:, 2], e[:, 3])], axis=1
+        )
     return ExpressionLibrary(weights, list(ARKIT_BLENDSHAPES), eye_pose, None, kind="arkit-csv")

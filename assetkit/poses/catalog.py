@@ -90,17 +90,44 @@ class PoseCatalog:
 
 
 _SEQ_TYPES = {
-    "sequenceId": "string", "dataset": "string", "subject": "string", "name": "string",
-    "sourceFile": "string", "sourceSha256": "string", "sourceKind": "token", "surfaceModel": "token",
-    "sourceFps": "double", "fpsOrigin": "token", "storedFps": "double", "frameCount": "int",
-    "sourceFrameCount": "int", "duration": "double", "gender": "token", "genderOrigin": "token",
-    "betas": "float[]", "handsCaptured": "bool", "leftHandCaptured": "bool", "rightHandCaptured": "bool",
-    "store:segment": "string", "store:start": "int64", "store:count": "int",
+    "sequenceId": "string",
+    "dataset": "string",
+    "subject": "string",
+    "name": "string",
+    "sourceFile": "string",
+    "sourceSha256": "string",
+    "sourceKind": "token",
+    "surfaceModel": "token",
+    "sourceFps": "double",
+    "fpsOrigin": "token",
+    "storedFps": "double",
+    "frameCount": "int",
+    "sourceFrameCount": "int",
+    "duration": "double",
+    "gender": "token",
+    "genderOrigin": "token",
+    "betas": "float[]",
+    "handsCaptured": "bool",
+    "leftHandCaptured": "bool",
+    "rightHandCaptured": "bool",
+    "store:segment": "string",
+    "store:start": "int64",
+    "store:count": "int",
 }
 _LIB_TYPES = {
-    "libraryId": "string", "libraryKind": "token", "name": "string", "sourceFile": "string",
-    "sourceSha256": "string", "sourceKind": "token", "count": "int", "dataPath": "string", "side": "token",
-    "blendshapeNames": "string[]", "hasEyePose": "bool", "hasJaw": "bool", "dataSha256": "string",
+    "libraryId": "string",
+    "libraryKind": "token",
+    "name": "string",
+    "sourceFile": "string",
+    "sourceSha256": "string",
+    "sourceKind": "token",
+    "count": "int",
+    "dataPath": "string",
+    "side": "token",
+    "blendshapeNames": "string[]",
+    "hasEyePose": "bool",
+    "hasJaw": "bool",
+    "dataSha256": "string",
 }
 
 
@@ -156,8 +183,7 @@ def write_catalog(library: Library, catalog: PoseCatalog) -> None:
                 kinds[entry.kind] = (usd.define_prim(libroot, entry.kind.capitalize(), kind="group"), set())
             parent, names = kinds[entry.kind]
             spec = usd.define_prim(parent, _unique_name(names, entry.name, entry.library_id), kind="component")
-            spec.assetInfo = {"identifier": entry.source_file, "name": entry.library_id,
-                              "version": entry.source_sha256}
+            spec.assetInfo = {"identifier": entry.source_file, "name": entry.library_id, "version": entry.source_sha256}
             values = {_camel(k): v for k, v in _shallow(entry).items() if k not in ("prim_path", "kind", "names")}
             values["libraryKind"] = entry.kind
             values["blendshapeNames"] = entry.names
@@ -179,9 +205,12 @@ def _cache_path(library: Library) -> Path:
 
 
 def _write_cache(library: Library, digest: str, catalog: PoseCatalog) -> None:
-    obj = {"version": CACHE_VERSION, "catalog_sha256": digest,
-           "sequences": [asdict(e) for e in catalog.sorted_sequences()],
-           "libraries": [asdict(e) for e in catalog.sorted_libraries()]}
+    obj = {
+        "version": CACHE_VERSION,
+        "catalog_sha256": digest,
+        "sequences": [asdict(e) for e in catalog.sorted_sequences()],
+        "libraries": [asdict(e) for e in catalog.sorted_libraries()],
+    }
     try:
         atomic_write_text(_cache_path(library), json.dumps(obj, sort_keys=True, separators=(",", ":")))
     except OSError:
@@ -233,25 +262,46 @@ def read_catalog(library: Library) -> PoseCatalog:
         attrs = usd.get_attrs(spec)
         if "sequenceId" in attrs:
             e = SequenceEntry(
-                sequence_id=attrs["sequenceId"], dataset=attrs["dataset"], subject=attrs["subject"],
-                name=attrs["name"], source_file=attrs["sourceFile"], source_sha256=attrs["sourceSha256"],
-                source_kind=attrs["sourceKind"], surface_model=attrs["surfaceModel"],
-                source_fps=attrs["sourceFps"], fps_origin=attrs["fpsOrigin"], stored_fps=attrs["storedFps"],
-                frame_count=attrs["frameCount"], source_frame_count=attrs["sourceFrameCount"],
-                duration=attrs["duration"], gender=attrs["gender"], gender_origin=attrs["genderOrigin"],
-                betas=[float(b) for b in attrs["betas"]], hands_captured=attrs["handsCaptured"],
-                left_hand_captured=attrs["leftHandCaptured"], right_hand_captured=attrs["rightHandCaptured"],
+                sequence_id=attrs["sequenceId"],
+                dataset=attrs["dataset"],
+                subject=attrs["subject"],
+                name=attrs["name"],
+                source_file=attrs["sourceFile"],
+                source_sha256=attrs["sourceSha256"],
+                source_kind=attrs["sourceKind"],
+                surface_model=attrs["surfaceModel"],
+                source_fps=attrs["sourceFps"],
+                fps_origin=attrs["fpsOrigin"],
+                stored_fps=attrs["storedFps"],
+                frame_count=attrs["frameCount"],
+                source_frame_count=attrs["sourceFrameCount"],
+                duration=attrs["duration"],
+                gender=attrs["gender"],
+                gender_origin=attrs["genderOrigin"],
+                betas=[float(b) for b in attrs["betas"]],
+                hands_captured=attrs["handsCaptured"],
+                left_hand_captured=attrs["leftHandCaptured"],
+                right_hand_captured=attrs["rightHandCaptured"],
                 store=StoredRange(attrs["store:segment"], int(attrs["store:start"]), int(attrs["store:count"])),
                 prim_path=str(spec.path),
             )
             catalog.sequences[e.sequence_id] = e
         elif "libraryId" in attrs:
             entry = PoseLibraryEntry(
-                library_id=attrs["libraryId"], kind=attrs["libraryKind"], name=attrs["name"],
-                source_file=attrs["sourceFile"], source_sha256=attrs["sourceSha256"],
-                source_kind=attrs["sourceKind"], count=attrs["count"], data_path=attrs["dataPath"],
-                side=attrs["side"], names=list(attrs["blendshapeNames"]), has_eye_pose=attrs["hasEyePose"],
-                has_jaw=attrs["hasJaw"], data_sha256=attrs.get("dataSha256", ""), prim_path=str(spec.path),
+                library_id=attrs["libraryId"],
+                kind=attrs["libraryKind"],
+                name=attrs["name"],
+                source_file=attrs["sourceFile"],
+                source_sha256=attrs["sourceSha256"],
+                source_kind=attrs["sourceKind"],
+                count=attrs["count"],
+                data_path=attrs["dataPath"],
+                side=attrs["side"],
+                names=list(attrs["blendshapeNames"]),
+                has_eye_pose=attrs["hasEyePose"],
+                has_jaw=attrs["hasJaw"],
+                data_sha256=attrs.get("dataSha256", ""),
+                prim_path=str(spec.path),
             )
             catalog.libraries[entry.library_id] = entry
     _write_cache(library, digest, catalog)

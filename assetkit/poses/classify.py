@@ -64,8 +64,13 @@ def poses_hash(library: Library) -> str:
     return library.content_hash(("poses",))
 
 
-def fit_classes(library: Library, components: int = DEFAULT_COMPONENTS, seed: int = 0,
-                subsample: int = DEFAULT_SUBSAMPLE, progress: ProgressSink = NULL_PROGRESS) -> PoseClasses:
+def fit_classes(
+    library: Library,
+    components: int = DEFAULT_COMPONENTS,
+    seed: int = 0,
+    subsample: int = DEFAULT_SUBSAMPLE,
+    progress: ProgressSink = NULL_PROGRESS,
+) -> PoseClasses:
     """Fit the GMM, classify every frame and store the result (caller holds the write lock)."""
     from sklearn.decomposition import PCA
     from sklearn.mixture import GaussianMixture
@@ -85,15 +90,21 @@ def fit_classes(library: Library, components: int = DEFAULT_COMPONENTS, seed: in
     fit_rows = np.sort(rng.choice(n, size=subsample, replace=False)) if n > subsample else np.arange(n)
     with progress.task("fit pose classes", total=3, unit="steps") as t:
         # In chunks: Rodrigues on 200k x 21 joints at once needs gigabytes of temporaries.
-        x = np.concatenate([body_6d(index.gather("pose", fit_rows[i:i + CHUNK])[:, L.BODY])
-                            for i in range(0, fit_rows.size, CHUNK)])
+        x = np.concatenate(
+            [body_6d(index.gather("pose", fit_rows[i : i + CHUNK])[:, L.BODY]) for i in range(0, fit_rows.size, CHUNK)]
+        )
         t.advance()
         pca = PCA(n_components=min(PCA_DIMS, x.shape[1]), svd_solver="covariance_eigh").fit(x)
         z = pca.transform(x)
         t.advance()
-        gmm = GaussianMixture(n_components=components, covariance_type="full", reg_covar=1e-4, max_iter=100,
-                              means_init=_initial_means(z, pca.transform(tpose_features()), components, seed),
-                              random_state=seed).fit(z)
+        gmm = GaussianMixture(
+            n_components=components,
+            covariance_type="full",
+            reg_covar=1e-4,
+            max_iter=100,
+            means_init=_initial_means(z, pca.transform(tpose_features()), components, seed),
+            random_state=seed,
+        ).fit(z)
         t.advance()
     tpose_class = int(gmm.predict(pca.transform(tpose_features()))[0])
     klass = np.empty(n, dtype=np.int32)
@@ -109,15 +120,27 @@ def fit_classes(library: Library, components: int = DEFAULT_COMPONENTS, seed: in
             interest[sl] = mean_joint_angle(body)
             t.advance(rows.shape[0])
     meta = {
-        "schema_version": SCHEMA_VERSION, "poses_content_hash": content, "components": components, "seed": seed,
-        "subsample": int(fit_rows.size), "subsample_requested": int(subsample), "frames": n,
-        "tpose_class": tpose_class, "pca_dims": int(pca.n_components_),
-        "converged": bool(gmm.converged_), "iterations": int(gmm.n_iter_),
+        "schema_version": SCHEMA_VERSION,
+        "poses_content_hash": content,
+        "components": components,
+        "seed": seed,
+        "subsample": int(fit_rows.size),
+        "subsample_requested": int(subsample),
+        "frames": n,
+        "tpose_class": tpose_class,
+        "pca_dims": int(pca.n_components_),
+        "converged": bool(gmm.converged_),
+        "iterations": int(gmm.n_iter_),
         "counts": {str(k): int(c) for k, c in enumerate(np.bincount(klass, minlength=components))},
         "tpose_share": float(np.mean(klass == tpose_class)),
     }
-    model = {"pca_mean": pca.mean_, "pca_components": pca.components_, "weights": gmm.weights_,
-             "means": gmm.means_, "covariances": gmm.covariances_}
+    model = {
+        "pca_mean": pca.mean_,
+        "pca_components": pca.components_,
+        "weights": gmm.weights_,
+        "means": gmm.means_,
+        "covariances": gmm.covariances_,
+    }
     _write(classes_dir(library), meta, model, klass, tprob, interest)
     return PoseClasses(klass, tprob, interest, tpose_class, meta)
 
@@ -183,9 +206,14 @@ def load_classes(library: Library) -> PoseClasses | None:
     return PoseClasses(klass, tprob, interest, int(meta["tpose_class"]), meta)
 
 
-def ensure_classes(library: Library, components: int = DEFAULT_COMPONENTS, seed: int = 0,
-                   subsample: int = DEFAULT_SUBSAMPLE, progress: ProgressSink = NULL_PROGRESS,
-                   lock_timeout: float | None = 60.0) -> tuple[PoseClasses, bool]:
+def ensure_classes(
+    library: Library,
+    components: int = DEFAULT_COMPONENTS,
+    seed: int = 0,
+    subsample: int = DEFAULT_SUBSAMPLE,
+    progress: ProgressSink = NULL_PROGRESS,
+    lock_timeout: float | None = 60.0,
+) -> tuple[PoseClasses, bool]:
     """Stored classes when fitted on the current pose catalog with these ``components``, ``seed``
     and ``subsample``; else refit. Returns (classes, refitted).
 
@@ -194,7 +222,10 @@ def ensure_classes(library: Library, components: int = DEFAULT_COMPONENTS, seed:
 
     def usable(c: PoseClasses | None) -> bool:
         return c is not None and (c.meta["components"], c.meta["seed"], c.meta.get("subsample_requested")) == (
-            components, seed, subsample)
+            components,
+            seed,
+            subsample,
+        )
 
     current = load_classes(library)
     if usable(current):

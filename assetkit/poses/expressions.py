@@ -70,11 +70,18 @@ def load_expression_bank(library: Library, catalog: PoseCatalog | None = None) -
             parts_hj.append(np.full(f, "jaw" in z.files))
         lib_of.append(np.full(f, li, dtype=np.int64))
         frame_in.append(np.arange(f, dtype=np.int64))
-    return ExpressionBank(names, np.concatenate(parts_w), np.concatenate(parts_e).astype(np.float32),
-                          np.concatenate(parts_he), np.concatenate(parts_j).astype(np.float32),
-                          np.concatenate(parts_hj), np.concatenate(parts_a), [e.library_id for e in entries],
-                          np.concatenate(lib_of),
-                          np.concatenate(frame_in))
+    return ExpressionBank(
+        names,
+        np.concatenate(parts_w),
+        np.concatenate(parts_e).astype(np.float32),
+        np.concatenate(parts_he),
+        np.concatenate(parts_j).astype(np.float32),
+        np.concatenate(parts_hj),
+        np.concatenate(parts_a),
+        [e.library_id for e in entries],
+        np.concatenate(lib_of),
+        np.concatenate(frame_in),
+    )
 
 
 def expression_probabilities(activation: np.ndarray, power: float = 1.0) -> np.ndarray:
@@ -83,7 +90,7 @@ def expression_probabilities(activation: np.ndarray, power: float = 1.0) -> np.n
     if not np.isfinite(power) or power < 0:
         raise BadArgument(f"--expression-power must be >= 0, got {power}")
     act = np.asarray(activation, dtype=np.float64)
-    w = np.ones_like(act) if power == 0 else act ** power
+    w = np.ones_like(act) if power == 0 else act**power
     total = w.sum()
     if not total > 0:
         raise BadArgument("every expression frame has zero activation; use --expression-power 0 to sample them")

@@ -19,7 +19,6 @@ from .catalog import PoseCatalog, SequenceEntry, read_catalog
 from .ingest import store_dir
 from .store import COLUMNS, FrameStore
 
-
 GATHER_BLOCK = 1 << 14
 
 
@@ -44,8 +43,9 @@ class FrameIndex:
         catalog = catalog if catalog is not None else read_catalog(library)
         seqs = catalog.sorted_sequences()
         if not seqs:
-            raise EmptyLibrary("the library holds no pose sequences; run `assetkit ingest` on mocap files first",
-                               path=library.root)
+            raise EmptyLibrary(
+                "the library holds no pose sequences; run `assetkit ingest` on mocap files first", path=library.root
+            )
         counts = np.array([e.store.count for e in seqs], dtype=np.int64)
         offsets = np.concatenate([[0], np.cumsum(counts)])
         segments = sorted({e.store.segment for e in seqs})
@@ -57,9 +57,15 @@ class FrameIndex:
             segment = store.segment(name)
             for column in COLUMNS:
                 segment.column(column)
-        return cls(library, seqs, offsets, segments,
-                   np.array([seg_pos[e.store.segment] for e in seqs], dtype=np.int32),
-                   np.array([e.store.start for e in seqs], dtype=np.int64), store)
+        return cls(
+            library,
+            seqs,
+            offsets,
+            segments,
+            np.array([seg_pos[e.store.segment] for e in seqs], dtype=np.int32),
+            np.array([e.store.start for e in seqs], dtype=np.int64),
+            store,
+        )
 
     @property
     def n_frames(self) -> int:
@@ -84,7 +90,7 @@ class FrameIndex:
                 col = segment.column(column)
                 sel = sel[np.argsort(rows[sel], kind="stable")]  # sorted reads are page-cache friendly
                 for i in range(0, sel.size, GATHER_BLOCK):  # blocks bound the resident mapped pages
-                    part = sel[i:i + GATHER_BLOCK]
+                    part = sel[i : i + GATHER_BLOCK]
                     out[part] = col[rows[part]]
                     segment.release()
         return out
@@ -101,7 +107,7 @@ class FrameIndex:
             pos = 0
             while pos < arr.shape[0]:
                 take = min(chunk - size, arr.shape[0] - pos)
-                buf.append(arr[pos:pos + take])
+                buf.append(arr[pos : pos + take])
                 size += take
                 pos += take
                 if size == chunk:

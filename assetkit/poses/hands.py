@@ -28,8 +28,7 @@ class HandBank:
     mirrored: bool  # True if these are the other side's poses, mirrored
 
 
-def load_hand_banks(library: Library, catalog: PoseCatalog | None = None
-                    ) -> tuple[HandBank | None, HandBank | None]:
+def load_hand_banks(library: Library, catalog: PoseCatalog | None = None) -> tuple[HandBank | None, HandBank | None]:
     """(left bank, right bank); (None, None) when the library has no hand library."""
     catalog = catalog if catalog is not None else read_catalog(library)
     sides: dict[str, list[np.ndarray]] = {"L": [], "R": []}
@@ -43,8 +42,7 @@ def load_hand_banks(library: Library, catalog: PoseCatalog | None = None
     return left, right
 
 
-def splice_hands(hand: np.ndarray, replace: np.ndarray, bank: HandBank, u: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def splice_hands(hand: np.ndarray, replace: np.ndarray, bank: HandBank, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Replace rows of ``hand`` (n,45) where ``replace`` (n,) with the bank rows that the
     uniforms ``u`` (n,) in [0, 1) pick (row ``floor(u * N)``, uniform over the bank).
 

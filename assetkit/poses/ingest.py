@@ -71,16 +71,19 @@ def _read_bytes(path: Path) -> bytes:
         raise UnreadableFile(f"cannot be read ({exc.strerror or exc})", path=path) from None
 
 
-def _work(sf: SourceFile, key: str, known: dict[str, tuple[str, float | None, float | None]],
-          options: IngestOptions):
+def _work(sf: SourceFile, key: str, known: dict[str, tuple[str, float | None, float | None]], options: IngestOptions):
     """Thread worker: (sha256, record | None if unchanged) or an AssetkitError."""
     try:
         data = _read_bytes(sf.path)
         sha = sha256_bytes(data)
         prev = known.get(key)
         # unchanged: same bytes, same stored rate, and no new --source-fps for a rate that came from the flag
-        if prev is not None and prev[0] == sha and prev[1] in (None, options.fps) and (
-                prev[2] is None or options.source_fps in (None, prev[2])):
+        if (
+            prev is not None
+            and prev[0] == sha
+            and prev[1] in (None, options.fps)
+            and (prev[2] is None or options.source_fps in (None, prev[2]))
+        ):
             return sha, None
         return sha, read_source(sf.path, data, source_fps=options.source_fps)
     except AssetkitError as exc:
@@ -138,8 +141,9 @@ def _hand_captured(hand: np.ndarray) -> bool:
     return hand.shape[0] > 1 and float(np.ptp(hand, axis=0).max()) > HAND_CONSTANT_TOL
 
 
-def ingest_pose_files(library: Library, files: list[SourceFile], options: IngestOptions,
-                      progress: ProgressSink) -> list[Outcome]:
+def ingest_pose_files(
+    library: Library, files: list[SourceFile], options: IngestOptions, progress: ProgressSink
+) -> list[Outcome]:
     """Ingest pose-domain files; the caller holds the library lock. Returns one outcome each."""
     if not (np.isfinite(options.fps) and 0 < options.fps <= 1000):
         raise BadArgument(f"--fps must be in (0, 1000], got {options.fps:g}")
@@ -152,7 +156,8 @@ def ingest_pose_files(library: Library, files: list[SourceFile], options: Ingest
     keyed = [source_key(sf, options.dataset) for sf in files]
     known: dict[str, tuple[str, float | None, float | None]] = {
         k: (e.source_sha256, e.stored_fps, e.source_fps if e.fps_origin == "flag" else None)
-        for k, e in catalog.sequences.items()}
+        for k, e in catalog.sequences.items()
+    }
     known.update({k: (e.source_sha256, None, None) for k, e in catalog.libraries.items()})
     outcomes: list[Outcome] = []
     writer: SegmentWriter | None = None
@@ -160,8 +165,10 @@ def ingest_pose_files(library: Library, files: list[SourceFile], options: Ingest
     seen: dict[str, str] = {}
     changed = False
     try:
-        with progress.task("files", total=len(files), unit="files") as ftask, \
-                progress.task("source frames", unit="frames") as frtask:
+        with (
+            progress.task("files", total=len(files), unit="files") as ftask,
+            progress.task("source frames", unit="frames") as frtask,
+        ):
             results = _ordered_results(files, [k[0] for k in keyed], known, options)
             for (sf, key, (sha, rec)), (_, dataset, subject, name) in zip(results, keyed):
                 ftask.advance()
@@ -170,17 +177,32 @@ def ingest_pose_files(library: Library, files: list[SourceFile], options: Ingest
                     outcomes.append(Outcome(path, "rejected", error=type(rec).__name__, message=rec.message))
                     continue
                 if key in seen:
-                    outcomes.append(Outcome(path, "rejected", error="DuplicateAsset", asset_id=key,
-                                            message=f"same id {key!r} as {seen[key]}; use --dataset to separate them"))
+                    outcomes.append(
+                        Outcome(
+                            path,
+                            "rejected",
+                            error="DuplicateAsset",
+                            asset_id=key,
+                            message=f"same id {key!r} as {seen[key]}; use --dataset to separate them",
+                        )
+                    )
                     continue
                 seen[key] = path
                 if rec is None:
                     outcomes.append(Outcome(path, "unchanged", asset_id=key, message="same content as catalogued"))
                     continue
                 if isinstance(rec, SubjectShape):
-                    outcomes.append(Outcome(path, "recognised", kind=rec.kind, message=(
-                        f"subject shape file (gender {rec.gender or 'not given'}, {rec.betas.size} betas); "
-                        "used for sequences beside it that lack their own")))
+                    outcomes.append(
+                        Outcome(
+                            path,
+                            "recognised",
+                            kind=rec.kind,
+                            message=(
+                                f"subject shape file (gender {rec.gender or 'not given'}, {rec.betas.size} betas); "
+                                "used for sequences beside it that lack their own"
+                            ),
+                        )
+                    )
                     continue
                 if isinstance(rec, Motion):
                     if writer is None:
@@ -188,15 +210,25 @@ def ingest_pose_files(library: Library, files: list[SourceFile], options: Ingest
                     entry = _store_motion(writer, rec, sf, key, dataset, subject, name, sha, options, shapes)
                     catalog.sequences[key] = entry
                     frtask.advance(rec.frames)
-                    msg = (f"{rec.kind}: {rec.frames} frames at {rec.fps:g} fps -> {entry.frame_count} at "
-                           f"{options.fps:g} fps; hands {'captured' if entry.hands_captured else 'constant'}")
-                    outcomes.append(Outcome(path, "ingested", kind=rec.kind, asset_id=key, message=msg,
-                                            frames=entry.frame_count))
+                    msg = (
+                        f"{rec.kind}: {rec.frames} frames at {rec.fps:g} fps -> {entry.frame_count} at "
+                        f"{options.fps:g} fps; hands {'captured' if entry.hands_captured else 'constant'}"
+                    )
+                    outcomes.append(
+                        Outcome(path, "ingested", kind=rec.kind, asset_id=key, message=msg, frames=entry.frame_count)
+                    )
                 else:
                     entry = _store_library(library, rec, sf, key, name, sha)
                     catalog.libraries[key] = entry
-                    outcomes.append(Outcome(path, "ingested", kind=entry.source_kind, asset_id=key,
-                                            message=f"{entry.kind} library, {entry.count} entries"))
+                    outcomes.append(
+                        Outcome(
+                            path,
+                            "ingested",
+                            kind=entry.source_kind,
+                            asset_id=key,
+                            message=f"{entry.kind} library, {entry.count} entries",
+                        )
+                    )
                 changed = True
         if writer is not None:
             writer.commit()
@@ -230,8 +262,9 @@ def _compact_if_needed(library: Library, catalog: PoseCatalog, store: FrameStore
     try:
         for e in seqs:
             cols = {c: store.read_range(e.store, c) for c in ("pose", "jaw", "trans", "source_frame", "time")}
-            e.store = writer.add(e.sequence_id, cols["pose"], cols["jaw"], cols["trans"], cols["source_frame"],
-                                 cols["time"])
+            e.store = writer.add(
+                e.sequence_id, cols["pose"], cols["jaw"], cols["trans"], cols["source_frame"], cols["time"]
+            )
         writer.commit()
     except BaseException:
         writer.abort()
@@ -239,8 +272,18 @@ def _compact_if_needed(library: Library, catalog: PoseCatalog, store: FrameStore
     return live
 
 
-def _store_motion(writer: SegmentWriter, m: Motion, sf: SourceFile, key: str, dataset: str, subject: str,
-                  name: str, sha: str, options: IngestOptions, shapes: _ShapeLookup) -> SequenceEntry:
+def _store_motion(
+    writer: SegmentWriter,
+    m: Motion,
+    sf: SourceFile,
+    key: str,
+    dataset: str,
+    subject: str,
+    name: str,
+    sha: str,
+    options: IngestOptions,
+    shapes: _ShapeLookup,
+) -> SequenceEntry:
     idx, times = resample_indices(m.frames, m.fps, options.fps)
     pose = m.pose[idx]
     rng = writer.add(key, pose, m.jaw[idx], m.trans[idx], idx.astype(np.int32), times)
@@ -257,14 +300,28 @@ def _store_motion(writer: SegmentWriter, m: Motion, sf: SourceFile, key: str, da
     left = _hand_captured(m.pose[:, L.LEFT_HAND])
     right = _hand_captured(m.pose[:, L.RIGHT_HAND])
     return SequenceEntry(
-        sequence_id=key, dataset=dataset, subject=subject, name=name, source_file=sf.rel, source_sha256=sha,
-        source_kind=m.kind, surface_model=m.surface_model, source_fps=float(m.fps), fps_origin=m.fps_source,
-        stored_fps=float(options.fps), frame_count=int(idx.size), source_frame_count=m.frames,
-        duration=float((m.frames - 1) / m.fps), gender=gender, gender_origin=gender_origin,
+        sequence_id=key,
+        dataset=dataset,
+        subject=subject,
+        name=name,
+        source_file=sf.rel,
+        source_sha256=sha,
+        source_kind=m.kind,
+        surface_model=m.surface_model,
+        source_fps=float(m.fps),
+        fps_origin=m.fps_source,
+        stored_fps=float(options.fps),
+        frame_count=int(idx.size),
+        source_frame_count=m.frames,
+        duration=float((m.frames - 1) / m.fps),
+        gender=gender,
+        gender_origin=gender_origin,
         # float32, as the catalog's float[] stores them: the JSON index and the layer agree
-        betas=[float(b) for b in np.asarray(betas, dtype=np.float32)], hands_captured=left and right,
+        betas=[float(b) for b in np.asarray(betas, dtype=np.float32)],
+        hands_captured=left and right,
         left_hand_captured=left,
-        right_hand_captured=right, store=rng,
+        right_hand_captured=right,
+        store=rng,
     )
 
 
@@ -274,8 +331,18 @@ def _store_library(library: Library, rec, sf: SourceFile, key: str, name: str, s
     if isinstance(rec, HandLibrary):
         rel = f"data/poses/hands/{_safe_file(key)}-{token}.npy"
         _save_npy(library.root / rel, rec.poses.astype(np.float32))
-        return PoseLibraryEntry(key, "hands", name, sf.rel, sha, rec.kind, int(rec.poses.shape[0]), rel, side=rec.side,
-                                data_sha256=sha256_file(library.root / rel))
+        return PoseLibraryEntry(
+            key,
+            "hands",
+            name,
+            sf.rel,
+            sha,
+            rec.kind,
+            int(rec.poses.shape[0]),
+            rel,
+            side=rec.side,
+            data_sha256=sha256_file(library.root / rel),
+        )
     assert isinstance(rec, ExpressionLibrary)
     rel = f"data/poses/expressions/{_safe_file(key)}-{token}.npz"
     arrays = {"weights": rec.weights.astype(np.float32)}
@@ -287,9 +354,20 @@ def _store_library(library: Library, rec, sf: SourceFile, key: str, name: str, s
     with atomic_path(library.root / rel) as tmp:
         with open(tmp, "wb") as fh:
             np.savez(fh, **arrays)
-    return PoseLibraryEntry(key, "expressions", name, sf.rel, sha, rec.kind, int(rec.weights.shape[0]), rel,
-                            names=rec.names, has_eye_pose=rec.eye_pose is not None, has_jaw=rec.jaw is not None,
-                            data_sha256=sha256_file(library.root / rel))
+    return PoseLibraryEntry(
+        key,
+        "expressions",
+        name,
+        sf.rel,
+        sha,
+        rec.kind,
+        int(rec.weights.shape[0]),
+        rel,
+        names=rec.names,
+        has_eye_pose=rec.eye_pose is not None,
+        has_jaw=rec.jaw is not None,
+        data_sha256=sha256_file(library.root / rel),
+    )
 
 
 def _safe_file(key: str) -> str:

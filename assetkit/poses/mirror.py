@@ -55,8 +55,9 @@ def mirror_trans(trans: np.ndarray) -> np.ndarray:
     return out
 
 
-def mirror_rows(pose: np.ndarray, jaw: np.ndarray, trans: np.ndarray, mask: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def mirror_rows(
+    pose: np.ndarray, jaw: np.ndarray, trans: np.ndarray, mask: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mirror the rows where ``mask`` (n,) is true; pose (n,162), jaw (n,3), trans (n,3)."""
     pose, jaw, trans = pose.copy(), jaw.copy(), trans.copy()
     if mask.any():

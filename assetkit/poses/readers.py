@@ -199,8 +199,10 @@ class _Members:
             raise ValueError("Object arrays cannot be loaded when allow_pickle=False")
         count = int(np.prod(shape, dtype=np.int64))
         if fp.tell() + count * dtype.itemsize != len(member):
-            raise UnreadableFile(f"member {key!r} holds {len(member) - fp.tell()} data bytes, its header says "
-                                 f"{count * dtype.itemsize}", path=self.path)
+            raise UnreadableFile(
+                f"member {key!r} holds {len(member) - fp.tell()} data bytes, its header says {count * dtype.itemsize}",
+                path=self.path,
+            )
         arr = np.frombuffer(member, dtype=dtype, count=count, offset=fp.tell())
         return arr.reshape(shape[::-1]).T if fortran else arr.reshape(shape)
 
@@ -238,7 +240,9 @@ def _smplh_from(m: _Members, source_fps: float | None) -> Motion:
     if width == L.SMPLX_WIDTH:
         raise BadShape(
             "poses has width 165 (SMPL-X) in a file with SMPL+H keys (mocap_framerate/dmpls); add "
-            "surface_model_type or the split keys, or export as SMPL+H (156)", path=p)
+            "surface_model_type or the split keys, or export as SMPL+H (156)",
+            path=p,
+        )
     if width != L.SMPLH_WIDTH:
         raise BadShape(f"poses has width {width}; {_width_hint(width)} expected 156 (SMPL+H)", path=p)
     n = poses.shape[0]
@@ -246,8 +250,17 @@ def _smplh_from(m: _Members, source_fps: float | None) -> Motion:
     fps, fps_src = _frame_rate(m, ("mocap_framerate", "mocap_frame_rate"), source_fps, p)
     pose = np.zeros((n, L.POSE_WIDTH))
     pose[:, :156] = poses
-    motion = Motion("amass-smplh", "smplh", fps, pose, np.zeros((n, 3)), trans,
-                    _vector(m.get("betas"), "betas", p), _gender(m.get("gender"), p, optional=True), fps_src)
+    motion = Motion(
+        "amass-smplh",
+        "smplh",
+        fps,
+        pose,
+        np.zeros((n, 3)),
+        trans,
+        _vector(m.get("betas"), "betas", p),
+        _gender(m.get("gender"), p, optional=True),
+        fps_src,
+    )
     return _check_motion(motion, p)
 
 
@@ -271,10 +284,16 @@ def _smplx_from(m: _Members, source_fps: float | None) -> Motion:
     else:
         poses = _matrix(m.raw("poses"), "poses", p)
         if poses.shape[1] != L.SMPLX_WIDTH:
-            raise BadShape(f"poses has width {poses.shape[1]}; {_width_hint(poses.shape[1])} expected 165 (SMPL-X)",
-                           path=p)
-        parts = {"root_orient": poses[:, 0:3], "pose_body": poses[:, 3:66], "pose_jaw": poses[:, 66:69],
-                 "pose_eye": poses[:, 69:75], "pose_hand": poses[:, 75:165]}
+            raise BadShape(
+                f"poses has width {poses.shape[1]}; {_width_hint(poses.shape[1])} expected 165 (SMPL-X)", path=p
+            )
+        parts = {
+            "root_orient": poses[:, 0:3],
+            "pose_body": poses[:, 3:66],
+            "pose_jaw": poses[:, 66:69],
+            "pose_eye": poses[:, 69:75],
+            "pose_hand": poses[:, 75:165],
+        }
     for key, width in (("root_orient", 3), ("pose_body", 63)):
         if parts[key].shape[1] != width:
             raise BadShape(f"{key} has width {parts[key].shape[1]}, expected {width}", path=p)
@@ -298,8 +317,17 @@ def _smplx_from(m: _Members, source_fps: float | None) -> Motion:
             raise UnsupportedFormat(f"surface_model_type {model!r} is not smplx or smplh", path=p)
         model = "smplh" if model == "smplh" else "smplx"
     kind = "amass-smplx" if {"mocap_frame_rate", "gender"} <= m.keys else "smplx-partial"
-    motion = Motion(kind, model, fps, pose, np.asarray(jaw, dtype=np.float64), trans,
-                    _vector(m.get("betas"), "betas", p), _gender(m.get("gender"), p, optional=True), fps_src)
+    motion = Motion(
+        kind,
+        model,
+        fps,
+        pose,
+        np.asarray(jaw, dtype=np.float64),
+        trans,
+        _vector(m.get("betas"), "betas", p),
+        _gender(m.get("gender"), p, optional=True),
+        fps_src,
+    )
     return _check_motion(motion, p)
 
 
@@ -342,7 +370,9 @@ def _read_npy(path: Path, data: bytes) -> HandLibrary:
     if side is None:
         raise UnsupportedFormat(
             "an (N,45) hand pose array, but the file name does not say the side "
-            "(expected ..._L.npy or ..._R.npy, as MANO's handsOnly_REGISTRATIONS_r_lm___POSES___L.npy)", path=p)
+            "(expected ..._L.npy or ..._R.npy, as MANO's handsOnly_REGISTRATIONS_r_lm___POSES___L.npy)",
+            path=p,
+        )
     if arr.shape[0] == 0:
         raise EmptySequence("hand pose library has no poses", path=p)
     _check_finite(arr, "hand poses", p)
@@ -368,7 +398,9 @@ def _read_pickle(path: Path, data: bytes, source_fps: float | None) -> Motion:
     else:
         raise UnsupportedFormat(
             "pickle is not a MoSh stage-II result (no fullpose or pose_est_fullposes; keys: "
-            f"{', '.join(sorted(map(str, obj)))})", path=p)
+            f"{', '.join(sorted(map(str, obj)))})",
+            path=p,
+        )
     poses = _matrix(m.raw(pose_key), pose_key, p)
     n, width = poses.shape
     pose = np.zeros((n, L.POSE_WIDTH))
@@ -388,8 +420,17 @@ def _read_pickle(path: Path, data: bytes, source_fps: float | None) -> Motion:
     fps, fps_src = _rate_value(fps_val, source_fps, "mocap_frame_rate", p)
     betas = _vector(obj.get(betas_key), betas_key, p)
     gender = obj.get("gender")
-    motion = Motion(kind, model, fps, pose, jaw, trans, betas,
-                    _gender(None if gender is None else np.asarray(gender), p, optional=True), fps_src)
+    motion = Motion(
+        kind,
+        model,
+        fps,
+        pose,
+        jaw,
+        trans,
+        betas,
+        _gender(None if gender is None else np.asarray(gender), p, optional=True),
+        fps_src,
+    )
     return _check_motion(motion, p)
 
 
@@ -408,8 +449,13 @@ class _DictMembers:
 
 # --- value checks ------------------------------------------------------------------------
 def _width_hint(width: int) -> str:
-    hints = {72: "72 is SMPL (no finger joints), not supported;", 99: "99 looks like SMPL+H with PCA hands;",
-             66: "66 is body only, without hands;", 156: "156 is SMPL+H;", 165: "165 is SMPL-X;"}
+    hints = {
+        72: "72 is SMPL (no finger joints), not supported;",
+        99: "99 looks like SMPL+H with PCA hands;",
+        66: "66 is body only, without hands;",
+        156: "156 is SMPL+H;",
+        165: "165 is SMPL-X;",
+    }
     return hints.get(width, "")
 
 
@@ -510,8 +556,7 @@ def _check_finite(arr: np.ndarray, key: str, path: str) -> None:
     if not finite.all():
         bad = ~finite.reshape(finite.shape[0], -1).all(axis=1) if arr.ndim > 1 else ~finite
         rows = np.flatnonzero(bad)
-        raise NonFiniteValues(
-            f"{key} holds NaN or Inf in {rows.size} row(s), first at row {int(rows[0])}", path=path)
+        raise NonFiniteValues(f"{key} holds NaN or Inf in {rows.size} row(s), first at row {int(rows[0])}", path=path)
 
 
 def _check_motion(motion: Motion, path: str) -> Motion:

@@ -24,8 +24,9 @@ def axis_angle_to_matrix(aa: np.ndarray) -> np.ndarray:
     eye = np.broadcast_to(np.eye(3), k.shape)
     r = eye + s * k + c * (k @ k)
     # First-order term keeps tiny rotations accurate where the axis is ill-defined.
-    tiny = np.stack([zero, -aa[..., 2], aa[..., 1], aa[..., 2], zero, -aa[..., 0], -aa[..., 1], aa[..., 0], zero],
-                    axis=-1).reshape(k.shape)
+    tiny = np.stack(
+        [zero, -aa[..., 2], aa[..., 1], aa[..., 2], zero, -aa[..., 0], -aa[..., 1], aa[..., 0], zero], axis=-1
+    ).reshape(k.shape)
     return np.where(small[..., None], eye + tiny, r)
 
 
@@ -38,7 +39,7 @@ def matrix_to_axis_angle(r: np.ndarray) -> np.ndarray:
     sin = np.sin(theta)
     out = np.empty(r.shape[:-2] + (3,))
     regular = sin > 1e-6
-    out[regular] = (v[regular] * (theta[regular] / (2.0 * sin[regular]))[..., None])
+    out[regular] = v[regular] * (theta[regular] / (2.0 * sin[regular]))[..., None]
     # Near 0: v/2 is the first-order axis-angle. Near pi: axis from the symmetric part.
     near0 = ~regular & (cos > 0)
     out[near0] = v[near0] / 2.0

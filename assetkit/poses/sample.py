@@ -86,8 +86,10 @@ class PoseSampleParams:
         if not isinstance(self.classify_seed, int | np.integer) or not 0 <= self.classify_seed < 2**32:
             raise BadArgument(f"--classify-seed must be an integer in [0, 2**32), got {self.classify_seed}")
         if not isinstance(self.classify_subsample, int | np.integer) or self.classify_subsample < 10 * self.components:
-            raise BadArgument(f"--classify-subsample must be at least 10 x --components "
-                              f"({10 * self.components}), got {self.classify_subsample}")
+            raise BadArgument(
+                f"--classify-subsample must be at least 10 x --components "
+                f"({10 * self.components}), got {self.classify_subsample}"
+            )
 
 
 @dataclass
@@ -115,18 +117,36 @@ def pose_table_schema(n_expr: int):
     def vec(n: int):
         return pa.list_(pa.float32(), n)
 
-    return pa.schema([
-        ("sample_id", pa.int64()), ("dataset", pa.string()), ("sequence_id", pa.string()),
-        ("source_file", pa.string()), ("subject", pa.string()), ("gender", pa.string()),
-        ("frame", pa.int64()), ("source_frame", pa.int64()), ("time", pa.float64()),
-        ("pose_class", pa.int32()), ("is_tpose", pa.bool_()), ("tpose_prob", pa.float32()),
-        ("weight", pa.float64()), ("mirrored", pa.bool_()),
-        ("root_orient", vec(3)), ("body_pose", vec(63)), ("left_hand_pose", vec(45)),
-        ("right_hand_pose", vec(45)), ("eye_pose", vec(6)), ("jaw_pose", vec(3)), ("trans", vec(3)),
-        ("left_hand_source", pa.string()), ("right_hand_source", pa.string()),
-        # Arrow has no zero-width fixed list: without an expression library the lists are empty.
-        ("expression_id", pa.string()), ("expression", vec(n_expr) if n_expr else pa.list_(pa.float32())),
-    ])
+    return pa.schema(
+        [
+            ("sample_id", pa.int64()),
+            ("dataset", pa.string()),
+            ("sequence_id", pa.string()),
+            ("source_file", pa.string()),
+            ("subject", pa.string()),
+            ("gender", pa.string()),
+            ("frame", pa.int64()),
+            ("source_frame", pa.int64()),
+            ("time", pa.float64()),
+            ("pose_class", pa.int32()),
+            ("is_tpose", pa.bool_()),
+            ("tpose_prob", pa.float32()),
+            ("weight", pa.float64()),
+            ("mirrored", pa.bool_()),
+            ("root_orient", vec(3)),
+            ("body_pose", vec(63)),
+            ("left_hand_pose", vec(45)),
+            ("right_hand_pose", vec(45)),
+            ("eye_pose", vec(6)),
+            ("jaw_pose", vec(3)),
+            ("trans", vec(3)),
+            ("left_hand_source", pa.string()),
+            ("right_hand_source", pa.string()),
+            # Arrow has no zero-width fixed list: without an expression library the lists are empty.
+            ("expression_id", pa.string()),
+            ("expression", vec(n_expr) if n_expr else pa.list_(pa.float32())),
+        ]
+    )
 
 
 def _fixed(values: np.ndarray, width: int):
@@ -141,8 +161,9 @@ def _hand_source(rows: np.ndarray, origin: str):
     import pyarrow.compute as pc
 
     kept = pa.array(rows < 0)
-    label = pc.binary_join_element_wise(pa.scalar(f"mano:{origin}"), pc.cast(pa.array(np.maximum(rows, 0)),
-                                        pa.string()), ":")
+    label = pc.binary_join_element_wise(
+        pa.scalar(f"mano:{origin}"), pc.cast(pa.array(np.maximum(rows, 0)), pa.string()), ":"
+    )
     return pc.if_else(kept, pa.scalar("captured"), label)
 
 
@@ -163,15 +184,25 @@ class PoseSampler:
         self.notes: list[str] = []
         catalog = read_catalog(library)
         self.index = index = FrameIndex.open(library, catalog)
-        self.classes, self.refitted = ensure_classes(library, components=params.components, seed=params.classify_seed,
-                                                     subsample=params.classify_subsample, progress=progress)
+        self.classes, self.refitted = ensure_classes(
+            library,
+            components=params.components,
+            seed=params.classify_seed,
+            subsample=params.classify_subsample,
+            progress=progress,
+        )
         seqs = index.sequences
         self.datasets = sorted({e.dataset for e in seqs})
         self.dataset_of_seq = np.array([self.datasets.index(e.dataset) for e in seqs], dtype=np.int64)
         seq_of_frame = np.repeat(np.arange(len(seqs)), np.diff(index.offsets))
         self.p, self.summary = frame_weights(
-            self.classes.is_tpose, self.classes.interest, self.dataset_of_seq[seq_of_frame],
-            tpose_weight=params.tpose_weight, interest_power=params.interest_power, balance=params.balance)
+            self.classes.is_tpose,
+            self.classes.interest,
+            self.dataset_of_seq[seq_of_frame],
+            tpose_weight=params.tpose_weight,
+            interest_power=params.interest_power,
+            balance=params.balance,
+        )
         del seq_of_frame
         self.cdf = np.cumsum(self.p)
         self.cdf /= self.cdf[-1]
@@ -179,12 +210,15 @@ class PoseSampler:
         self.cap_l = np.array([e.left_hand_captured for e in seqs])
         self.cap_r = np.array([e.right_hand_captured for e in seqs])
         if self.left_bank is None and (params.hand_splice_prob > 0 or not (self.cap_l.all() and self.cap_r.all())):
-            self.notes.append("no hand library in the catalog: hands are not spliced and every row keeps its "
-                              "sequence's own hand pose; ingest MANO ___L.npy/___R.npy files to splice hands")
+            self.notes.append(
+                "no hand library in the catalog: hands are not spliced and every row keeps its "
+                "sequence's own hand pose; ingest MANO ___L.npy/___R.npy files to splice hands"
+            )
         self.bank = load_expression_bank(library, catalog)
         if self.bank is None:
-            self.notes.append("no expression library in the catalog: expression columns are empty and eyes "
-                              "come from the sequences")
+            self.notes.append(
+                "no expression library in the catalog: expression columns are empty and eyes come from the sequences"
+            )
             self.n_expr = 0
         else:
             self.n_expr = len(self.bank.names)
@@ -211,10 +245,12 @@ class PoseSampler:
         force = u[:, U_SPLICE] < params.hand_splice_prob
         rows_l = rows_r = np.full(c, -1, dtype=np.int64)
         if self.left_bank is not None:
-            pose[:, L.LEFT_HAND], rows_l = splice_hands(pose[:, L.LEFT_HAND], ~self.cap_l[seq] | force,
-                                                        self.left_bank, u[:, U_LEFT])
-            pose[:, L.RIGHT_HAND], rows_r = splice_hands(pose[:, L.RIGHT_HAND], ~self.cap_r[seq] | force,
-                                                         self.right_bank, u[:, U_RIGHT])
+            pose[:, L.LEFT_HAND], rows_l = splice_hands(
+                pose[:, L.LEFT_HAND], ~self.cap_l[seq] | force, self.left_bank, u[:, U_LEFT]
+            )
+            pose[:, L.RIGHT_HAND], rows_r = splice_hands(
+                pose[:, L.RIGHT_HAND], ~self.cap_r[seq] | force, self.right_bank, u[:, U_RIGHT]
+            )
         mirrored = u[:, U_MIRROR] < params.mirror_prob
         pose, jaw, trans = mirror_rows(pose, jaw, trans, mirrored)
         erows = None
@@ -227,10 +263,20 @@ class PoseSampler:
             pose[has_eye, L.EYES] = self.bank.eye_pose[erows[has_eye]]
             has_jaw = self.bank.has_jaw[erows]
             jaw[has_jaw] = self.bank.jaw[erows[has_jaw]]
-        return {"frames": frames, "seq": seq, "pose": pose, "jaw": jaw, "trans": trans, "mirrored": mirrored,
-                "rows_l": rows_l, "rows_r": rows_r, "erows": erows,
-                "source_frame": index.gather("source_frame", frames).astype(np.int64),
-                "time": index.gather("time", frames), "klass": classes.klass[frames]}
+        return {
+            "frames": frames,
+            "seq": seq,
+            "pose": pose,
+            "jaw": jaw,
+            "trans": trans,
+            "mirrored": mirrored,
+            "rows_l": rows_l,
+            "rows_r": rows_r,
+            "erows": erows,
+            "source_frame": index.gather("source_frame", frames).astype(np.int64),
+            "time": index.gather("time", frames),
+            "klass": classes.klass[frames],
+        }
 
     def columns(self, d: dict, sample_ids: np.ndarray, prefix: str = "") -> dict:
         """Arrow columns of :func:`pose_table_schema` for a draw, names prefixed with ``prefix``."""
@@ -239,27 +285,43 @@ class PoseSampler:
 
         if self._strings is None:
             seqs = self.index.sequences
-            self._strings = {k: pa.array([getattr(e, a) for e in seqs]) for k, a in (
-                ("dataset", "dataset"), ("sequence_id", "sequence_id"), ("source_file", "source_file"),
-                ("subject", "subject"), ("gender", "gender"))}
+            self._strings = {
+                k: pa.array([getattr(e, a) for e in seqs])
+                for k, a in (
+                    ("dataset", "dataset"),
+                    ("sequence_id", "sequence_id"),
+                    ("source_file", "source_file"),
+                    ("subject", "subject"),
+                    ("gender", "gender"),
+                )
+            }
         seq_arr = pa.array(d["seq"])
         pose, klass, frames = d["pose"], d["klass"], d["frames"]
         lb, rb = self.left_bank, self.right_bank
         cols = {"sample_id": pa.array(np.asarray(sample_ids, dtype=np.int64))}
         for k, arr in self._strings.items():
             cols[k] = pc.take(arr, seq_arr)
-        cols.update({
-            "frame": pa.array(frames - self.index.offsets[d["seq"]]), "source_frame": pa.array(d["source_frame"]),
-            "time": pa.array(d["time"]), "pose_class": pa.array(klass.astype(np.int32)),
-            "is_tpose": pa.array(klass == self.classes.tpose_class),
-            "tpose_prob": pa.array(self.classes.tpose_prob[frames]), "weight": pa.array(self.p[frames]),
-            "mirrored": pa.array(d["mirrored"]),
-            "root_orient": _fixed(pose[:, L.ROOT], 3), "body_pose": _fixed(pose[:, L.BODY], 63),
-            "left_hand_pose": _fixed(pose[:, L.LEFT_HAND], 45), "right_hand_pose": _fixed(pose[:, L.RIGHT_HAND], 45),
-            "eye_pose": _fixed(pose[:, L.EYES], 6), "jaw_pose": _fixed(d["jaw"], 3), "trans": _fixed(d["trans"], 3),
-            "left_hand_source": _hand_source(d["rows_l"], lb.origin if lb else "L"),
-            "right_hand_source": _hand_source(d["rows_r"], rb.origin if rb else "R"),
-        })
+        cols.update(
+            {
+                "frame": pa.array(frames - self.index.offsets[d["seq"]]),
+                "source_frame": pa.array(d["source_frame"]),
+                "time": pa.array(d["time"]),
+                "pose_class": pa.array(klass.astype(np.int32)),
+                "is_tpose": pa.array(klass == self.classes.tpose_class),
+                "tpose_prob": pa.array(self.classes.tpose_prob[frames]),
+                "weight": pa.array(self.p[frames]),
+                "mirrored": pa.array(d["mirrored"]),
+                "root_orient": _fixed(pose[:, L.ROOT], 3),
+                "body_pose": _fixed(pose[:, L.BODY], 63),
+                "left_hand_pose": _fixed(pose[:, L.LEFT_HAND], 45),
+                "right_hand_pose": _fixed(pose[:, L.RIGHT_HAND], 45),
+                "eye_pose": _fixed(pose[:, L.EYES], 6),
+                "jaw_pose": _fixed(d["jaw"], 3),
+                "trans": _fixed(d["trans"], 3),
+                "left_hand_source": _hand_source(d["rows_l"], lb.origin if lb else "L"),
+                "right_hand_source": _hand_source(d["rows_r"], rb.origin if rb else "R"),
+            }
+        )
         n = frames.size
         if self.bank is not None:
             cols["expression_id"] = self.bank.ids(d["erows"])
@@ -273,24 +335,40 @@ class PoseSampler:
         """What a table built from this sampler records about it."""
         lb, rb, bank, classes = self.left_bank, self.right_bank, self.bank, self.classes
         return {
-            "joint_layout": {"root_orient": "joint 0 (pelvis)", "body_pose": "joints 1..21, SMPL-H order",
-                             "left_hand_pose": "15 MANO joints", "right_hand_pose": "15 MANO joints",
-                             "eye_pose": "left eye, right eye", "units": "axis-angle radians; trans metres"},
+            "joint_layout": {
+                "root_orient": "joint 0 (pelvis)",
+                "body_pose": "joints 1..21, SMPL-H order",
+                "left_hand_pose": "15 MANO joints",
+                "right_hand_pose": "15 MANO joints",
+                "eye_pose": "left eye, right eye",
+                "units": "axis-angle radians; trans metres",
+            },
             "expression_names": bank.names if bank is not None else [],
-            "pose_classes": {"components": self.params.components, "tpose_class": classes.tpose_class,
-                             "fit_seed": classes.meta["seed"], "fit_subsample": classes.meta["subsample"],
-                             "poses_content_hash": classes.meta["poses_content_hash"],
-                             "counts_frames": classes.counts()},
+            "pose_classes": {
+                "components": self.params.components,
+                "tpose_class": classes.tpose_class,
+                "fit_seed": classes.meta["seed"],
+                "fit_subsample": classes.meta["subsample"],
+                "poses_content_hash": classes.meta["poses_content_hash"],
+                "counts_frames": classes.counts(),
+            },
             "weights": self.summary.to_dict(),
-            "hand_banks": {"left": None if lb is None else [lb.origin, int(lb.poses.shape[0])],
-                           "right": None if rb is None else [rb.origin, int(rb.poses.shape[0])]},
+            "hand_banks": {
+                "left": None if lb is None else [lb.origin, int(lb.poses.shape[0])],
+                "right": None if rb is None else [rb.origin, int(rb.poses.shape[0])],
+            },
             "stored_fps": sorted({e.stored_fps for e in self.index.sequences}),
             "warnings": self.notes,
         }
 
 
-def sample_poses(library: Library, params: PoseSampleParams, out: str | Path, fmt: str | None = None,
-                 progress: ProgressSink = NULL_PROGRESS) -> PoseSampleResult:
+def sample_poses(
+    library: Library,
+    params: PoseSampleParams,
+    out: str | Path,
+    fmt: str | None = None,
+    progress: ProgressSink = NULL_PROGRESS,
+) -> PoseSampleResult:
     """Write the pose sampling table to ``out``; returns counts and the weight summary."""
     import pyarrow as pa
 
@@ -320,16 +398,28 @@ def sample_poses(library: Library, params: PoseSampleParams, out: str | Path, fm
             done += c
             task.advance(c)
         result = PoseSampleResult(
-            path=out, rows=params.n, weight_summary=sampler.summary.to_dict(),
+            path=out,
+            rows=params.n,
+            weight_summary=sampler.summary.to_dict(),
             class_counts_frames=sampler.classes.counts(),
             class_counts_samples={str(k): int(v) for k, v in enumerate(class_counts)},
             dataset_counts_samples={d: int(v) for d, v in zip(sampler.datasets, ds_counts)},
-            tpose_class=sampler.classes.tpose_class, refitted=sampler.refitted, warnings=sampler.notes,
+            tpose_class=sampler.classes.tpose_class,
+            refitted=sampler.refitted,
+            warnings=sampler.notes,
         )
-        writer.finish(table_metadata(
-            table="poses", schema_version=TABLE_SCHEMA_VERSIONS["poses"], parameters=asdict(params),
-            seed=params.seed, library_content_hash=library.content_hash(),
-            extra={**sampler.metadata(), "counts_per_class": result.class_counts_samples,
-                   "counts_per_dataset": result.dataset_counts_samples},
-        ))
+        writer.finish(
+            table_metadata(
+                table="poses",
+                schema_version=TABLE_SCHEMA_VERSIONS["poses"],
+                parameters=asdict(params),
+                seed=params.seed,
+                library_content_hash=library.content_hash(),
+                extra={
+                    **sampler.metadata(),
+                    "counts_per_class": result.class_counts_samples,
+                    "counts_per_dataset": result.dataset_counts_samples,
+                },
+            )
+        )
     return result

@@ -132,8 +132,13 @@ class SegmentWriter:
             return None
         # Column hashes let QA verify the store without trusting sizes alone.
         hashes = {name: sha256_file(col.path) for name, col in self.cols.items()}
-        meta = {"schema_version": STORE_SCHEMA_VERSION, "rows": self.rows, "sequences": self.sequences,
-                "columns": {k: [v[0], list(v[1])] for k, v in COLUMNS.items()}, "sha256": hashes}
+        meta = {
+            "schema_version": STORE_SCHEMA_VERSION,
+            "rows": self.rows,
+            "sequences": self.sequences,
+            "columns": {k: [v[0], list(v[1])] for k, v in COLUMNS.items()},
+            "sha256": hashes,
+        }
         (self.tmp / "segment.json").write_text(json.dumps(meta, sort_keys=True, indent=1) + "\n")
         _fsync_dir(self.tmp)
         os.replace(self.tmp, self.store_dir / self.name)

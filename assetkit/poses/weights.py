@@ -37,9 +37,15 @@ def effective_sample_size(w: np.ndarray) -> float:
     return float(w.sum() ** 2 / s2) if s2 > 0 else 0.0
 
 
-def frame_weights(is_tpose: np.ndarray, interest: np.ndarray, dataset_of_frame: np.ndarray | None = None, *,
-                  tpose_weight: float = 0.05, interest_power: float = 1.0, balance: str = "none",
-                  ) -> tuple[np.ndarray, WeightSummary]:
+def frame_weights(
+    is_tpose: np.ndarray,
+    interest: np.ndarray,
+    dataset_of_frame: np.ndarray | None = None,
+    *,
+    tpose_weight: float = 0.05,
+    interest_power: float = 1.0,
+    balance: str = "none",
+) -> tuple[np.ndarray, WeightSummary]:
     """Normalised sampling probabilities (n,) float64 summing to 1, and their summary.
 
     ``is_tpose`` (n,) bool; ``interest`` (n,) mean joint angle in radians; ``dataset_of_frame``
@@ -78,7 +84,9 @@ def frame_weights(is_tpose: np.ndarray, interest: np.ndarray, dataset_of_frame: 
         raise BadArgument("every frame has zero weight (all frames T-pose with --tpose-weight 0, or no motion)")
     p = w / total
     summary = WeightSummary(
-        ess_before=float(is_tpose.size), ess_after=effective_sample_size(p),
-        tpose_share_before=float(is_tpose.mean()), tpose_share_after=float(p[is_tpose].sum()),
+        ess_before=float(is_tpose.size),
+        ess_after=effective_sample_size(p),
+        tpose_share_before=float(is_tpose.mean()),
+        tpose_share_after=float(p[is_tpose].sum()),
     )
     return p, summary

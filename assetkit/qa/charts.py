@@ -49,8 +49,9 @@ def monk_bar_chart(face: dict[int, int], body: dict[int, int], swatches: list[st
     return _svg(fig)
 
 
-def histogram_chart(edges, counts, xlabel: str, ylabel: str = "count", labels: list[str] | None = None,
-                    highlight: int | None = None) -> str:
+def histogram_chart(
+    edges, counts, xlabel: str, ylabel: str = "count", labels: list[str] | None = None, highlight: int | None = None
+) -> str:
     """Bars of ``counts`` over bins ``edges`` (or categorical ``labels``); ``highlight`` one bar."""
     fig, ax = _figure()
     n = len(counts)

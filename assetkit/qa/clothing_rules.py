@@ -31,8 +31,11 @@ class ClothingChecksRule(Rule):
         for e in entries:
             bad = sorted(rel for rel in e.files if status[rel] != "ok")
             if bad:
-                out.append(self.could_not_check("stored files are missing or changed (see integrity rules)",
-                                                e.asset_id, bad[0]))
+                out.append(
+                    self.could_not_check(
+                        "stored files are missing or changed (see integrity rules)", e.asset_id, bad[0]
+                    )
+                )
             else:
                 todo.append(e)
 

@@ -29,8 +29,13 @@ class FileRef:
 
 
 class QAContext:
-    def __init__(self, library: Library, hashes: HashCache | None = None, progress: ProgressSink = NULL_PROGRESS,
-                 fit_classes: bool = True):
+    def __init__(
+        self,
+        library: Library,
+        hashes: HashCache | None = None,
+        progress: ProgressSink = NULL_PROGRESS,
+        fit_classes: bool = True,
+    ):
         self.library = library
         self.hashes = hashes or HashCache(library)
         self.progress = progress
@@ -47,8 +52,7 @@ class QAContext:
 
     def _catalog(self, value, domain: str):
         if isinstance(value, AssetkitError):
-            raise CannotCheck(f"the {domain} catalog cannot be read: {value.message}",
-                              file=f"catalogs/{domain}.usda")
+            raise CannotCheck(f"the {domain} catalog cannot be read: {value.message}", file=f"catalogs/{domain}.usda")
         return value
 
     @cached_property

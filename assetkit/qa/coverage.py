@@ -48,19 +48,25 @@ class TextureCoverage:
         return {g: int((sel == g).sum()) for g in sorted(set(sel.tolist()) | {"male", "female"})}
 
     def to_dict(self) -> dict:
-        out = {"max_delta_redmean": self.max_delta,
-               "unmatched_faces": [{"face": f, "nearest_body": b, "delta": round(d, 3)}
-                                   for f, b, d in self.unmatched_faces]}
+        out = {
+            "max_delta_redmean": self.max_delta,
+            "unmatched_faces": [
+                {"face": f, "nearest_body": b, "delta": round(d, 3)} for f, b, d in self.unmatched_faces
+            ],
+        }
         for region in ("face", "body"):
             ita = self.ita[self.region == region]
             out[region] = {
                 "textures": int(ita.size),
                 "monk": {str(k): v for k, v in self.monk_counts(region).items()},
                 "gender": self.gender_counts(region),
-                "ita_histogram": {"edges": ITA_BINS.tolist(),
-                                  "counts": np.histogram(np.clip(ita, -90, 90), ITA_BINS)[0].tolist()},
-                "ita_quantiles": ([round(float(q), 3) for q in np.quantile(ita, [0, 0.25, 0.5, 0.75, 1])]
-                                  if ita.size else []),
+                "ita_histogram": {
+                    "edges": ITA_BINS.tolist(),
+                    "counts": np.histogram(np.clip(ita, -90, 90), ITA_BINS)[0].tolist(),
+                },
+                "ita_quantiles": (
+                    [round(float(q), 3) for q in np.quantile(ita, [0, 0.25, 0.5, 0.75, 1])] if ita.size else []
+                ),
             }
         return out
 
@@ -87,8 +93,10 @@ def texture_coverage(ctx: QAContext) -> TextureCoverage | None:
         ctx._tex_cov = None
         return None
     cov = TextureCoverage(
-        ids=np.array([e.texture_id for e in entries]), region=np.array([e.region for e in entries]),
-        gender=np.array([e.gender for e in entries]), monk=np.array([e.stats.monk for e in entries], np.int64),
+        ids=np.array([e.texture_id for e in entries]),
+        region=np.array([e.region for e in entries]),
+        gender=np.array([e.gender for e in entries]),
+        monk=np.array([e.stats.monk for e in entries], np.int64),
         ita=np.array([e.stats.ita_deg for e in entries], np.float64),
         srgb8=np.array([e.stats.srgb8_mean for e in entries], np.float64).reshape(-1, 3),
         max_delta=default_max_delta("redmean"),
@@ -96,15 +104,20 @@ def texture_coverage(ctx: QAContext) -> TextureCoverage | None:
     faces, bodies = np.flatnonzero(cov.region == "face"), np.flatnonzero(cov.region == "body")
     if faces.size and bodies.size:
         for a in range(0, faces.size, 1024):  # blocks bound the (faces x bodies) temporaries
-            f = faces[a:a + 1024]
+            f = faces[a : a + 1024]
             d = distances(cov.srgb8[f], cov.srgb8[bodies], "redmean")
             d = np.where(gender_compatible(cov.gender[f], cov.gender[bodies]), d, np.inf)
             best = d.argmin(1)
             for k, (i, j) in enumerate(zip(f, best)):
                 dist = float(d[k, j])
                 if not dist <= cov.max_delta:
-                    cov.unmatched_faces.append((str(cov.ids[i]), str(cov.ids[bodies[j]]) if np.isfinite(dist)
-                                                else "", dist if np.isfinite(dist) else -1.0))
+                    cov.unmatched_faces.append(
+                        (
+                            str(cov.ids[i]),
+                            str(cov.ids[bodies[j]]) if np.isfinite(dist) else "",
+                            dist if np.isfinite(dist) else -1.0,
+                        )
+                    )
     elif faces.size:
         cov.unmatched_faces = [(str(cov.ids[i]), "", -1.0) for i in faces]
     ctx._tex_cov = cov
@@ -123,10 +136,15 @@ class PoseCoverage:
     sequences: int
 
     def to_dict(self) -> dict:
-        return {"frames": self.frames, "class_counts": self.class_counts, "tpose_class": self.tpose_class,
-                "weights": {k: round(v, 6) for k, v in self.summary.items()},
-                "relative_weight_histogram": {"edges": self.weight_hist_edges, "counts": self.weight_hist_counts},
-                "sequences": self.sequences, "sequences_with_captured_hands": self.hands_captured}
+        return {
+            "frames": self.frames,
+            "class_counts": self.class_counts,
+            "tpose_class": self.tpose_class,
+            "weights": {k: round(v, 6) for k, v in self.summary.items()},
+            "relative_weight_histogram": {"edges": self.weight_hist_edges, "counts": self.weight_hist_counts},
+            "sequences": self.sequences,
+            "sequences_with_captured_hands": self.hands_captured,
+        }
 
 
 def pose_coverage(ctx: QAContext) -> PoseCoverage | None:
@@ -148,9 +166,16 @@ def pose_coverage(ctx: QAContext) -> PoseCoverage | None:
     edges = [0.0, 0.01, 0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0, 8.0, float("inf")]
     counts = np.histogram(rel, np.array(edges))[0].tolist()
     seqs = poses.sorted_sequences()
-    cov = PoseCoverage(int(p.size), classes.counts(), classes.tpose_class, summary.to_dict(),
-                       [e if np.isfinite(e) else 1e9 for e in edges], counts,
-                       sum(1 for e in seqs if e.hands_captured), len(seqs))
+    cov = PoseCoverage(
+        int(p.size),
+        classes.counts(),
+        classes.tpose_class,
+        summary.to_dict(),
+        [e if np.isfinite(e) else 1e9 for e in edges],
+        counts,
+        sum(1 for e in seqs if e.hands_captured),
+        len(seqs),
+    )
     ctx._pose_cov = cov
     return cov
 
@@ -168,11 +193,17 @@ def expression_coverage(ctx: QAContext) -> dict | None:
         return None
     act = bank.activation
     edges = np.linspace(0, max(1.0, float(act.max(initial=0))), 11)
-    out = {"frames": int(act.size), "blendshapes": len(bank.names), "libraries": bank.library_ids,
-           "zero_activation_frames": int((act == 0).sum()),
-           "activation_histogram": {"edges": [round(float(e), 6) for e in edges],
-                                    "counts": np.histogram(act, edges)[0].tolist()},
-           "activation_quantiles": [round(float(q), 6) for q in np.quantile(act, [0, 0.25, 0.5, 0.75, 1])]}
+    out = {
+        "frames": int(act.size),
+        "blendshapes": len(bank.names),
+        "libraries": bank.library_ids,
+        "zero_activation_frames": int((act == 0).sum()),
+        "activation_histogram": {
+            "edges": [round(float(e), 6) for e in edges],
+            "counts": np.histogram(act, edges)[0].tolist(),
+        },
+        "activation_quantiles": [round(float(q), 6) for q in np.quantile(act, [0, 0.25, 0.5, 0.75, 1])],
+    }
     ctx._expr_cov = out
     return out
 
@@ -204,8 +235,9 @@ class FaceMatchRule(Rule):
         cov = _require_textures(ctx)
         for face, body, d in cov.unmatched_faces:
             if body:
-                yield self.failed(f"no body texture within ΔC {cov.max_delta:g}; nearest compatible is {body} "
-                                  f"at ΔC {d:.1f}", face)
+                yield self.failed(
+                    f"no body texture within ΔC {cov.max_delta:g}; nearest compatible is {body} at ΔC {d:.1f}", face
+                )
             else:
                 yield self.failed("no gender-compatible body texture at all", face)
 
@@ -213,7 +245,9 @@ class FaceMatchRule(Rule):
 @register
 class GenderRule(Rule):
     id = "coverage.gender"
-    description = f"face and body textures include both genders, neither under {MIN_GENDER_SHARE:.0%} of the labelled ones"
+    description = (
+        f"face and body textures include both genders, neither under {MIN_GENDER_SHARE:.0%} of the labelled ones"
+    )
     severity = "warning"
     catalog = "textures"
 
@@ -230,14 +264,19 @@ class GenderRule(Rule):
             for name in ("male", "female"):
                 share = g[name] / labelled
                 if share < MIN_GENDER_SHARE:
-                    yield self.failed(f"{name} {region} textures are {share:.0%} of the labelled ones "
-                                      f"({g['male']} male, {g['female']} female)", f"{region}/gender")
+                    yield self.failed(
+                        f"{name} {region} textures are {share:.0%} of the labelled ones "
+                        f"({g['male']} male, {g['female']} female)",
+                        f"{region}/gender",
+                    )
 
 
 @register
 class PoseBalanceRule(Rule):
     id = "coverage.poses"
-    description = f"after the default sampling weights the T-pose class holds at most {MAX_TPOSE_SHARE_AFTER:.0%} of the mass"
+    description = (
+        f"after the default sampling weights the T-pose class holds at most {MAX_TPOSE_SHARE_AFTER:.0%} of the mass"
+    )
     severity = "warning"
     catalog = "poses"
 
@@ -247,8 +286,11 @@ class PoseBalanceRule(Rule):
             return
         s = cov.summary
         if s["tpose_share_after"] > MAX_TPOSE_SHARE_AFTER:
-            yield self.failed(f"T-pose share is {s['tpose_share_after']:.1%} after weighting "
-                              f"({s['tpose_share_before']:.1%} before)", "pose-classes", "data/poses/classes")
+            yield self.failed(
+                f"T-pose share is {s['tpose_share_after']:.1%} after weighting ({s['tpose_share_before']:.1%} before)",
+                "pose-classes",
+                "data/poses/classes",
+            )
 
 
 @register

@@ -73,8 +73,10 @@ class HashCache:
         if todo:
             # Largest first, so one big column does not start last and leave the others idle.
             todo.sort(key=lambda t: -t[1])
-            with progress.task("hash files", total=len(todo), unit="file") as task, \
-                    ThreadPoolExecutor(self.workers) as pool:
+            with (
+                progress.task("hash files", total=len(todo), unit="file") as task,
+                ThreadPoolExecutor(self.workers) as pool,
+            ):
                 for (rel, size, mtime), digest in zip(todo, pool.map(self._hash_one, [t[0] for t in todo])):
                     out[rel] = self._known[rel] = digest
                     if digest != MISSING:

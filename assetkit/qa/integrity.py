@@ -97,8 +97,9 @@ class LayersRule(Rule):
             expected = [f"./{d}.usda" for d in DOMAINS]
             missing = [p for p in expected if p not in list(layer.subLayerPaths)]
             if missing:
-                yield self.failed(f"root layer does not sublayer {', '.join(missing)}", "library",
-                                  "catalogs/library.usda")
+                yield self.failed(
+                    f"root layer does not sublayer {', '.join(missing)}", "library", "catalogs/library.usda"
+                )
         for domain in DOMAINS:
             rel = f"catalogs/{domain}.usda"
             try:
@@ -108,8 +109,12 @@ class LayersRule(Rule):
                 continue
             meta = dict(dict(dl.customLayerData).get(usd.NAMESPACE, {}))
             if meta.get("domain") != domain:
-                yield self.failed(f"layer says it is the {meta.get('domain')!r} catalog, expected {domain!r}",
-                                  domain, rel, catalog=domain)
+                yield self.failed(
+                    f"layer says it is the {meta.get('domain')!r} catalog, expected {domain!r}",
+                    domain,
+                    rel,
+                    catalog=domain,
+                )
 
 
 @register
@@ -137,8 +142,12 @@ class Sha256Rule(Rule):
         status = ctx.file_status(hashed)
         for r in hashed:
             if status[r.file] == "changed":
-                yield self.failed(f"content changed since ingest: expected {r.sha256}, found {ctx.digest(r.file)}",
-                                  r.asset, r.file, catalog=r.catalog)
+                yield self.failed(
+                    f"content changed since ingest: expected {r.sha256}, found {ctx.digest(r.file)}",
+                    r.asset,
+                    r.file,
+                    catalog=r.catalog,
+                )
         unhashed: dict[tuple[str, str], list[str]] = {}
         for r in refs:
             if r.sha256 == "":
@@ -147,8 +156,12 @@ class Sha256Rule(Rule):
             # one finding per asset (a legacy segment has 7 unhashed columns)
             where = files[0] if len(files) == 1 else files[0].rsplit("/", 1)[0]
             what = "this file" if len(files) == 1 else f"{len(files)} files here"
-            yield self.could_not_check(f"no sha256 recorded for {what} (written by an older assetkit; "
-                                       "re-ingest to record it)", asset, where, catalog=catalog)
+            yield self.could_not_check(
+                f"no sha256 recorded for {what} (written by an older assetkit; re-ingest to record it)",
+                asset,
+                where,
+                catalog=catalog,
+            )
 
 
 @register
@@ -181,14 +194,20 @@ class StoreRule(Rule):
             listed = {s["id"]: (int(s["start"]), int(s["count"])) for s in seg.meta.get("sequences", [])}
             for e in entries:
                 if e.store.start < 0 or e.store.start + e.store.count > seg.rows:
-                    yield self.failed(f"rows {e.store.start}..{e.store.start + e.store.count} lie outside the "
-                                      f"segment's {seg.rows} rows", e.sequence_id, rel)
+                    yield self.failed(
+                        f"rows {e.store.start}..{e.store.start + e.store.count} lie outside the "
+                        f"segment's {seg.rows} rows",
+                        e.sequence_id,
+                        rel,
+                    )
                 elif listed.get(e.sequence_id) != (e.store.start, e.store.count):
-                    yield self.failed("the catalog's store range differs from the segment's record of it",
-                                      e.sequence_id, rel)
+                    yield self.failed(
+                        "the catalog's store range differs from the segment's record of it", e.sequence_id, rel
+                    )
                 elif e.store.count != e.frame_count:
-                    yield self.failed(f"catalog says {e.frame_count} frames, the store holds {e.store.count}",
-                                      e.sequence_id, rel)
+                    yield self.failed(
+                        f"catalog says {e.frame_count} frames, the store holds {e.store.count}", e.sequence_id, rel
+                    )
 
 
 @register
@@ -216,16 +235,24 @@ class StatsTableRule(Rule):
             return  # integrity.present reports it
         try:
             meta = read_metadata(path)
-            check_version(meta.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS["textures"]}),
-                          "texture stats table", str(path))
+            check_version(
+                meta.get("schema_version"),
+                frozenset({TABLE_SCHEMA_VERSIONS["textures"]}),
+                "texture stats table",
+                str(path),
+            )
             ids = set(pq.read_table(str(path), columns=["texture_id"]).column("texture_id").to_pylist())
         except AssetkitError as exc:
             yield self.failed(exc.message, "stats-table", rel)
             return
         missing, extra = sorted(set(catalog.entries) - ids), sorted(ids - set(catalog.entries))
         if missing or extra:
-            yield self.failed(f"stats table disagrees with the catalog: {len(missing)} sets missing "
-                              f"{missing[:3]}, {len(extra)} extra {extra[:3]}", "stats-table", rel)
+            yield self.failed(
+                f"stats table disagrees with the catalog: {len(missing)} sets missing "
+                f"{missing[:3]}, {len(extra)} extra {extra[:3]}",
+                "stats-table",
+                rel,
+            )
 
 
 def _walk_files(root: Path, rel: str) -> Iterator[str]:
@@ -258,7 +285,9 @@ class OrphansRule(Rule):
                     seg = rel.split("/")[3]
                     if seg not in dead_segments:
                         dead_segments.add(seg)
-                        yield self.failed("frame-store segment no catalogued sequence uses", seg, f"{STORE}/{seg}", catalog="poses")
+                        yield self.failed(
+                            "frame-store segment no catalogued sequence uses", seg, f"{STORE}/{seg}", catalog="poses"
+                        )
                     continue
                 what = "temp file of a killed writer" if "/.tmp-" in rel else "file no catalog refers to"
                 yield self.failed(what, "", rel, catalog=domain)
@@ -267,15 +296,19 @@ class OrphansRule(Rule):
 @register
 class IdentityFitsRule(Rule):
     id = "identity.fits"
-    description = "identity fits in data/identity/ (when present) load: known schema version, content matches their fit_hash"
+    description = (
+        "identity fits in data/identity/ (when present) load: known schema version, content matches their fit_hash"
+    )
     catalog = "identity"
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
         from ..errors import AssetkitError
         from ..identity import store
 
-        for path, load in ((store.body_path(ctx.library), store.load_body_fit),
-                           (store.face_path(ctx.library), store.load_face_fit)):
+        for path, load in (
+            (store.body_path(ctx.library), store.load_body_fit),
+            (store.face_path(ctx.library), store.load_face_fit),
+        ):
             rel = path.relative_to(ctx.library.root).as_posix()
             if not path.exists():
                 continue  # identity fits are optional: a library without them has nothing to check

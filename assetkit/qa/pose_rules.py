@@ -22,8 +22,26 @@ CHUNK_ROWS = 1 << 17
 MIN_SECONDS = 1.0  # shorter clips are mostly transitions and T-poses
 MIN_FRAMES = 10
 # Frame rates mocap systems record at; a source rate off all of them by > 0.5 % is suspect.
-STANDARD_FPS = (24.0, 25.0, 29.97, 30.0, 48.0, 50.0, 59.94, 60.0, 90.0, 100.0, 120.0, 150.0, 200.0, 240.0,
-                250.0, 300.0, 360.0, 480.0)
+STANDARD_FPS = (
+    24.0,
+    25.0,
+    29.97,
+    30.0,
+    48.0,
+    50.0,
+    59.94,
+    60.0,
+    90.0,
+    100.0,
+    120.0,
+    150.0,
+    200.0,
+    240.0,
+    250.0,
+    300.0,
+    360.0,
+    480.0,
+)
 FPS_TOLERANCE = 0.005
 
 
@@ -36,8 +54,16 @@ def _joint_limits() -> np.ndarray:
     but real poses. Eyes rotate at most ~50 degrees. The root is unconstrained.
     """
     lim = np.full(L.NUM_JOINTS, 2.0)
-    for name in ("left_hip", "right_hip", "left_knee", "right_knee", "left_shoulder", "right_shoulder",
-                 "left_elbow", "right_elbow"):
+    for name in (
+        "left_hip",
+        "right_hip",
+        "left_knee",
+        "right_knee",
+        "left_shoulder",
+        "right_shoulder",
+        "left_elbow",
+        "right_elbow",
+    ):
         lim[L.JOINT_NAMES.index(name)] = np.pi
     lim[L.JOINT_NAMES.index("pelvis")] = np.inf
     lim[L.JOINT_NAMES.index("left_eye")] = lim[L.JOINT_NAMES.index("right_eye")] = 0.9
@@ -93,8 +119,9 @@ def scan_store(ctx: QAContext) -> StoreScan | None:
                 pose, jaw, trans = (np.asarray(c[a:b]) for c in cols)
                 bad_f[a:b] = ~(np.isfinite(pose).all(1) & np.isfinite(jaw).all(1) & np.isfinite(trans).all(1))
                 ang = np.empty((b - a, L.NUM_JOINTS + 1), np.float32)
-                ang[:, :-1] = np.sqrt(np.einsum("ijk,ijk->ij", pose.reshape(-1, L.NUM_JOINTS, 3),
-                                                pose.reshape(-1, L.NUM_JOINTS, 3)))
+                ang[:, :-1] = np.sqrt(
+                    np.einsum("ijk,ijk->ij", pose.reshape(-1, L.NUM_JOINTS, 3), pose.reshape(-1, L.NUM_JOINTS, 3))
+                )
                 ang[:, -1] = np.sqrt(np.einsum("ij,ij->i", jaw, jaw))
                 bad_l[a:b] = (ang > limits).any(1)  # NaN compares False: counted as non-finite only
                 seg.release()
@@ -136,8 +163,9 @@ class FiniteRule(Rule):
         seqs = ctx.poses.sorted_sequences()
         for i in np.flatnonzero(scan.nonfinite):
             e = seqs[i]
-            yield self.failed(f"{scan.nonfinite[i]} of {e.store.count} frames hold NaN or Inf", e.sequence_id,
-                              _rel_segment(e))
+            yield self.failed(
+                f"{scan.nonfinite[i]} of {e.store.count} frames hold NaN or Inf", e.sequence_id, _rel_segment(e)
+            )
 
 
 @register
@@ -156,9 +184,12 @@ class JointLimitsRule(Rule):
             e = seqs[i]
             j = int(scan.worst_joint[i])
             joint, limit = ("jaw", JAW_LIMIT) if j == -1 else (L.JOINT_NAMES[j], float(JOINT_LIMITS[j]))
-            yield self.failed(f"{scan.over_limit[i]} of {e.store.count} frames exceed a joint limit; worst "
-                              f"{joint} at {scan.worst_angle[i]:.2f} rad (limit {limit:.2f})", e.sequence_id,
-                              _rel_segment(e))
+            yield self.failed(
+                f"{scan.over_limit[i]} of {e.store.count} frames exceed a joint limit; worst "
+                f"{joint} at {scan.worst_angle[i]:.2f} rad (limit {limit:.2f})",
+                e.sequence_id,
+                _rel_segment(e),
+            )
 
 
 @register
@@ -172,8 +203,9 @@ class ShortRule(Rule):
         poses = ctx.poses
         for e in poses.sorted_sequences() if poses else []:
             if e.duration < MIN_SECONDS or e.frame_count < MIN_FRAMES:
-                yield self.failed(f"very short: {e.frame_count} frames, {e.duration:.2f} s", e.sequence_id,
-                                  e.source_file)
+                yield self.failed(
+                    f"very short: {e.frame_count} frames, {e.duration:.2f} s", e.sequence_id, e.source_file
+                )
 
 
 @register
@@ -189,8 +221,11 @@ class DuplicatesRule(Rule):
             groups[e.source_sha256].append(e.sequence_id)
         for sha, ids in sorted(groups.items()):
             for sid in ids[1:]:
-                yield self.failed(f"same content ({sha[:19]}...) as {ids[0]}; its frames would be sampled twice",
-                                  sid, poses.sequences[sid].source_file)
+                yield self.failed(
+                    f"same content ({sha[:19]}...) as {ids[0]}; its frames would be sampled twice",
+                    sid,
+                    poses.sequences[sid].source_file,
+                )
 
 
 @register
@@ -213,11 +248,18 @@ class FrameRateRule(Rule):
         for e in seqs:
             fps = e.source_fps
             if not (np.isfinite(fps) and fps > 0) or np.min(np.abs(std - fps) / std) > FPS_TOLERANCE:
-                yield self.failed(f"source frame rate {fps:g} fps ({e.fps_origin}) is not a standard mocap rate",
-                                  e.sequence_id, e.source_file)
+                yield self.failed(
+                    f"source frame rate {fps:g} fps ({e.fps_origin}) is not a standard mocap rate",
+                    e.sequence_id,
+                    e.source_file,
+                )
             if round(e.stored_fps, 3) != common:
-                yield self.failed(f"stored at {e.stored_fps:g} fps; {stored[common]} of {len(seqs)} sequences "
-                                  f"are stored at {common:g} fps", e.sequence_id, e.source_file)
+                yield self.failed(
+                    f"stored at {e.stored_fps:g} fps; {stored[common]} of {len(seqs)} sequences "
+                    f"are stored at {common:g} fps",
+                    e.sequence_id,
+                    e.source_file,
+                )
 
 
 @register
@@ -235,10 +277,15 @@ class HandsRule(Rule):
         sides = {e.side for e in poses.sorted_libraries("hands")}
         examples = ", ".join(e.sequence_id for e in without[:3]) + (" ..." if len(without) > 3 else "")
         if not sides:
-            yield self.failed(f"{len(without)} of {len(seqs)} sequences have no captured hands and the library "
-                              f"has no MANO hand library to splice them from ({examples}); ingest MANO poses",
-                              "hands")
+            yield self.failed(
+                f"{len(without)} of {len(seqs)} sequences have no captured hands and the library "
+                f"has no MANO hand library to splice them from ({examples}); ingest MANO poses",
+                "hands",
+            )
         elif sides != {"L", "R"}:
             have = min(sides)
-            yield self.warning(f"only {have} hand poses exist; the other side is spliced mirrored "
-                               f"({len(without)} sequences need hands)", "hands")
+            yield self.warning(
+                f"only {have} hand poses exist; the other side is spliced mirrored "
+                f"({len(without)} sequences need hands)",
+                "hands",
+            )

@@ -46,11 +46,15 @@ def _summary(report: QAReport) -> str:
     total = {o: sum(summary[c][o] for c in CATALOGS) for o in OUTCOMES}
     cells = "".join(f'<th class="n">{total[o]}</th>' for o in OUTCOMES)
     head = "".join(f"<th>{o}</th>" for o in OUTCOMES)
-    verdict = ('<p class="ok">No failures and nothing that could not be checked.</p>'
-               if not (total["failed"] or total["could-not-check"]) else
-               f'<p class="failed">{total["failed"]} failed, {total["could-not-check"]} could not be checked.</p>')
-    return (f'<section id="summary"><h2>Summary</h2>{verdict}<table class="summary"><tr><th>catalog</th>{head}</tr>'
-            f'{"".join(rows)}<tr><th>total</th>{cells}</tr></table></section>')
+    verdict = (
+        '<p class="ok">No failures and nothing that could not be checked.</p>'
+        if not (total["failed"] or total["could-not-check"])
+        else f'<p class="failed">{total["failed"]} failed, {total["could-not-check"]} could not be checked.</p>'
+    )
+    return (
+        f'<section id="summary"><h2>Summary</h2>{verdict}<table class="summary"><tr><th>catalog</th>{head}</tr>'
+        f"{''.join(rows)}<tr><th>total</th>{cells}</tr></table></section>"
+    )
 
 
 def _findings_table(findings) -> str:
@@ -58,13 +62,20 @@ def _findings_table(findings) -> str:
         return '<p class="ok">No findings.</p>'
     rows = []
     for f in findings[:MAX_ROWS]:
-        rows.append(f'<tr><td><code>{_e(f.rule)}</code></td><td class="{f.outcome}">{f.outcome}</td>'
-                    f'<td>{_e(f.asset)}</td><td><code>{_e(f.file)}</code></td><td>{_e(f.check)}</td>'
-                    f'<td>{_e(f.message)}</td></tr>')
-    more = (f'<p class="muted">{len(findings) - MAX_ROWS} more findings in the JSON report.</p>'
-            if len(findings) > MAX_ROWS else "")
-    return ('<table class="findings"><tr><th>rule</th><th>outcome</th><th>asset</th><th>file</th><th>check</th>'
-            f'<th>message</th></tr>{"".join(rows)}</table>{more}')
+        rows.append(
+            f'<tr><td><code>{_e(f.rule)}</code></td><td class="{f.outcome}">{f.outcome}</td>'
+            f"<td>{_e(f.asset)}</td><td><code>{_e(f.file)}</code></td><td>{_e(f.check)}</td>"
+            f"<td>{_e(f.message)}</td></tr>"
+        )
+    more = (
+        f'<p class="muted">{len(findings) - MAX_ROWS} more findings in the JSON report.</p>'
+        if len(findings) > MAX_ROWS
+        else ""
+    )
+    return (
+        '<table class="findings"><tr><th>rule</th><th>outcome</th><th>asset</th><th>file</th><th>check</th>'
+        f"<th>message</th></tr>{''.join(rows)}</table>{more}"
+    )
 
 
 def _img(uri: str, alt: str) -> str:
@@ -79,9 +90,13 @@ def _texture_section(report: QAReport) -> str:
     if tex is None:
         reason = cov.get("unavailable") if isinstance(cov, dict) else "the library holds no skin textures"
         return f'<p class="muted">No texture coverage: {_e(reason)}.</p>'
-    parts = ["<h3>Monk Skin Tone buckets</h3>",
-             _img(charts.monk_bar_chart(tex.monk_counts("face"), tex.monk_counts("body"), list(MONK_SWATCHES_HEX)),
-                  "textures per Monk bucket")]
+    parts = [
+        "<h3>Monk Skin Tone buckets</h3>",
+        _img(
+            charts.monk_bar_chart(tex.monk_counts("face"), tex.monk_counts("body"), list(MONK_SWATCHES_HEX)),
+            "textures per Monk bucket",
+        ),
+    ]
     for region in ("face", "body"):
         sel = np.flatnonzero(tex.region == region)
         if not sel.size:
@@ -90,13 +105,20 @@ def _texture_section(report: QAReport) -> str:
         sw = "".join(
             f'<div style="background:rgb({int(round(r))},{int(round(g))},{int(round(b))})" '
             f'title="{_e(tex.ids[i])}: ITA {tex.ita[i]:.1f}°, Monk {tex.monk[i]}"></div>'
-            for i, (r, g, b) in zip(order, np.clip(tex.srgb8[order], 0, 255)))
+            for i, (r, g, b) in zip(order, np.clip(tex.srgb8[order], 0, 255))
+        )
         g = cov[region]["gender"]
-        parts.append(f"<h3>{region.capitalize()} textures: {sel.size}, sorted by ITA° "
-                     f"({_e(', '.join(f'{k} {v}' for k, v in g.items()))})</h3><div class=\"strip\">{sw}</div>")
+        parts.append(
+            f"<h3>{region.capitalize()} textures: {sel.size}, sorted by ITA° "
+            f'({_e(", ".join(f"{k} {v}" for k, v in g.items()))})</h3><div class="strip">{sw}</div>'
+        )
         h = cov[region]["ita_histogram"]
-        parts.append(_img(charts.histogram_chart(h["edges"], h["counts"], f"{region} ITA° (lighter →)", "textures"),
-                          f"{region} ITA histogram"))
+        parts.append(
+            _img(
+                charts.histogram_chart(h["edges"], h["counts"], f"{region} ITA° (lighter →)", "textures"),
+                f"{region} ITA histogram",
+            )
+        )
         parts.append(_thumbnails(report, order))
     return "".join(parts)
 
@@ -106,8 +128,11 @@ def _thumbnails(report: QAReport, order: np.ndarray) -> str:
     from ..textures.catalog import read_catalog
 
     tex = report.texture_coverage
-    pick = order if order.size <= THUMBS_PER_REGION else order[np.linspace(0, order.size - 1, THUMBS_PER_REGION)
-                                                               .round().astype(int)]
+    pick = (
+        order
+        if order.size <= THUMBS_PER_REGION
+        else order[np.linspace(0, order.size - 1, THUMBS_PER_REGION).round().astype(int)]
+    )
     lib = Library(Path(report.library))
     try:
         entries = read_catalog(lib).entries
@@ -125,10 +150,16 @@ def _thumbnails(report: QAReport, order: np.ndarray) -> str:
             return i, None
 
     thumbs = [one(i) for i in pick]  # serially: OIIO ImageBuf work in threads corrupted the heap
-    figs = "".join(f'<figure>{_img(uri, str(tex.ids[i]))}<figcaption>{_e(tex.ids[i])}<br>'
-                   f'{tex.ita[i]:.0f}°</figcaption></figure>' for i, uri in thumbs if uri)
-    note = (f'<p class="muted">{len(pick)} of {order.size} shown, evenly spaced by ITA°.</p>'
-            if order.size > len(pick) else "")
+    figs = "".join(
+        f"<figure>{_img(uri, str(tex.ids[i]))}<figcaption>{_e(tex.ids[i])}<br>{tex.ita[i]:.0f}°</figcaption></figure>"
+        for i, uri in thumbs
+        if uri
+    )
+    note = (
+        f'<p class="muted">{len(pick)} of {order.size} shown, evenly spaced by ITA°.</p>'
+        if order.size > len(pick)
+        else ""
+    )
     return f'<div class="thumbs">{figs}</div>{note}'
 
 
@@ -143,50 +174,81 @@ def _pose_section(report: QAReport) -> str:
         parts.append(
             f'<table><tr><th>frames</th><td class="n">{cov["frames"]:,}</td></tr>'
             f'<tr><th>sequences (captured hands)</th><td class="n">{cov["sequences"]:,} '
-            f'({cov["sequences_with_captured_hands"]:,})</td></tr>'
+            f"({cov['sequences_with_captured_hands']:,})</td></tr>"
             f'<tr><th>T-pose share before / after weighting</th><td class="n">{w["tpose_share_before"]:.1%} / '
-            f'{w["tpose_share_after"]:.2%}</td></tr>'
+            f"{w['tpose_share_after']:.2%}</td></tr>"
             f'<tr><th>effective sample size before / after</th><td class="n">{w["ess_before"]:,.0f} / '
-            f'{w["ess_after"]:,.0f}</td></tr></table>')
+            f"{w['ess_after']:,.0f}</td></tr></table>"
+        )
         counts = cov["class_counts"]
         keys = sorted(counts, key=int)
         parts.append("<h3>Pose classes (T-pose class in red)</h3>")
-        parts.append(_img(charts.histogram_chart(None, [counts[k] for k in keys], "pose class", "frames",
-                                                 labels=keys, highlight=keys.index(str(cov["tpose_class"]))
-                                                 if str(cov["tpose_class"]) in keys else None), "pose classes"))
+        parts.append(
+            _img(
+                charts.histogram_chart(
+                    None,
+                    [counts[k] for k in keys],
+                    "pose class",
+                    "frames",
+                    labels=keys,
+                    highlight=keys.index(str(cov["tpose_class"])) if str(cov["tpose_class"]) in keys else None,
+                ),
+                "pose classes",
+            )
+        )
         h = cov["relative_weight_histogram"]
         parts.append("<h3>Sampling weights (relative to uniform)</h3>")
-        parts.append(_img(charts.histogram_chart(h["edges"], h["counts"], "frame weight / uniform weight", "frames"),
-                          "weight histogram"))
+        parts.append(
+            _img(
+                charts.histogram_chart(h["edges"], h["counts"], "frame weight / uniform weight", "frames"),
+                "weight histogram",
+            )
+        )
     ex = report.coverage.get("expressions")
     if ex and "unavailable" not in ex:
         h = ex["activation_histogram"]
-        parts.append(f"<h3>Expression activation ({ex['frames']:,} frames, {ex['blendshapes']} blendshapes, "
-                     f"{ex['zero_activation_frames']:,} neutral)</h3>")
-        parts.append(_img(charts.histogram_chart(h["edges"], h["counts"], "mean |blendshape weight|", "frames"),
-                          "expression activation"))
+        parts.append(
+            f"<h3>Expression activation ({ex['frames']:,} frames, {ex['blendshapes']} blendshapes, "
+            f"{ex['zero_activation_frames']:,} neutral)</h3>"
+        )
+        parts.append(
+            _img(
+                charts.histogram_chart(h["edges"], h["counts"], "mean |blendshape weight|", "frames"),
+                "expression activation",
+            )
+        )
     return "".join(parts)
 
 
 def _rules_table(report: QAReport) -> str:
-    rows = "".join(f'<tr><td><code>{_e(r["id"])}</code></td><td>{_e(r["severity"])}</td><td>{_e(r["catalog"])}</td>'
-                   f'<td>{_e(r["description"])}</td></tr>' for r in sorted(report.rules, key=lambda r: r["id"]))
-    return f'<table><tr><th>rule</th><th>severity</th><th>catalog</th><th>checks that</th></tr>{rows}</table>'
+    rows = "".join(
+        f"<tr><td><code>{_e(r['id'])}</code></td><td>{_e(r['severity'])}</td><td>{_e(r['catalog'])}</td>"
+        f"<td>{_e(r['description'])}</td></tr>"
+        for r in sorted(report.rules, key=lambda r: r["id"])
+    )
+    return f"<table><tr><th>rule</th><th>severity</th><th>catalog</th><th>checks that</th></tr>{rows}</table>"
 
 
 def report_to_html(report: QAReport) -> str:
     by_cat = {c: [f for f in report.findings if f.catalog == c] for c in CATALOGS}
-    body = [f"<h1>assetkit QA report</h1><p class=\"muted\">library <code>{_e(report.library)}</code><br>"
-            f"content <code>{_e(report.content_hash)}</code></p>", _summary(report)]
+    body = [
+        f'<h1>assetkit QA report</h1><p class="muted">library <code>{_e(report.library)}</code><br>'
+        f"content <code>{_e(report.content_hash)}</code></p>",
+        _summary(report),
+    ]
     extra = {"textures": _texture_section(report), "poses": _pose_section(report)}
     for cat in CATALOGS:
-        body.append(f'<section id="cat-{cat}"><h2>{cat.capitalize()}</h2>{_findings_table(by_cat[cat])}'
-                    f'{extra.get(cat, "")}</section>')
+        body.append(
+            f'<section id="cat-{cat}"><h2>{cat.capitalize()}</h2>{_findings_table(by_cat[cat])}'
+            f"{extra.get(cat, '')}</section>"
+        )
     body.append(f'<section id="rules"><h2>Rules</h2>{_rules_table(report)}</section>')
-    return ('<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
-            '<meta http-equiv="Content-Security-Policy" content="default-src \'none\'; img-src data:; '
-            'style-src \'unsafe-inline\'">'
-            f'<title>assetkit QA report</title><style>{CSS}</style></head><body>{"".join(body)}</body></html>\n')
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        '<meta http-equiv="Content-Security-Policy" content="default-src \'none\'; img-src data:; '
+        "style-src 'unsafe-inline'\">"
+        f"<title>assetkit QA report</title><style>{CSS}</style></head><body>{''.join(body)}</body></html>\n"
+    )
 
 
 def write_html_report(report: QAReport, path: str | Path) -> Path:

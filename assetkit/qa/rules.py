@@ -39,22 +39,26 @@ class Rule:
         raise NotImplementedError
 
     # --- finding helpers -----------------------------------------------------------------
-    def _finding(self, outcome: Outcome, severity: str, message: str, asset: str, file: str, check: str,
-                 catalog: str | None) -> Finding:
+    def _finding(
+        self, outcome: Outcome, severity: str, message: str, asset: str, file: str, check: str, catalog: str | None
+    ) -> Finding:
         return Finding(catalog or self.catalog, self.id, asset, file, check, outcome.value, severity, message)
 
-    def failed(self, message: str, asset: str = "", file: str = "", check: str = "",
-               catalog: str | None = None) -> Finding:
+    def failed(
+        self, message: str, asset: str = "", file: str = "", check: str = "", catalog: str | None = None
+    ) -> Finding:
         """The asset breaks this rule (a rule of severity warning reports a warning instead)."""
         outcome = Outcome.FAILED if self.severity == "error" else Outcome.WARNING
         return self._finding(outcome, self.severity, message, asset, file, check, catalog)
 
-    def warning(self, message: str, asset: str = "", file: str = "", check: str = "",
-                catalog: str | None = None) -> Finding:
+    def warning(
+        self, message: str, asset: str = "", file: str = "", check: str = "", catalog: str | None = None
+    ) -> Finding:
         return self._finding(Outcome.WARNING, "warning", message, asset, file, check, catalog)
 
-    def could_not_check(self, reason: str, asset: str = "", file: str = "", check: str = "",
-                        catalog: str | None = None) -> Finding:
+    def could_not_check(
+        self, reason: str, asset: str = "", file: str = "", check: str = "", catalog: str | None = None
+    ) -> Finding:
         return self._finding(Outcome.COULD_NOT_CHECK, self.severity, reason, asset, file, check, catalog)
 
     def run(self, ctx: QAContext) -> list[Finding]:

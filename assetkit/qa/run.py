@@ -45,8 +45,11 @@ class QAReport:
         return sum(1 for f in self.findings if at_or_above(f, level))
 
 
-COVERAGE_SECTIONS = {"textures": ("coverage.monk", "coverage.face-match", "coverage.gender"),
-                     "poses": ("coverage.poses",), "expressions": ("coverage.expressions",)}
+COVERAGE_SECTIONS = {
+    "textures": ("coverage.monk", "coverage.face-match", "coverage.gender"),
+    "poses": ("coverage.poses",),
+    "expressions": ("coverage.expressions",),
+}
 
 
 def _coverage(ctx: QAContext, selected: set[str]) -> tuple[dict, object]:
@@ -77,9 +80,16 @@ def _coverage(ctx: QAContext, selected: set[str]) -> tuple[dict, object]:
     return out, tex
 
 
-def run_qa(library: Library, rules: list[str] | None = None, skip: list[str] | None = None, *,
-           progress: ProgressSink = NULL_PROGRESS, fit_classes: bool = True, use_hash_cache: bool = True,
-           workers: int | None = None) -> QAReport:
+def run_qa(
+    library: Library,
+    rules: list[str] | None = None,
+    skip: list[str] | None = None,
+    *,
+    progress: ProgressSink = NULL_PROGRESS,
+    fit_classes: bool = True,
+    use_hash_cache: bool = True,
+    workers: int | None = None,
+) -> QAReport:
     """Run QA over ``library``. ``rules``/``skip``: rule ids or group prefixes (``poses``).
 
     Pose classes are fitted (and stored, as ``classify-poses`` does) when missing and
@@ -101,5 +111,14 @@ def run_qa(library: Library, rules: list[str] | None = None, skip: list[str] | N
     coverage, tex = _coverage(ctx, {r.id for r in selected})
     timings["coverage statistics"] = time.perf_counter() - t0
     ctx.hashes.save()
-    return QAReport(str(library.root), library.content_hash(), [r.info() for r in selected],
-                    sorted(set(findings)), coverage, tex, timings, ctx.hashes.hashed_files, ctx.hashes.hashed_bytes)
+    return QAReport(
+        str(library.root),
+        library.content_hash(),
+        [r.info() for r in selected],
+        sorted(set(findings)),
+        coverage,
+        tex,
+        timings,
+        ctx.hashes.hashed_files,
+        ctx.hashes.hashed_bytes,
+    )

@@ -29,7 +29,9 @@ def _region_masks(ctx: QAContext, catalog) -> dict:
 @register
 class TextureMapsRule(Rule):
     id = "textures.maps"
-    description = "stored texture maps pass ingest's checks again (readable, channels, resolutions, skin mask, not all black)"
+    description = (
+        "stored texture maps pass ingest's checks again (readable, channels, resolutions, skin mask, not all black)"
+    )
     catalog = "textures"
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
@@ -46,11 +48,13 @@ class TextureMapsRule(Rule):
         for e in entries:
             bad = [m.file for m in e.maps.values() if status[m.file] != "ok"]
             if bad:
-                out.append(self.could_not_check("stored maps are missing or changed (see integrity rules)",
-                                                e.texture_id, bad[0]))
+                out.append(
+                    self.could_not_check(
+                        "stored maps are missing or changed (see integrity rules)", e.texture_id, bad[0]
+                    )
+                )
             elif e.mask_source == "region" and masks.get(e.region) is None:
-                out.append(self.could_not_check(f"the {e.region} region mask is missing or unreadable",
-                                                e.texture_id))
+                out.append(self.could_not_check(f"the {e.region} region mask is missing or unreadable", e.texture_id))
             else:
                 todo.append(e)
 
@@ -60,8 +64,10 @@ class TextureMapsRule(Rule):
             return e, check_texture_set(maps, e.texture_id, region_mask=region)
 
         root = str(ctx.library.root) + os.sep
-        with ctx.progress.task("check textures", total=len(todo), unit="set") as task, \
-                ThreadPoolExecutor(min(4, os.cpu_count() or 1)) as pool:
+        with (
+            ctx.progress.task("check textures", total=len(todo), unit="set") as task,
+            ThreadPoolExecutor(min(4, os.cpu_count() or 1)) as pool,
+        ):
             for e, findings in pool.map(run, todo):
                 for f in findings:
                     file = f.file.removeprefix(root)

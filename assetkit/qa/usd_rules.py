@@ -90,8 +90,13 @@ def _cache_key(ctx: QAContext, rel: str, validator: str) -> str:
 
     from .. import __version__, usd
 
-    parts = [rel, validator, __version__, ".".join(map(str, Usd.GetVersion())), _nvidia_version() if
-             validator == "nvidia" and usd.nvidia_available() else ""]
+    parts = [
+        rel,
+        validator,
+        __version__,
+        ".".join(map(str, Usd.GetVersion())),
+        _nvidia_version() if validator == "nvidia" and usd.nvidia_available() else "",
+    ]
     layers = [rel] + ([f"catalogs/{d}.usda" for d in DOMAINS] if rel.endswith("library.usda") else [])
     for layer in layers:
         parts.append(ctx.digest(layer))
@@ -148,9 +153,16 @@ def _opens(ctx: QAContext, rel: str) -> bool:
         from pxr import Sdf, Tf
 
         try:
-            layers = [rel] if not rel.endswith("library.usda") else [rel] + [
-                ctx.library.catalog(d).relative_to(ctx.library.root).as_posix() for d in DOMAINS
-                if ctx.library.catalog(d).is_file()]
+            layers = (
+                [rel]
+                if not rel.endswith("library.usda")
+                else [rel]
+                + [
+                    ctx.library.catalog(d).relative_to(ctx.library.root).as_posix()
+                    for d in DOMAINS
+                    if ctx.library.catalog(d).is_file()
+                ]
+            )
             cache[rel] = all(Sdf.Layer.OpenAsAnonymous(str(ctx.library.root / r)) is not None for r in layers)
         except Tf.ErrorException:
             cache[rel] = False
@@ -218,12 +230,12 @@ class _ValidatorRule(Rule):
             found = results[(rel, self.validator)]
             if not _opens(ctx, rel):
                 # Both validators then only say "it does not open": integrity.layers owns that failure.
-                yield self.could_not_check("the layer does not open as USD (see integrity.layers)", catalog, rel,
-                                           catalog=catalog)
+                yield self.could_not_check(
+                    "the layer does not open as USD (see integrity.layers)", catalog, rel, catalog=catalog
+                )
                 continue
             if isinstance(found, str):
-                yield self.could_not_check(f"validator failed on this layer: {found}", catalog, rel,
-                                           catalog=catalog)
+                yield self.could_not_check(f"validator failed on this layer: {found}", catalog, rel, catalog=catalog)
                 continue
             for _, rule, severity, message, at in found:
                 where = f" (at {at})" if at and self.validator == "usd" else ""

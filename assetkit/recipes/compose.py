@@ -44,24 +44,30 @@ class RecipeSampler:
         from ..clothing.outfits import OutfitConfig, OutfitSampler
         from ..errors import LibraryError
         from ..identity.sample import IdentitySampler
-        from ..poses.sample import PoseSampler, PoseSampleParams
+        from ..poses.sample import PoseSampleParams, PoseSampler
         from ..textures.index import load_index
         from ..textures.match import check_max_delta
         from ..textures.sample import samples_schema
 
         params.validate()
         self.library, self.params = library, params
-        self.pose = PoseSampler(library, PoseSampleParams(**{**params.pose.__dict__, "n": 1, "seed": params.seed}),
-                                progress)
+        self.pose = PoseSampler(
+            library, PoseSampleParams(**{**params.pose.__dict__, "n": 1, "seed": params.seed}), progress
+        )
         try:
             self.identity = IdentitySampler.from_library(library)
         except LibraryError as exc:
-            raise EmptyLibrary(f"{exc.message}; render recipes need the identity fits "
-                               "(`assetkit identity fit-body` and `fit-face`)", path=library.root) from None
+            raise EmptyLibrary(
+                f"{exc.message}; render recipes need the identity fits (`assetkit identity fit-body` and `fit-face`)",
+                path=library.root,
+            ) from None
         self.skin_index = load_index(library)
         self.max_delta = check_max_delta(params.max_delta, params.metric)
-        config = OutfitConfig() if params.outfit_probabilities is None else \
-            OutfitConfig().with_overrides(params.outfit_probabilities)
+        config = (
+            OutfitConfig()
+            if params.outfit_probabilities is None
+            else OutfitConfig().with_overrides(params.outfit_probabilities)
+        )
         self.outfits = OutfitSampler.from_library(library, config)
         self.genders = identity_genders(params)
         self._skin_schema = samples_schema()
@@ -73,12 +79,16 @@ class RecipeSampler:
         from ..clothing.outfits import SLOTS
 
         id_fields = [
-            pa.field("sample_id", pa.int64()), pa.field("identity_id", pa.int64()),
-            pa.field("frame_in_identity", pa.int32()), pa.field("gender", pa.string()),
-            pa.field("seed", pa.int64()), pa.field("identity_seed", pa.int64()),
+            pa.field("sample_id", pa.int64()),
+            pa.field("identity_id", pa.int64()),
+            pa.field("frame_in_identity", pa.int32()),
+            pa.field("gender", pa.string()),
+            pa.field("seed", pa.int64()),
+            pa.field("identity_seed", pa.int64()),
             pa.field("body_betas", pa.list_(pa.float32(), self.identity.neutral_betas)),
             pa.field("face_identity", pa.list_(pa.float32(), self.identity.face_dims)),
-            pa.field("body_fit", pa.string()), pa.field("face_fit", pa.string()),
+            pa.field("body_fit", pa.string()),
+            pa.field("face_fit", pa.string()),
         ]
         skin = [pa.field("skin_" + f.name, f.type) for f in self._skin_schema if f.name != "sample_id"]
         outfit = [pa.field("outfit_" + s, pa.string()) for s in SLOTS]
@@ -88,7 +98,8 @@ class RecipeSampler:
     # --- rows ---------------------------------------------------------------------------
     def _identity_block(self, ids: np.ndarray) -> dict:
         """Identity-level draws for the unique identities ``ids`` (m,)."""
-        from ..textures.sample import N_UNIFORMS as SKIN_U, sample_skin
+        from ..textures.sample import N_UNIFORMS as SKIN_U
+        from ..textures.sample import sample_skin
 
         p = self.params
         codes = self.genders[ids]
@@ -97,9 +108,13 @@ class RecipeSampler:
         z = normals(seeds, kb + self.identity.face_dims)
         body, face = self.identity.draw(codes, z[:, :kb], z[:, kb:], p.body_sd)
         gender_names = np.array(GENDERS)[codes]
-        skin = sample_skin(self.skin_index, face_genders=gender_names,
-                           uniforms=uniforms(derive_seeds(p.seed, "skin", ids), SKIN_U),
-                           max_delta=self.max_delta, metric=p.metric)
+        skin = sample_skin(
+            self.skin_index,
+            face_genders=gender_names,
+            uniforms=uniforms(derive_seeds(p.seed, "skin", ids), SKIN_U),
+            max_delta=self.max_delta,
+            metric=p.metric,
+        )
         out = {"codes": codes, "seeds": seeds, "body": body, "face": face, "skin": skin}
         if not p.outfit_per_frame:
             out["outfit"] = self._outfits(derive_seeds(p.seed, "outfit", ids), gender_names)
@@ -108,8 +123,9 @@ class RecipeSampler:
     def _outfits(self, seeds: np.ndarray, gender_names: np.ndarray) -> dict:
         from ..clothing.outfits import N_UNIFORMS as OUTFIT_U
 
-        return self.outfits.sample_indices(seeds.size, None, gender_names.astype(object),
-                                           uniforms=uniforms(seeds, OUTFIT_U))
+        return self.outfits.sample_indices(
+            seeds.size, None, gender_names.astype(object), uniforms=uniforms(seeds, OUTFIT_U)
+        )
 
     def rows(self, start: int, stop: int):
         """Rows ``[start, stop)`` as a ``pyarrow.Table`` with :meth:`schema`."""
@@ -119,8 +135,9 @@ class RecipeSampler:
         from ..poses.sample import N_UNIFORMS as POSE_U
 
         p = self.params
-        if not (isinstance(start, int | np.integer) and isinstance(stop, int | np.integer)
-                and 0 <= start <= stop <= p.n):
+        if not (
+            isinstance(start, int | np.integer) and isinstance(stop, int | np.integer) and 0 <= start <= stop <= p.n
+        ):
             raise BadArgument(f"rows must satisfy 0 <= start <= stop <= n ({p.n}), got [{start}, {stop})")
         r = np.arange(start, stop, dtype=np.int64)
         ident = r // p.frames_per_identity
@@ -129,11 +146,14 @@ class RecipeSampler:
         row_seeds = derive_seeds(p.seed, "row", r)
         draw = self.pose.draw(uniforms(row_seeds, POSE_U))
         cols = {
-            "sample_id": pa.array(r), "identity_id": pa.array(ident),
+            "sample_id": pa.array(r),
+            "identity_id": pa.array(ident),
             "frame_in_identity": pa.array((r % p.frames_per_identity).astype(np.int32)),
             "gender": pa.array(np.array(GENDERS)[block["codes"][inv]]),
-            "seed": pa.array(seed_column(row_seeds)), "identity_seed": pa.array(seed_column(block["seeds"][inv])),
-            "body_betas": _fixed(block["body"][inv]), "face_identity": _fixed(block["face"][inv]),
+            "seed": pa.array(seed_column(row_seeds)),
+            "identity_seed": pa.array(seed_column(block["seeds"][inv])),
+            "body_betas": _fixed(block["body"][inv]),
+            "face_identity": _fixed(block["face"][inv]),
             "body_fit": pa.array([self.identity.body_fit_hash] * r.size),
             "face_fit": pa.array([self.identity.face_fit_hash] * r.size),
         }
@@ -165,9 +185,12 @@ class RecipeSampler:
         return {
             "pose": self.pose.metadata(),
             "identity_fits": {"body_fit": self.identity.body_fit_hash, "face_fit": self.identity.face_fit_hash},
-            "skin": {"metric": self.params.metric, "max_delta": self.max_delta,
-                     "textures_content_hash": self.skin_index.content_hash,
-                     "adjustment": "Lab' = scale * Lab + offset on the body albedo, CIELAB D65 from linear sRGB"},
+            "skin": {
+                "metric": self.params.metric,
+                "max_delta": self.max_delta,
+                "textures_content_hash": self.skin_index.content_hash,
+                "adjustment": "Lab' = scale * Lab + offset on the body albedo, CIELAB D65 from linear sRGB",
+            },
             "outfit_probabilities": dict(self.outfits.config.probabilities),
         }
 

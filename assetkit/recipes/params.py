@@ -43,8 +43,10 @@ class RecipeParams:
         if not isinstance(self.shards, int | np.integer) or not 1 <= self.shards <= MAX_SHARDS:
             raise BadArgument(f"--shards must be an integer in [1, {MAX_SHARDS}], got {self.shards}")
         if self.shards > self.identities:
-            raise BadArgument(f"--shards {self.shards} is more than the {self.identities} identities; an identity's "
-                              "frames stay in one shard, so use at most that many shards")
+            raise BadArgument(
+                f"--shards {self.shards} is more than the {self.identities} identities; an identity's "
+                "frames stay in one shard, so use at most that many shards"
+            )
         if not (np.isfinite(self.body_sd) and self.body_sd >= 0):
             raise BadArgument(f"--body-sd must be a finite number >= 0, got {self.body_sd}")
         pose = PoseSampleParams(**{**asdict(self.pose), "n": 1, "seed": 0})

@@ -56,8 +56,14 @@ class RecipeResult:
         return {"out_dir": str(self.out_dir), "manifest": self.manifest}
 
 
-def write_recipes(library: Library, params: RecipeParams, out_dir: str | Path, *, usd: bool = False,
-                  progress: ProgressSink = NULL_PROGRESS) -> RecipeResult:
+def write_recipes(
+    library: Library,
+    params: RecipeParams,
+    out_dir: str | Path,
+    *,
+    usd: bool = False,
+    progress: ProgressSink = NULL_PROGRESS,
+) -> RecipeResult:
     """Sample ``params.n`` recipe rows into ``out_dir`` (shards + manifest); returns the manifest."""
     params.validate()
     out_dir = Path(out_dir)
@@ -87,13 +93,26 @@ def write_recipes(library: Library, params: RecipeParams, out_dir: str | Path, *
                     _count(table, counts)
                     writer.write(table)
                     task.advance(table.num_rows)
-                writer.finish(table_metadata(
-                    table=TABLE, schema_version=TABLE_SCHEMA_VERSIONS[TABLE], parameters=params.to_dict(),
-                    seed=params.seed, library_content_hash=lib_hash,
-                    extra={"shard": {"index": k, "of": params.shards, "rows": [r0, r1], "identities": [i0, i1]},
-                           **extra}))
-            entry = {"file": path.name, "rows": [r0, r1], "identities": [i0, i1], "sha256": sha256_file(path),
-                     "bytes": path.stat().st_size}
+                writer.finish(
+                    table_metadata(
+                        table=TABLE,
+                        schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
+                        parameters=params.to_dict(),
+                        seed=params.seed,
+                        library_content_hash=lib_hash,
+                        extra={
+                            "shard": {"index": k, "of": params.shards, "rows": [r0, r1], "identities": [i0, i1]},
+                            **extra,
+                        },
+                    )
+                )
+            entry = {
+                "file": path.name,
+                "rows": [r0, r1],
+                "identities": [i0, i1],
+                "sha256": sha256_file(path),
+                "bytes": path.stat().st_size,
+            }
             if usd:
                 from .usd_shard import write_usd_shard
 
@@ -102,10 +121,19 @@ def write_recipes(library: Library, params: RecipeParams, out_dir: str | Path, *
                 entry["usd"] = {"file": upath.name, "sha256": sha256_file(upath)}
             entries.append(entry)
     manifest = {
-        "table": TABLE, "schema_version": TABLE_SCHEMA_VERSIONS[TABLE], "assetkit_version": __version__,
-        "library_content_hash": lib_hash, "parameters": params.to_dict(), "seed": params.seed, "rows": params.n,
-        "identities": params.identities, "frames_per_identity": params.frames_per_identity,
-        "columns": schema.names, "metadata": extra, "counts": counts, "shards": entries,
+        "table": TABLE,
+        "schema_version": TABLE_SCHEMA_VERSIONS[TABLE],
+        "assetkit_version": __version__,
+        "library_content_hash": lib_hash,
+        "parameters": params.to_dict(),
+        "seed": params.seed,
+        "rows": params.n,
+        "identities": params.identities,
+        "frames_per_identity": params.frames_per_identity,
+        "columns": schema.names,
+        "metadata": extra,
+        "counts": counts,
+        "shards": entries,
     }
     atomic_write_text(out_dir / MANIFEST, json.dumps(manifest, sort_keys=True, indent=1, allow_nan=False) + "\n")
     keep = {e["file"] for e in entries} | {e["usd"]["file"] for e in entries if "usd" in e}
@@ -139,6 +167,7 @@ def read_manifest(out_dir: str | Path) -> dict:
         raise UnreadableFile(f"manifest holds a JSON {type(manifest).__name__}, not an object", path=path)
     if manifest.get("table") != TABLE:
         raise UnreadableFile(f"manifest is of table {manifest.get('table')!r}, not {TABLE!r}", path=path)
-    check_version(manifest.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS[TABLE]}), "recipe manifest",
-                  str(path))
+    check_version(
+        manifest.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS[TABLE]}), "recipe manifest", str(path)
+    )
     return manifest

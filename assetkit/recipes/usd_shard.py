@@ -33,22 +33,36 @@ from ..errors import LibraryError
 from ..library import Library
 
 _POSE_VECTORS = {  # table column -> (attribute, USD type)
-    "pose_root_orient": ("pose:rootOrient", "float3"), "pose_body_pose": ("pose:bodyPose", "float[]"),
-    "pose_left_hand_pose": ("pose:leftHandPose", "float[]"), "pose_right_hand_pose": ("pose:rightHandPose", "float[]"),
-    "pose_eye_pose": ("pose:eyePose", "float[]"), "pose_jaw_pose": ("pose:jawPose", "float3"),
-    "pose_trans": ("pose:trans", "float3"), "pose_expression": ("expression", "float[]"),
-    "body_betas": ("identity:bodyBetas", "float[]"), "face_identity": ("identity:faceIdentity", "float[]"),
-    "skin_adjust_scale": ("skin:adjustScale", "float3"), "skin_adjust_offset": ("skin:adjustOffset", "float3"),
+    "pose_root_orient": ("pose:rootOrient", "float3"),
+    "pose_body_pose": ("pose:bodyPose", "float[]"),
+    "pose_left_hand_pose": ("pose:leftHandPose", "float[]"),
+    "pose_right_hand_pose": ("pose:rightHandPose", "float[]"),
+    "pose_eye_pose": ("pose:eyePose", "float[]"),
+    "pose_jaw_pose": ("pose:jawPose", "float3"),
+    "pose_trans": ("pose:trans", "float3"),
+    "pose_expression": ("expression", "float[]"),
+    "body_betas": ("identity:bodyBetas", "float[]"),
+    "face_identity": ("identity:faceIdentity", "float[]"),
+    "skin_adjust_scale": ("skin:adjustScale", "float3"),
+    "skin_adjust_offset": ("skin:adjustOffset", "float3"),
 }
 _SCALARS = {  # table column -> (attribute, USD type)
-    "sample_id": ("sampleId", "int64"), "identity_id": ("identityId", "int64"),
-    "frame_in_identity": ("frameInIdentity", "int"), "gender": ("gender", "token"), "seed": ("seed", "int64"),
-    "pose_sequence_id": ("pose:sequenceId", "string"), "pose_frame": ("pose:frame", "int64"),
-    "pose_source_frame": ("pose:sourceFrame", "int64"), "pose_mirrored": ("pose:mirrored", "bool"),
+    "sample_id": ("sampleId", "int64"),
+    "identity_id": ("identityId", "int64"),
+    "frame_in_identity": ("frameInIdentity", "int"),
+    "gender": ("gender", "token"),
+    "seed": ("seed", "int64"),
+    "pose_sequence_id": ("pose:sequenceId", "string"),
+    "pose_frame": ("pose:frame", "int64"),
+    "pose_source_frame": ("pose:sourceFrame", "int64"),
+    "pose_mirrored": ("pose:mirrored", "bool"),
     "pose_left_hand_source": ("pose:leftHandSource", "string"),
-    "pose_right_hand_source": ("pose:rightHandSource", "string"), "pose_expression_id": ("expressionId", "string"),
-    "skin_face_texture": ("skin:faceTexture", "string"), "skin_body_texture": ("skin:bodyTexture", "string"),
-    "skin_delta_c": ("skin:deltaC", "double"), "skin_within_bound": ("skin:withinBound", "bool"),
+    "pose_right_hand_source": ("pose:rightHandSource", "string"),
+    "pose_expression_id": ("expressionId", "string"),
+    "skin_face_texture": ("skin:faceTexture", "string"),
+    "skin_body_texture": ("skin:bodyTexture", "string"),
+    "skin_delta_c": ("skin:deltaC", "double"),
+    "skin_within_bound": ("skin:withinBound", "bool"),
     "skin_adjust_space": ("skin:adjustSpace", "token"),
 }
 
@@ -69,8 +83,10 @@ def write_usd_shard(library: Library, table_path: Path, out: Path) -> Path:
     table = pq.read_table(table_path)
     layer, root = usd.new_layer("recipes", "Recipes")
     cols = {name: table.column(name).to_pylist() for name in (*_SCALARS, *(f"outfit_{s}" for s in SLOTS))}
-    vecs = {name: np.asarray(table.column(name).combine_chunks().flatten()).reshape(table.num_rows, -1)
-            for name in _POSE_VECTORS}
+    vecs = {
+        name: np.asarray(table.column(name).combine_chunks().flatten()).reshape(table.num_rows, -1)
+        for name in _POSE_VECTORS
+    }
     for i in range(table.num_rows):  # USD authoring is per prim; this is output, not a sampling hot path
         row = usd.define_prim(root, f"row_{cols['sample_id'][i]:09d}", "Xform", kind="group")
         for name, (attr, t) in _SCALARS.items():
@@ -95,7 +111,9 @@ def write_usd_shard(library: Library, table_path: Path, out: Path) -> Path:
 def _reference(parent, name: str, asset_path: str, prims: dict, asset_id: str, Sdf) -> None:
     prim = prims.get(asset_id)
     if not prim:
-        raise LibraryError(f"recipe names {asset_id!r}, which the catalog does not hold; was the library "
-                           "changed after sampling?", asset_id=asset_id)
+        raise LibraryError(
+            f"recipe names {asset_id!r}, which the catalog does not hold; was the library changed after sampling?",
+            asset_id=asset_id,
+        )
     spec = Sdf.PrimSpec(parent, name, Sdf.SpecifierDef)
     spec.referenceList.Prepend(Sdf.Reference(asset_path, prim))

@@ -32,9 +32,14 @@ from .transfer import ADJUST_SPACE, apply_transfer, lab_transfer
 
 BAKE_CHUNK_PIXELS = 1 << 20  # pixels per processed chunk (float64 temporaries ~100 MB)
 # Pixel formats each output extension stores without conversion.
-_FORMATS_BY_EXT = {".png": ("uint8", "uint16"), ".tif": ("uint8", "uint16", "half", "float"),
-                   ".tiff": ("uint8", "uint16", "half", "float"), ".exr": ("half", "float"), ".jpg": ("uint8",),
-                   ".jpeg": ("uint8",)}
+_FORMATS_BY_EXT = {
+    ".png": ("uint8", "uint16"),
+    ".tif": ("uint8", "uint16", "half", "float"),
+    ".tiff": ("uint8", "uint16", "half", "float"),
+    ".exr": ("half", "float"),
+    ".jpg": ("uint8",),
+    ".jpeg": ("uint8",),
+}
 TARGET_DELTA_E = 1.0
 TARGET_STD_RATIO = 0.05
 
@@ -100,8 +105,10 @@ def quantisation_variance_lab(lab_mean: np.ndarray, colour_space: str, bits: int
         lo, hi = enc.copy(), enc.copy()
         lo[c] -= step / 2
         hi[c] += step / 2
-        jac[:, c] = (linear_to_lab(encoded_to_linear_float(hi, colour_space))
-                     - linear_to_lab(encoded_to_linear_float(lo, colour_space))) / step
+        jac[:, c] = (
+            linear_to_lab(encoded_to_linear_float(hi, colour_space))
+            - linear_to_lab(encoded_to_linear_float(lo, colour_space))
+        ) / step
     return (jac**2).sum(axis=1) * step**2 / 12.0
 
 
@@ -138,16 +145,19 @@ def bake_skin(library: Library, face_id: str, body_id: str, out: str | Path) -> 
         scale, offset = _refine(_masked_pixels(library, catalog, body), info, face, scale, offset)
     holds = _FORMATS_BY_EXT[out.suffix.lower()]
     if info.pixel_format not in holds:
-        raise BadArgument(f"the body albedo is {info.pixel_format}; {out.suffix} cannot keep that bit depth "
-                          f"(use {' or '.join(e for e, f in _FORMATS_BY_EXT.items() if info.pixel_format in f)})")
+        raise BadArgument(
+            f"the body albedo is {info.pixel_format}; {out.suffix} cannot keep that bit depth "
+            f"(use {' or '.join(e for e, f in _FORMATS_BY_EXT.items() if info.pixel_format in f)})"
+        )
     rows = max(1, BAKE_CHUNK_PIXELS // max(info.width, 1))
     with atomic_path(out) as tmp:
         spec = oiio.ImageSpec(info.width, info.height, info.channels, info.pixel_format)
         spec.attribute("oiio:UnassociatedAlpha", 1)  # straight alpha in, straight alpha out
         if info.tagged_colour_space:
             spec.attribute("oiio:ColorSpace", info.tagged_colour_space)
-        spec.attribute("ImageDescription", f"assetkit bake-skin: {body.texture_id} adjusted to {face.texture_id} "
-                                           f"in {ADJUST_SPACE}")
+        spec.attribute(
+            "ImageDescription", f"assetkit bake-skin: {body.texture_id} adjusted to {face.texture_id} in {ADJUST_SPACE}"
+        )
         writer = oiio.ImageOutput.create(str(tmp))
         if writer is None or not writer.open(str(tmp), spec):
             raise UnreadableFile(f"cannot write the baked albedo ({oiio.geterror().strip()})", path=out)
@@ -163,10 +173,19 @@ def bake_skin(library: Library, face_id: str, body_id: str, out: str | Path) -> 
     de_before = float(ciede2000_delta(body.stats.lab_mean, face.stats.lab_mean))
     std_err = tuple(abs(a / f - 1.0) if f > 0 else abs(a) for a, f in zip(after.lab_std, face.stats.lab_std))
     return BakeResult(
-        out=str(out), face_texture=face.texture_id, body_texture=body.texture_id, adjust_space=ADJUST_SPACE,
-        adjust_scale=tuple(float(v) for v in scale), adjust_offset=tuple(float(v) for v in offset),
-        width=info.width, height=info.height, pixel_format=info.pixel_format, colour_space=info.colour_space,
-        delta_e2000_before=de_before, delta_e2000_after=de_after, std_rel_error_after=std_err,
+        out=str(out),
+        face_texture=face.texture_id,
+        body_texture=body.texture_id,
+        adjust_space=ADJUST_SPACE,
+        adjust_scale=tuple(float(v) for v in scale),
+        adjust_offset=tuple(float(v) for v in offset),
+        width=info.width,
+        height=info.height,
+        pixel_format=info.pixel_format,
+        colour_space=info.colour_space,
+        delta_e2000_before=de_before,
+        delta_e2000_after=de_after,
+        std_rel_error_after=std_err,
         meets_target=bool(de_after <= TARGET_DELTA_E and max(std_err) <= TARGET_STD_RATIO),
     )
 

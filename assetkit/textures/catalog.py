@@ -27,8 +27,16 @@ from ..library import Library
 from .skintone import SkinToneStats
 
 REGION_PRIMS = {"face": "Face", "body": "Body"}
-MAP_KEYS = {"file": "string", "sha256": "string", "sourceFile": "string", "width": "int", "height": "int",
-            "channels": "int", "format": "token", "colourSpace": "token"}
+MAP_KEYS = {
+    "file": "string",
+    "sha256": "string",
+    "sourceFile": "string",
+    "width": "int",
+    "height": "int",
+    "channels": "int",
+    "format": "token",
+    "colourSpace": "token",
+}
 
 
 @dataclass
@@ -111,22 +119,38 @@ def _define_material(stage, path, entry: TextureEntry):
     st.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
     st_out = st.CreateOutput("result", Sdf.ValueTypeNames.Float2)
     albedo = entry.maps["albedo"]
-    tex = _texture(stage, path.AppendChild("Albedo"), "albedo", _catalog_relative(albedo.file),
-                   "sRGB" if albedo.colour_space == "sRGB" else "raw", st_out)
+    tex = _texture(
+        stage,
+        path.AppendChild("Albedo"),
+        "albedo",
+        _catalog_relative(albedo.file),
+        "sRGB" if albedo.colour_space == "sRGB" else "raw",
+        st_out,
+    )
     surf.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
-        tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3))
+        tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+    )
     if "normal" in entry.maps:
-        ntex = _texture(stage, path.AppendChild("Normal"), "normal", _catalog_relative(entry.maps["normal"].file),
-                        "raw", st_out)
+        ntex = _texture(
+            stage, path.AppendChild("Normal"), "normal", _catalog_relative(entry.maps["normal"].file), "raw", st_out
+        )
         surf.CreateInput("normal", Sdf.ValueTypeNames.Normal3f).ConnectToSource(
-            ntex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3))
+            ntex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+        )
     surf_out = surf.CreateOutput("surface", Sdf.ValueTypeNames.Token)
     mat.CreateSurfaceOutput().ConnectToSource(surf_out)
     if "displacement" in entry.maps:
-        dtex = _texture(stage, path.AppendChild("Displacement"), "displacement",
-                        _catalog_relative(entry.maps["displacement"].file), "raw", st_out)
+        dtex = _texture(
+            stage,
+            path.AppendChild("Displacement"),
+            "displacement",
+            _catalog_relative(entry.maps["displacement"].file),
+            "raw",
+            st_out,
+        )
         surf.CreateInput("displacement", Sdf.ValueTypeNames.Float).ConnectToSource(
-            dtex.CreateOutput("r", Sdf.ValueTypeNames.Float))
+            dtex.CreateOutput("r", Sdf.ValueTypeNames.Float)
+        )
         mat.CreateDisplacementOutput().ConnectToSource(surf.CreateOutput("displacement", Sdf.ValueTypeNames.Token))
     return mat
 
@@ -134,19 +158,39 @@ def _define_material(stage, path, entry: TextureEntry):
 def _entry_values(e: TextureEntry) -> dict[str, tuple[str, object]]:
     s = e.stats
     out: dict[str, tuple[str, object]] = {
-        "textureId": ("string", e.texture_id), "region": ("token", e.region), "name": ("string", e.name),
-        "gender": ("token", e.gender), "source": ("string", e.source), "licence": ("string", e.licence),
-        "contentSha256": ("string", e.content_sha256), "maskSource": ("token", e.mask_source),
-        "sidecarFile": ("string", e.sidecar_file), "sidecarSha256": ("string", e.sidecar_sha256),
-        "maps:roles": ("string[]", sorted(e.maps)), "warnings": ("string[]", list(e.warnings)),
-        "skin:meanLinear": ("double3", s.mean_linear), "skin:stdLinear": ("double3", s.std_linear),
-        "skin:srgb8Mean": ("double3", s.srgb8_mean), "skin:labMean": ("double3", s.lab_mean),
-        "skin:labStd": ("double3", s.lab_std), "skin:itaDeg": ("double", s.ita_deg), "skin:monk": ("int", s.monk),
-        "skin:pixelCount": ("int64", s.pixel_count), "skin:subsampleStep": ("int", e.stats_step),
+        "textureId": ("string", e.texture_id),
+        "region": ("token", e.region),
+        "name": ("string", e.name),
+        "gender": ("token", e.gender),
+        "source": ("string", e.source),
+        "licence": ("string", e.licence),
+        "contentSha256": ("string", e.content_sha256),
+        "maskSource": ("token", e.mask_source),
+        "sidecarFile": ("string", e.sidecar_file),
+        "sidecarSha256": ("string", e.sidecar_sha256),
+        "maps:roles": ("string[]", sorted(e.maps)),
+        "warnings": ("string[]", list(e.warnings)),
+        "skin:meanLinear": ("double3", s.mean_linear),
+        "skin:stdLinear": ("double3", s.std_linear),
+        "skin:srgb8Mean": ("double3", s.srgb8_mean),
+        "skin:labMean": ("double3", s.lab_mean),
+        "skin:labStd": ("double3", s.lab_std),
+        "skin:itaDeg": ("double", s.ita_deg),
+        "skin:monk": ("int", s.monk),
+        "skin:pixelCount": ("int64", s.pixel_count),
+        "skin:subsampleStep": ("int", e.stats_step),
     }
     for role, m in e.maps.items():
-        vals = {"file": m.file, "sha256": m.sha256, "sourceFile": m.source_file, "width": m.width,
-                "height": m.height, "channels": m.channels, "format": m.pixel_format, "colourSpace": m.colour_space}
+        vals = {
+            "file": m.file,
+            "sha256": m.sha256,
+            "sourceFile": m.source_file,
+            "width": m.width,
+            "height": m.height,
+            "channels": m.channels,
+            "format": m.pixel_format,
+            "colourSpace": m.colour_space,
+        }
         for k, v in vals.items():
             out[f"maps:{role}:{k}"] = (MAP_KEYS[k], v)
     return out
@@ -180,8 +224,11 @@ def write_catalog(library: Library, catalog: TextureCatalog) -> None:
             path = group.GetPath().AppendChild(name)
             _define_material(stage, path, e)
             spec = layer.GetPrimAtPath(path)
-            spec.assetInfo = {"identifier": e.maps["albedo"].source_file, "name": e.texture_id,
-                              "version": e.content_sha256}
+            spec.assetInfo = {
+                "identifier": e.maps["albedo"].source_file,
+                "name": e.texture_id,
+                "version": e.content_sha256,
+            }
             for key, (type_name, value) in _entry_values(e).items():
                 usd.set_attr(spec, key, type_name, value)
             e.prim_path = str(path)
@@ -215,21 +262,42 @@ def read_catalog(library: Library) -> TextureCatalog:
             maps = {}
             for role in a["maps:roles"]:
                 p = f"maps:{role}:"
-                maps[role] = MapRecord(a[p + "file"], a[p + "sha256"], a[p + "sourceFile"], int(a[p + "width"]),
-                                       int(a[p + "height"]), int(a[p + "channels"]), a[p + "format"],
-                                       a[p + "colourSpace"])
+                maps[role] = MapRecord(
+                    a[p + "file"],
+                    a[p + "sha256"],
+                    a[p + "sourceFile"],
+                    int(a[p + "width"]),
+                    int(a[p + "height"]),
+                    int(a[p + "channels"]),
+                    a[p + "format"],
+                    a[p + "colourSpace"],
+                )
             stats = SkinToneStats(
-                mean_linear=_vec(a["skin:meanLinear"]), std_linear=_vec(a["skin:stdLinear"]),
-                srgb8_mean=_vec(a["skin:srgb8Mean"]), lab_mean=_vec(a["skin:labMean"]),
-                lab_std=_vec(a["skin:labStd"]), ita_deg=float(a["skin:itaDeg"]), monk=int(a["skin:monk"]),
+                mean_linear=_vec(a["skin:meanLinear"]),
+                std_linear=_vec(a["skin:stdLinear"]),
+                srgb8_mean=_vec(a["skin:srgb8Mean"]),
+                lab_mean=_vec(a["skin:labMean"]),
+                lab_std=_vec(a["skin:labStd"]),
+                ita_deg=float(a["skin:itaDeg"]),
+                monk=int(a["skin:monk"]),
                 pixel_count=int(a["skin:pixelCount"]),
             )
             e = TextureEntry(
-                texture_id=a["textureId"], region=a["region"], name=a["name"], gender=a["gender"],
-                source=a["source"], licence=a["licence"], content_sha256=a["contentSha256"], maps=maps,
-                mask_source=a["maskSource"], stats=stats, stats_step=int(a["skin:subsampleStep"]),
-                sidecar_file=a["sidecarFile"], sidecar_sha256=a["sidecarSha256"],
-                warnings=list(a.get("warnings", [])), prim_path=str(spec.path),
+                texture_id=a["textureId"],
+                region=a["region"],
+                name=a["name"],
+                gender=a["gender"],
+                source=a["source"],
+                licence=a["licence"],
+                content_sha256=a["contentSha256"],
+                maps=maps,
+                mask_source=a["maskSource"],
+                stats=stats,
+                stats_step=int(a["skin:subsampleStep"]),
+                sidecar_file=a["sidecarFile"],
+                sidecar_sha256=a["sidecarSha256"],
+                warnings=list(a.get("warnings", [])),
+                prim_path=str(spec.path),
             )
             catalog.entries[e.texture_id] = e
     return catalog

@@ -50,34 +50,61 @@ def check_headers(maps: dict[str, Path], asset_id: str = "") -> tuple[dict[str, 
         try:
             infos[role] = imageio.read_info(maps[role], role)
         except AssetkitError as exc:
-            findings.append(Finding("error", type(exc).__name__, f"{role} map: {exc.message}", asset_id,
-                                    str(maps[role])))
+            findings.append(
+                Finding("error", type(exc).__name__, f"{role} map: {exc.message}", asset_id, str(maps[role]))
+            )
     albedo = infos.get("albedo")
     if albedo is not None and albedo.channels < 3:
         kind = "single-channel" if albedo.channels == 1 else f"{albedo.channels}-channel"
-        findings.append(Finding("error", "BadImage", f"albedo is {kind}; an RGB or RGBA albedo is required",
-                                asset_id, str(albedo.path)))
+        findings.append(
+            Finding(
+                "error", "BadImage", f"albedo is {kind}; an RGB or RGBA albedo is required", asset_id, str(albedo.path)
+            )
+        )
     normal = infos.get("normal")
     if normal is not None and normal.channels < 3:
-        findings.append(Finding("error", "BadImage", f"normal map has {normal.channels} channel(s); 3 are required",
-                                asset_id, str(normal.path)))
+        findings.append(
+            Finding(
+                "error",
+                "BadImage",
+                f"normal map has {normal.channels} channel(s); 3 are required",
+                asset_id,
+                str(normal.path),
+            )
+        )
     if albedo is not None:
         for role, info in sorted(infos.items()):
             if (info.width, info.height) != (albedo.width, albedo.height):
-                findings.append(Finding(
-                    "error", "BadImage",
-                    f"maps differ in resolution: albedo is {albedo.width}x{albedo.height}, "
-                    f"{role} is {info.width}x{info.height}", asset_id, str(info.path)))
+                findings.append(
+                    Finding(
+                        "error",
+                        "BadImage",
+                        f"maps differ in resolution: albedo is {albedo.width}x{albedo.height}, "
+                        f"{role} is {info.width}x{info.height}",
+                        asset_id,
+                        str(info.path),
+                    )
+                )
     disp = infos.get("displacement")
     if disp is not None and disp.bits == 8:
-        findings.append(Finding("warning", "displacement-8bit",
-                                "displacement map is 8-bit; heights are quantised to 256 levels "
-                                "(prefer 16-bit or float)", asset_id, str(disp.path)))
+        findings.append(
+            Finding(
+                "warning",
+                "displacement-8bit",
+                "displacement map is 8-bit; heights are quantised to 256 levels (prefer 16-bit or float)",
+                asset_id,
+                str(disp.path),
+            )
+        )
     return infos, findings
 
 
-def measure_set(maps: dict[str, Path], infos: dict[str, imageio.ImageInfo] | None = None,
-                region_mask: np.ndarray | None = None, max_pixels: int = imageio.STATS_MAX_PIXELS) -> SetMeasurement:
+def measure_set(
+    maps: dict[str, Path],
+    infos: dict[str, imageio.ImageInfo] | None = None,
+    region_mask: np.ndarray | None = None,
+    max_pixels: int = imageio.STATS_MAX_PIXELS,
+) -> SetMeasurement:
     """Decode the albedo (strided subsample) and its mask and compute :class:`SkinToneStats`.
 
     ``region_mask``: the library's (H, W) bool mask for this region, used when the set has no
@@ -101,8 +128,9 @@ def measure_set(maps: dict[str, Path], infos: dict[str, imageio.ImageInfo] | Non
     return SetMeasurement(all_infos, stats, source, step)
 
 
-def skin_mask(maps: dict[str, Path], info: imageio.ImageInfo, pixels: np.ndarray, step: int,
-              region_mask: np.ndarray | None = None) -> tuple[np.ndarray, str]:
+def skin_mask(
+    maps: dict[str, Path], info: imageio.ImageInfo, pixels: np.ndarray, step: int, region_mask: np.ndarray | None = None
+) -> tuple[np.ndarray, str]:
     """The (h, w) bool skin mask of an albedo subsample ``pixels`` (as read, stride ``step``)
     and its origin ("map" | "region" | "alpha"); see :mod:`assetkit.textures.mask`.
     Raises :class:`BadImage` when it selects nothing."""
@@ -123,12 +151,14 @@ def skin_mask(maps: dict[str, Path], info: imageio.ImageInfo, pixels: np.ndarray
     return mask, source
 
 
-def check_texture_set(maps: dict[str, Path], asset_id: str = "", region_mask: np.ndarray | None = None,
-                      decode: bool = True) -> list[Finding]:
+def check_texture_set(
+    maps: dict[str, Path], asset_id: str = "", region_mask: np.ndarray | None = None, decode: bool = True
+) -> list[Finding]:
     """Every problem of a texture set as findings (header checks, then content if ``decode``)."""
     if "albedo" not in maps:
-        return [Finding("error", "BadImage", "texture set has no albedo map", asset_id,
-                        str(next(iter(maps.values()), "")))]
+        return [
+            Finding("error", "BadImage", "texture set has no albedo map", asset_id, str(next(iter(maps.values()), "")))
+        ]
     infos, findings = check_headers(maps, asset_id)
     if decode and not any(f.severity == "error" for f in findings):
         try:

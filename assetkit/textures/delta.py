@@ -53,19 +53,22 @@ def redmean_delta_sq_pairwise(rgb1: np.ndarray, rgb2: np.ndarray) -> np.ndarray:
     R, G, B = b_[:, 0], b_[:, 1], b_[:, 2]
     wa, wb = 2.0 + 128.0 / 256.0, 2.0 + 127.0 / 256.0
     one_f, one_b = np.ones_like(r), np.ones_like(R)
-    face = np.stack([one_f, r, r * r, r ** 3, g, g * g, bl, bl * bl, r * bl, r * bl * bl], axis=1)
-    body = np.stack([
-        wa * R * R + 4 * G * G + wb * B * B + (R ** 3 - R * B * B) / 512,  # x 1
-        -2 * wa * R - (R * R + B * B) / 512,  # x r
-        wa - R / 512,  # x r²
-        one_b / 512,  # x r³
-        -8 * G,  # x g
-        4 * one_b,  # x g²
-        -2 * wb * B + 2 * R * B / 512,  # x b
-        wb - R / 512,  # x b²
-        2 * B / 512,  # x r b
-        -one_b / 512,  # x r b²
-    ], axis=1)
+    face = np.stack([one_f, r, r * r, r**3, g, g * g, bl, bl * bl, r * bl, r * bl * bl], axis=1)
+    body = np.stack(
+        [
+            wa * R * R + 4 * G * G + wb * B * B + (R**3 - R * B * B) / 512,  # x 1
+            -2 * wa * R - (R * R + B * B) / 512,  # x r
+            wa - R / 512,  # x r²
+            one_b / 512,  # x r³
+            -8 * G,  # x g
+            4 * one_b,  # x g²
+            -2 * wb * B + 2 * R * B / 512,  # x b
+            wb - R / 512,  # x b²
+            2 * B / 512,  # x r b
+            -one_b / 512,  # x r b²
+        ],
+        axis=1,
+    )
     return face.astype(np.float32) @ np.ascontiguousarray(body.T, dtype=np.float32)
 
 

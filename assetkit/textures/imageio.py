@@ -26,7 +26,9 @@ from ..errors import BadImage, EmptyFile, NotAFile, UnreadableFile, UnsupportedF
 # Extensions assetkit reads (lower case) -> what the format is called in messages.
 EXTENSIONS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".tif": "TIFF", ".tiff": "TIFF", ".exr": "OpenEXR"}
 STATS_MAX_PIXELS = 1 << 18  # subsample size for statistics (~0.26 Mpx): standard error ~0.2% of the std
-CHUNK_BYTES = 4 << 20  # rows per read chunk: at most this many bytes (cache-sized chunks decode faster than whole images)
+CHUNK_BYTES = (
+    4 << 20
+)  # rows per read chunk: at most this many bytes (cache-sized chunks decode faster than whole images)
 COLOUR_MAP_ROLES = frozenset({"albedo"})
 
 _FORMAT_BITS = {"uint8": 8, "uint16": 16, "half": 16, "float": 32, "uint32": 32, "int8": 8, "int16": 16}
@@ -107,8 +109,7 @@ def _open(path: Path):
     inp = oiio.ImageInput.open(str(path), straight_alpha_config())
     if inp is None:
         msg = oiio.geterror().strip().splitlines()
-        raise UnreadableFile(f"not a readable image ({msg[-1] if msg else 'OpenImageIO could not open it'})",
-                             path=path)
+        raise UnreadableFile(f"not a readable image ({msg[-1] if msg else 'OpenImageIO could not open it'})", path=path)
     return inp
 
 
@@ -120,9 +121,17 @@ def _info_from_spec(path: Path, spec, role: str) -> ImageInfo:
         cs = _classify_tag(tag) or ("linear" if fmt in ("half", "float", "double") else "sRGB")
     else:
         cs = "raw"
-    return ImageInfo(path=path, width=int(spec.width), height=int(spec.height), channels=int(spec.nchannels),
-                     pixel_format=fmt, bits=_FORMAT_BITS.get(fmt, 0), colour_space=cs, alpha_channel=alpha,
-                     tagged_colour_space=tag)
+    return ImageInfo(
+        path=path,
+        width=int(spec.width),
+        height=int(spec.height),
+        channels=int(spec.nchannels),
+        pixel_format=fmt,
+        bits=_FORMAT_BITS.get(fmt, 0),
+        colour_space=cs,
+        alpha_channel=alpha,
+        tagged_colour_space=tag,
+    )
 
 
 def read_info(path: str | Path, role: str) -> ImageInfo:
@@ -144,8 +153,9 @@ def _read_dtype(info: ImageInfo) -> tuple[str, type]:
     return "float", np.float32
 
 
-def iter_rows(path: str | Path, role: str, rows_per_chunk: int | None = None
-              ) -> Iterator[tuple[ImageInfo, int, np.ndarray]]:
+def iter_rows(
+    path: str | Path, role: str, rows_per_chunk: int | None = None
+) -> Iterator[tuple[ImageInfo, int, np.ndarray]]:
     """Yield ``(info, y0, pixels)`` chunks of whole scanlines (rows of tiles for tiled files),
     ``pixels`` (rows, W, C) in the file's integer type (uint8/uint16) or float32. Raises :class:`UnreadableFile` on decode errors
     (corrupt or truncated files)."""
@@ -165,8 +175,19 @@ def iter_rows(path: str | Path, role: str, rows_per_chunk: int | None = None
         for y0 in range(0, info.height, n):
             y1 = min(info.height, y0 + n)
             if tiled:
-                data = inp.read_tiles(0, 0, spec.x, spec.x + info.width, spec.y + y0, spec.y + y1, spec.z,
-                                      spec.z + max(1, spec.depth), 0, info.channels, fmt)
+                data = inp.read_tiles(
+                    0,
+                    0,
+                    spec.x,
+                    spec.x + info.width,
+                    spec.y + y0,
+                    spec.y + y1,
+                    spec.z,
+                    spec.z + max(1, spec.depth),
+                    0,
+                    info.channels,
+                    fmt,
+                )
             else:
                 data = inp.read_scanlines(0, 0, spec.y + y0, spec.y + y1, 0, 0, info.channels, fmt)
             if data is None or not hasattr(data, "shape") or data.size != (y1 - y0) * info.width * info.channels:
@@ -182,8 +203,9 @@ def stats_step(width: int, height: int, max_pixels: int = STATS_MAX_PIXELS) -> i
     return max(1, math.ceil(math.sqrt(width * height / max_pixels)))
 
 
-def read_subsampled(path: str | Path, role: str, step: int | None = None,
-                    max_pixels: int = STATS_MAX_PIXELS) -> tuple[ImageInfo, np.ndarray, int]:
+def read_subsampled(
+    path: str | Path, role: str, step: int | None = None, max_pixels: int = STATS_MAX_PIXELS
+) -> tuple[ImageInfo, np.ndarray, int]:
     """Every ``step``-th row and column of the map: ``(info, pixels (h, w, C), step)``.
 
     Pixels keep the file's type (uint8/uint16 or float32); memory stays bounded by one read

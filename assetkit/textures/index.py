@@ -29,11 +29,19 @@ def stats_schema():
 
     v3 = pa.list_(pa.float64(), 3)
     fields = [
-        pa.field("texture_id", pa.string()), pa.field("region", pa.string()), pa.field("gender", pa.string()),
-        pa.field("monk", pa.int8()), pa.field("ita_deg", pa.float64()),
-        pa.field("mean_linear", v3), pa.field("std_linear", v3), pa.field("srgb8_mean", v3),
-        pa.field("lab_mean", v3), pa.field("lab_std", v3), pa.field("pixel_count", pa.int64()),
-        pa.field("mask_source", pa.string()), pa.field("content_sha256", pa.string()),
+        pa.field("texture_id", pa.string()),
+        pa.field("region", pa.string()),
+        pa.field("gender", pa.string()),
+        pa.field("monk", pa.int8()),
+        pa.field("ita_deg", pa.float64()),
+        pa.field("mean_linear", v3),
+        pa.field("std_linear", v3),
+        pa.field("srgb8_mean", v3),
+        pa.field("lab_mean", v3),
+        pa.field("lab_std", v3),
+        pa.field("pixel_count", pa.int64()),
+        pa.field("mask_source", pa.string()),
+        pa.field("content_sha256", pa.string()),
     ]
     fields += [pa.field(f"{m}_file", pa.string()) for m in _MAP_COLUMNS]
     return pa.schema(fields)
@@ -72,9 +80,14 @@ def write_stats_table(library: Library, catalog: TextureCatalog) -> str:
     rel = f"data/textures/stats-{rows_hash.split(':', 1)[1][:16]}.parquet"
     path = library.root / rel
     if not path.exists():
-        meta = table_metadata(table=TABLE_KIND, schema_version=TABLE_SCHEMA_VERSIONS["textures"],
-                              parameters={}, seed=None, library_content_hash=rows_hash,
-                              extra={"rows": table.num_rows})
+        meta = table_metadata(
+            table=TABLE_KIND,
+            schema_version=TABLE_SCHEMA_VERSIONS["textures"],
+            parameters={},
+            seed=None,
+            library_content_hash=rows_hash,
+            extra={"rows": table.num_rows},
+        )
         write_table(path, table, meta, fmt="parquet")
     catalog.stats_table = rel
     return rel
@@ -125,8 +138,9 @@ class TextureIndex:
     def row_of(self, texture_id: str) -> int:
         hit = np.flatnonzero(self.ids == texture_id)
         if hit.size == 0:
-            raise LibraryError(f"no texture {texture_id!r} in the library; ids look like face/<name>, body/<name>",
-                               asset_id=texture_id)
+            raise LibraryError(
+                f"no texture {texture_id!r} in the library; ids look like face/<name>, body/<name>", asset_id=texture_id
+            )
         return int(hit[0])
 
 
@@ -139,12 +153,16 @@ def load_index(library: Library) -> TextureIndex:
 
     catalog = read_catalog(library)
     if not catalog.entries or not catalog.stats_table:
-        raise EmptyLibrary("the library holds no skin textures; ingest a texture root "
-                           "(<root>/face/<id>_albedo.png, <root>/body/...) first", path=library.root)
+        raise EmptyLibrary(
+            "the library holds no skin textures; ingest a texture root "
+            "(<root>/face/<id>_albedo.png, <root>/body/...) first",
+            path=library.root,
+        )
     path = library.root / catalog.stats_table
     meta = read_metadata(path)
-    check_version(meta.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS["textures"]}), "texture stats table",
-                  str(path))
+    check_version(
+        meta.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS["textures"]}), "texture stats table", str(path)
+    )
     t = pq.read_table(str(path))
 
     def arr(name):
@@ -154,8 +172,14 @@ def load_index(library: Library) -> TextureIndex:
         return np.asarray(t.column(name).to_pylist(), dtype=np.float64).reshape(-1, 3)
 
     return TextureIndex(
-        library_root=library.root, content_hash=library.content_hash(("textures",)),
-        ids=arr("texture_id").astype(str), region=arr("region").astype(str), gender=arr("gender").astype(str),
-        monk=arr("monk").astype(np.int64), srgb8_mean=vec("srgb8_mean"), lab_mean=vec("lab_mean"),
-        lab_std=vec("lab_std"), files={m: arr(f"{m}_file").astype(str) for m in _MAP_COLUMNS},
+        library_root=library.root,
+        content_hash=library.content_hash(("textures",)),
+        ids=arr("texture_id").astype(str),
+        region=arr("region").astype(str),
+        gender=arr("gender").astype(str),
+        monk=arr("monk").astype(np.int64),
+        srgb8_mean=vec("srgb8_mean"),
+        lab_mean=vec("lab_mean"),
+        lab_std=vec("lab_std"),
+        files={m: arr(f"{m}_file").astype(str) for m in _MAP_COLUMNS},
     )

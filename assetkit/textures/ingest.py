@@ -72,8 +72,9 @@ def _load_region_mask(path: Path) -> np.ndarray:
     return mask
 
 
-def _region_masks(library: Library, catalog: TextureCatalog, options: IngestOptions,
-                  outcomes: list[Outcome]) -> tuple[dict[str, RegionMask], bool]:
+def _region_masks(
+    library: Library, catalog: TextureCatalog, options: IngestOptions, outcomes: list[Outcome]
+) -> tuple[dict[str, RegionMask], bool]:
     """The region masks to use: newly given ones (stored in the library) or stored ones."""
     masks: dict[str, RegionMask] = {}
     changed = False
@@ -84,8 +85,15 @@ def _region_masks(library: Library, catalog: TextureCatalog, options: IngestOpti
                 mask = _load_region_mask(given)
                 sha = sha256_file(given)
             except AssetkitError as exc:
-                outcomes.append(Outcome(show_path(given), "rejected", kind=f"{region}-mask", error=type(exc).__name__,
-                                        message=f"{region} mask: {exc.message}"))
+                outcomes.append(
+                    Outcome(
+                        show_path(given),
+                        "rejected",
+                        kind=f"{region}-mask",
+                        error=type(exc).__name__,
+                        message=f"{region} mask: {exc.message}",
+                    )
+                )
             else:
                 rel = f"data/textures/masks/{region}-{sha.split(':')[1][:12]}{given.suffix.lower()}"
                 _store_file(library, given, rel)
@@ -93,9 +101,14 @@ def _region_masks(library: Library, catalog: TextureCatalog, options: IngestOpti
                     catalog.region_masks[region] = (rel, sha)
                     changed = True
                 masks[region] = RegionMask(mask, sha, rel)
-                outcomes.append(Outcome(show_path(given), "ingested", kind=f"{region}-mask",
-                                        message=f"{region} skin mask {mask.shape[1]}x{mask.shape[0]}, "
-                                                f"{mask.mean():.0%} skin"))
+                outcomes.append(
+                    Outcome(
+                        show_path(given),
+                        "ingested",
+                        kind=f"{region}-mask",
+                        message=f"{region} skin mask {mask.shape[1]}x{mask.shape[0]}, {mask.mean():.0%} skin",
+                    )
+                )
                 continue
         if region in catalog.region_masks:
             rel, sha = catalog.region_masks[region]
@@ -176,19 +189,28 @@ def _entry(library: Library, prep: _Prepared) -> TextureEntry:
         rel = f"data/textures/{s.region}/{s.name}/{role}-{sha.split(':')[1][:12]}{src.suffix.lower()}"
         _store_file(library, src, rel)
         info = m.infos[role]
-        maps[role] = MapRecord(rel, sha, s.rel(src), info.width, info.height, info.channels, info.pixel_format,
-                               info.colour_space)
+        maps[role] = MapRecord(
+            rel, sha, s.rel(src), info.width, info.height, info.channels, info.pixel_format, info.colour_space
+        )
     return TextureEntry(
-        texture_id=s.texture_id, region=s.region, name=s.name, gender=prep.sidecar.get("gender") or "unknown",
-        source=prep.sidecar.get("source", ""), licence=prep.sidecar.get("licence", ""),
-        content_sha256=prep.content_sha, maps=maps, mask_source=m.mask_source, stats=m.stats, stats_step=m.step,
-        sidecar_file=s.rel(s.sidecar) if s.sidecar else "", sidecar_sha256=prep.sidecar_sha,
+        texture_id=s.texture_id,
+        region=s.region,
+        name=s.name,
+        gender=prep.sidecar.get("gender") or "unknown",
+        source=prep.sidecar.get("source", ""),
+        licence=prep.sidecar.get("licence", ""),
+        content_sha256=prep.content_sha,
+        maps=maps,
+        mask_source=m.mask_source,
+        stats=m.stats,
+        stats_step=m.step,
+        sidecar_file=s.rel(s.sidecar) if s.sidecar else "",
+        sidecar_sha256=prep.sidecar_sha,
         warnings=prep.warnings,
     )
 
 
-def ingest_roots(library: Library, roots: list[Path], options: IngestOptions,
-                 progress: ProgressSink) -> list[Outcome]:
+def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, progress: ProgressSink) -> list[Outcome]:
     """Ingest texture roots; the caller holds the library lock. One outcome per set."""
     catalog = read_catalog(library)
     outcomes: list[Outcome] = []
@@ -205,11 +227,14 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions,
         if len(group) > 1:
             roots_txt = ", ".join(show_path(g.root) for g in group)
             for g in group:
-                g.errors.insert(0, DuplicateAsset(f"texture id {tid!r} is given by {len(group)} roots ({roots_txt})",
-                                                  asset_id=tid))
+                g.errors.insert(
+                    0, DuplicateAsset(f"texture id {tid!r} is given by {len(group)} roots ({roots_txt})", asset_id=tid)
+                )
     known = {tid: e.content_sha256 for tid, e in catalog.entries.items()}
-    with progress.task("texture sets", total=len(sets), unit="sets") as task, \
-            ThreadPoolExecutor(max_workers=max(1, int(options.workers))) as pool:
+    with (
+        progress.task("texture sets", total=len(sets), unit="sets") as task,
+        ThreadPoolExecutor(max_workers=max(1, int(options.workers))) as pool,
+    ):
         for prep in pool.map(lambda s: _prepare(s, masks, known), sets):
             task.advance()
             s = prep.source
@@ -220,21 +245,45 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions,
                     msg = f"{show_path(Path(prep.error.path).name)}: {msg}"
                 if s.texture_id in catalog.entries:
                     msg += " (the previously ingested version is kept)"
-                outcomes.append(Outcome(where, "rejected", kind=f"{s.region}-texture", asset_id=show_path(s.texture_id),
-                                        error=type(prep.error).__name__, message=msg))
+                outcomes.append(
+                    Outcome(
+                        where,
+                        "rejected",
+                        kind=f"{s.region}-texture",
+                        asset_id=show_path(s.texture_id),
+                        error=type(prep.error).__name__,
+                        message=msg,
+                    )
+                )
                 continue
             if prep.unchanged:
-                outcomes.append(Outcome(where, "unchanged", kind=f"{s.region}-texture", asset_id=s.texture_id,
-                                        message="same content as catalogued"))
+                outcomes.append(
+                    Outcome(
+                        where,
+                        "unchanged",
+                        kind=f"{s.region}-texture",
+                        asset_id=s.texture_id,
+                        message="same content as catalogued",
+                    )
+                )
                 continue
             entry = _entry(library, prep)
             catalog.entries[s.texture_id] = entry
             changed = True
             st, a = entry.stats, entry.maps["albedo"]
-            outcomes.append(Outcome(where, "ingested", kind=f"{s.region}-texture", asset_id=s.texture_id, message=(
-                f"{a.width}x{a.height} {a.pixel_format} {a.colour_space}; Monk {st.monk}, ITA {st.ita_deg:.1f} deg, "
-                f"sRGB mean {tuple(round(v) for v in st.srgb8_mean)}; mask from {entry.mask_source}"
-                + "".join(f"; warning: {w}" for w in entry.warnings))))
+            outcomes.append(
+                Outcome(
+                    where,
+                    "ingested",
+                    kind=f"{s.region}-texture",
+                    asset_id=s.texture_id,
+                    message=(
+                        f"{a.width}x{a.height} {a.pixel_format} {a.colour_space}; Monk {st.monk}, ITA {st.ita_deg:.1f} deg, "
+                        f"sRGB mean {tuple(round(v) for v in st.srgb8_mean)}; mask from {entry.mask_source}"
+                        + "".join(f"; warning: {w}" for w in entry.warnings)
+                    ),
+                )
+            )
     if changed:
         write_stats_table(library, catalog)
         write_catalog(library, catalog)  # the commit point

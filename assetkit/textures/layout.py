@@ -14,8 +14,7 @@ import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import (AssetkitError, BadImage, BadSidecar, DuplicateAsset, NotAFile, UnknownGender,
-                      UnsupportedFormat)
+from ..errors import AssetkitError, BadImage, BadSidecar, DuplicateAsset, NotAFile, UnknownGender, UnsupportedFormat
 from .imageio import EXTENSIONS
 
 REGIONS = ("face", "body")
@@ -132,8 +131,9 @@ def discover(root: Path) -> Discovery:
                 if parsed:
                     s = get(parsed[0])
                     s.maps.setdefault(parsed[1], entry)
-                    s.errors.append(NotAFile(f"is a directory, but named like a {parsed[1]} map", path=entry,
-                                             asset_id=s.texture_id))
+                    s.errors.append(
+                        NotAFile(f"is a directory, but named like a {parsed[1]} map", path=entry, asset_id=s.texture_id)
+                    )
                 else:
                     found.ignored.append((entry, "folder inside a texture region is not read"))
                 continue
@@ -149,15 +149,24 @@ def discover(root: Path) -> Discovery:
             name, role = parsed
             s = get(name)
             if role in s.maps:
-                s.errors.append(DuplicateAsset(
-                    f"two files for the {role} map: {s.maps[role].name} and {entry.name}", path=entry,
-                    asset_id=s.texture_id))
+                s.errors.append(
+                    DuplicateAsset(
+                        f"two files for the {role} map: {s.maps[role].name} and {entry.name}",
+                        path=entry,
+                        asset_id=s.texture_id,
+                    )
+                )
                 continue
             s.maps[role] = entry
             if suffix not in EXTENSIONS:
-                s.errors.append(UnsupportedFormat(
-                    f"unsupported image format {entry.suffix!r} for the {role} map; assetkit reads "
-                    f"{' '.join(sorted(EXTENSIONS))}", path=entry, asset_id=s.texture_id))
+                s.errors.append(
+                    UnsupportedFormat(
+                        f"unsupported image format {entry.suffix!r} for the {role} map; assetkit reads "
+                        f"{' '.join(sorted(EXTENSIONS))}",
+                        path=entry,
+                        asset_id=s.texture_id,
+                    )
+                )
         for name in sorted(sets):
             s = sets[name]
             problem = name_problem(name)
@@ -165,8 +174,13 @@ def discover(root: Path) -> Discovery:
                 s.errors.insert(0, BadImage(problem, path=(s.files() or [folder])[0], asset_id=None))
             elif "albedo" not in s.maps:
                 what = ", ".join(p.name for p in s.files())
-                s.errors.append(BadImage(f"texture set has no albedo map (found {what})",
-                                         path=(s.files() or [folder])[0], asset_id=s.texture_id))
+                s.errors.append(
+                    BadImage(
+                        f"texture set has no albedo map (found {what})",
+                        path=(s.files() or [folder])[0],
+                        asset_id=s.texture_id,
+                    )
+                )
             found.sets.append(s)
     return found
 
@@ -182,8 +196,9 @@ def read_sidecar(path: Path) -> dict:
     except UnicodeDecodeError:
         raise BadSidecar("sidecar is not UTF-8 text", path=path) from None
     except json.JSONDecodeError as exc:
-        raise BadSidecar(f"sidecar is not valid JSON (line {exc.lineno} column {exc.colno}: {exc.msg})",
-                         path=path) from None
+        raise BadSidecar(
+            f"sidecar is not valid JSON (line {exc.lineno} column {exc.colno}: {exc.msg})", path=path
+        ) from None
     if not isinstance(data, dict):
         raise BadSidecar(f"sidecar must be a JSON object, got {type(data).__name__}", path=path)
     out = {k: "" for k in SIDECAR_KEYS}

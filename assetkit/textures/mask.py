@@ -19,6 +19,8 @@ GUTTER_BLACK_LINEAR = GUTTER_BLACK / 12.92
 def gutter_threshold(full_scale: float, linear: bool) -> float:
     """The gutter-black level in the units of the pixels (encoded x full scale, or linear)."""
     return GUTTER_BLACK_LINEAR * full_scale if linear else GUTTER_BLACK * full_scale
+
+
 MASK_THRESHOLD = 0.5
 
 
@@ -38,8 +40,7 @@ def resample_nearest(mask: np.ndarray, height: int, width: int, step: int, out_s
     return mask[np.ix_(iy, ix)]
 
 
-def default_mask(albedo: np.ndarray, alpha_channel: int, full_scale: float = 1.0, linear: bool = False
-                 ) -> np.ndarray:
+def default_mask(albedo: np.ndarray, alpha_channel: int, full_scale: float = 1.0, linear: bool = False) -> np.ndarray:
     """Pixels with alpha > 0 (if there is alpha) that are not gutter black, (h, w) bool.
 
     ``albedo``: albedo values (h, w, C), encoded (``linear=False``) or linear light, 1.0 stored as

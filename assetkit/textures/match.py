@@ -41,8 +41,9 @@ def compatible_codes(face_codes: np.ndarray, body_codes: np.ndarray) -> np.ndarr
     return (f == b) | (f == 0) | (b == 0)
 
 
-def search_distances(face_values: np.ndarray, body_values: np.ndarray, metric: str
-                     ) -> tuple[np.ndarray, Callable[[float], float]]:
+def search_distances(
+    face_values: np.ndarray, body_values: np.ndarray, metric: str
+) -> tuple[np.ndarray, Callable[[float], float]]:
     """(n, m) values ordered like the metric's differences, and the map of a bound onto them
     (redmean: squared ΔC in float32, bound squared; ciede2000: ΔE00 itself)."""
     if metric == "redmean":
@@ -50,8 +51,9 @@ def search_distances(face_values: np.ndarray, body_values: np.ndarray, metric: s
     return distances(face_values, body_values, metric), lambda d: d
 
 
-def distances(face_values: np.ndarray, body_values: np.ndarray, metric: str = "redmean",
-              dtype=np.float64) -> np.ndarray:
+def distances(
+    face_values: np.ndarray, body_values: np.ndarray, metric: str = "redmean", dtype=np.float64
+) -> np.ndarray:
     """(n, m) colour differences between faces (n, 3) and bodies (m, 3) in ``metric``'s space."""
     fn = METRICS[validate_metric(metric)][1]
     f = np.asarray(face_values, dtype=dtype)
@@ -68,8 +70,9 @@ def check_max_delta(max_delta: float | None, metric: str) -> float:
     return float(max_delta)
 
 
-def filtered_choice(dist: np.ndarray, allowed: np.ndarray, max_delta: float, u: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def filtered_choice(
+    dist: np.ndarray, allowed: np.ndarray, max_delta: float, u: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pick one body per face row.
 
     ``dist`` (n, m) differences, ``allowed`` (n, m) gender compatibility, ``u`` (n,) uniform
@@ -119,8 +122,9 @@ class MatchResult:
         return asdict(self)
 
 
-def match_skin(index: TextureIndex, face_id: str, max_delta: float | None = None,
-               metric: str = "redmean") -> MatchResult:
+def match_skin(
+    index: TextureIndex, face_id: str, max_delta: float | None = None, metric: str = "redmean"
+) -> MatchResult:
     """Body textures within ``max_delta`` of face ``face_id``'s tone, nearest first (ties by id)."""
     validate_metric(metric)
     max_delta = check_max_delta(max_delta, metric)
@@ -135,8 +139,17 @@ def match_skin(index: TextureIndex, face_id: str, max_delta: float | None = None
     d = distances(values[[fi]], values[bodies], metric)[0]
     compat = gender_compatible(index.gender[[fi]], index.gender[bodies])[0]
     order = np.lexsort((index.ids[bodies], d))
-    rows = [BodyMatch(str(index.ids[bodies[j]]), float(d[j]), str(index.gender[bodies[j]]), bool(compat[j]),
-                      int(index.monk[bodies[j]])) for j in order]
+    rows = [
+        BodyMatch(
+            str(index.ids[bodies[j]]),
+            float(d[j]),
+            str(index.gender[bodies[j]]),
+            bool(compat[j]),
+            int(index.monk[bodies[j]]),
+        )
+        for j in order
+    ]
     within = [r for r in rows if r.delta <= max_delta]
-    return MatchResult(face_id, str(index.gender[fi]), int(index.monk[fi]), metric, max_delta, within,
-                       rows[0] if rows else None)
+    return MatchResult(
+        face_id, str(index.gender[fi]), int(index.monk[fi]), metric, max_delta, within, rows[0] if rows else None
+    )

@@ -19,8 +19,16 @@ from ..errors import BadArgument, EmptyLibrary
 from ..library import Library
 from .delta import delta, metric_column, validate_metric
 from .index import TextureIndex, load_index
-from .match import (CHUNK_ROWS, LABELLED, check_max_delta, compatible_codes, filtered_choice, gender_codes,
-                    gender_compatible, search_distances)
+from .match import (
+    CHUNK_ROWS,
+    LABELLED,
+    check_max_delta,
+    compatible_codes,
+    filtered_choice,
+    gender_codes,
+    gender_compatible,
+    search_distances,
+)
 from .transfer import ADJUST_SPACE, lab_transfer
 
 TABLE_KIND = "texture_samples"
@@ -31,15 +39,25 @@ FILE_ROLES = ("albedo", "normal", "displacement", "bump", "mask")
 N_UNIFORMS = 3  # face, body, Monk bucket: the uniforms one row consumes when given explicitly
 
 
-def _choose_faces(index: TextureIndex, faces: np.ndarray, genders: np.ndarray | None, n: int,
-                  rng: np.random.Generator, stratify: str | None, u: np.ndarray | None = None) -> np.ndarray:
+def _choose_faces(
+    index: TextureIndex,
+    faces: np.ndarray,
+    genders: np.ndarray | None,
+    n: int,
+    rng: np.random.Generator,
+    stratify: str | None,
+    u: np.ndarray | None = None,
+) -> np.ndarray:
     """Row indices (into the index) of the face texture of each of ``n`` rows.
 
     With ``u`` (n, 3) uniforms, column 0 picks the face and column 2 the Monk bucket instead
     of draws from ``rng``."""
     out = np.empty(n, dtype=np.int64)
-    groups = [("", np.arange(n))] if genders is None else [
-        (g, np.flatnonzero(genders == g)) for g in sorted(set(genders.tolist()))]
+    groups = (
+        [("", np.arange(n))]
+        if genders is None
+        else [(g, np.flatnonzero(genders == g)) for g in sorted(set(genders.tolist()))]
+    )
     for g, rows in groups:
         pool = faces
         if g:
@@ -64,10 +82,17 @@ def _choose_faces(index: TextureIndex, faces: np.ndarray, genders: np.ndarray | 
     return out
 
 
-def sample_skin(library_or_index: Library | TextureIndex, n: int | np.ndarray | None = None, *,
-                face_genders: np.ndarray | None = None, rng: np.random.Generator | int | None = None,
-                max_delta: float | None = None, metric: str = "redmean", stratify: str | None = None,
-                uniforms: np.ndarray | None = None) -> dict:
+def sample_skin(
+    library_or_index: Library | TextureIndex,
+    n: int | np.ndarray | None = None,
+    *,
+    face_genders: np.ndarray | None = None,
+    rng: np.random.Generator | int | None = None,
+    max_delta: float | None = None,
+    metric: str = "redmean",
+    stratify: str | None = None,
+    uniforms: np.ndarray | None = None,
+) -> dict:
     """Sample ``n`` face/body texture pairs (``n = len(face_genders)`` when genders are given;
     an array in place of ``n`` is taken as ``face_genders``).
 
@@ -100,8 +125,11 @@ def sample_skin(library_or_index: Library | TextureIndex, n: int | np.ndarray | 
         raise BadArgument(f"the number of samples must be >= 0, got {n}")
     faces, bodies = index.rows("face"), index.rows("body")
     if faces.size == 0 or bodies.size == 0:
-        raise EmptyLibrary(f"sampling needs face and body textures; the library has {faces.size} face and "
-                           f"{bodies.size} body texture(s)", path=index.library_root)
+        raise EmptyLibrary(
+            f"sampling needs face and body textures; the library has {faces.size} face and "
+            f"{bodies.size} body texture(s)",
+            path=index.library_root,
+        )
     if uniforms is not None:
         uniforms = np.asarray(uniforms, dtype=np.float64)
         if uniforms.shape != (n, N_UNIFORMS):
@@ -130,15 +158,23 @@ def sample_skin(library_or_index: Library | TextureIndex, n: int | np.ndarray | 
     body_rows = bodies[body_pick]
     # Recorded in float64 whatever precision the search used.
     delta_c[:] = delta(values[face_rows], values[body_rows], metric) if n else delta_c
-    scale, offset = lab_transfer(index.lab_mean[face_rows], index.lab_std[face_rows],
-                                 index.lab_mean[body_rows], index.lab_std[body_rows])
+    scale, offset = lab_transfer(
+        index.lab_mean[face_rows], index.lab_std[face_rows], index.lab_mean[body_rows], index.lab_std[body_rows]
+    )
     out = {
         "sample_id": np.arange(n, dtype=np.int64),
-        "face_texture": index.ids[face_rows], "body_texture": index.ids[body_rows],
-        "face_gender": index.gender[face_rows], "body_gender": index.gender[body_rows],
-        "delta_c": delta_c, "within_bound": within, "gender_match": gmatch,
-        "face_monk": index.monk[face_rows], "body_monk": index.monk[body_rows],
-        "adjust_space": np.full(n, ADJUST_SPACE), "adjust_scale": scale, "adjust_offset": offset,
+        "face_texture": index.ids[face_rows],
+        "body_texture": index.ids[body_rows],
+        "face_gender": index.gender[face_rows],
+        "body_gender": index.gender[body_rows],
+        "delta_c": delta_c,
+        "within_bound": within,
+        "gender_match": gmatch,
+        "face_monk": index.monk[face_rows],
+        "body_monk": index.monk[body_rows],
+        "adjust_space": np.full(n, ADJUST_SPACE),
+        "adjust_scale": scale,
+        "adjust_offset": offset,
     }
     for role in FILE_ROLES:
         out[f"face_{role}"] = index.files[role][face_rows]
@@ -150,12 +186,21 @@ def samples_schema():
     import pyarrow as pa
 
     v3 = pa.list_(pa.float32(), 3)
-    fields = [pa.field("sample_id", pa.int64()), pa.field("face_texture", pa.string()),
-              pa.field("body_texture", pa.string()), pa.field("face_gender", pa.string()),
-              pa.field("body_gender", pa.string()), pa.field("delta_c", pa.float64()),
-              pa.field("within_bound", pa.bool_()), pa.field("gender_match", pa.bool_()),
-              pa.field("face_monk", pa.int8()), pa.field("body_monk", pa.int8()),
-              pa.field("adjust_space", pa.string()), pa.field("adjust_scale", v3), pa.field("adjust_offset", v3)]
+    fields = [
+        pa.field("sample_id", pa.int64()),
+        pa.field("face_texture", pa.string()),
+        pa.field("body_texture", pa.string()),
+        pa.field("face_gender", pa.string()),
+        pa.field("body_gender", pa.string()),
+        pa.field("delta_c", pa.float64()),
+        pa.field("within_bound", pa.bool_()),
+        pa.field("gender_match", pa.bool_()),
+        pa.field("face_monk", pa.int8()),
+        pa.field("body_monk", pa.int8()),
+        pa.field("adjust_space", pa.string()),
+        pa.field("adjust_scale", v3),
+        pa.field("adjust_offset", v3),
+    ]
     fields += [pa.field(f"{side}_{role}", pa.string()) for side in ("face", "body") for role in FILE_ROLES]
     return pa.schema(fields)
 
@@ -191,8 +236,17 @@ def summarise_samples(samples: dict) -> dict:
     }
 
 
-def write_samples(library: Library, out, *, n: int, seed: int = 0, max_delta: float | None = None,
-                  metric: str = "redmean", stratify: str | None = None, fmt: str | None = None) -> dict:
+def write_samples(
+    library: Library,
+    out,
+    *,
+    n: int,
+    seed: int = 0,
+    max_delta: float | None = None,
+    metric: str = "redmean",
+    stratify: str | None = None,
+    fmt: str | None = None,
+) -> dict:
     """Sample ``n`` rows with ``seed`` and write them to ``out`` with provenance metadata.
 
     Same library, arguments and seed give byte-identical files. Returns the summary
@@ -205,12 +259,24 @@ def write_samples(library: Library, out, *, n: int, seed: int = 0, max_delta: fl
         raise BadArgument(f"--n must be at least 1, got {n}")
     validate_metric(metric)
     bound = check_max_delta(max_delta, metric)
-    samples = sample_skin(library, n, rng=np.random.default_rng(seed), max_delta=bound, metric=metric,
-                          stratify=stratify)
+    samples = sample_skin(
+        library, n, rng=np.random.default_rng(seed), max_delta=bound, metric=metric, stratify=stratify
+    )
     summary = summarise_samples(samples)
-    params = {"n": n, "max_delta": bound, "metric": metric, "stratify": stratify or "none",
-              "paths_relative_to": "library root"}
-    meta = table_metadata(table=TABLE_KIND, schema_version=TABLE_SCHEMA_VERSIONS["textures"], parameters=params,
-                          seed=seed, library_content_hash=library.content_hash(), extra={"summary": summary})
+    params = {
+        "n": n,
+        "max_delta": bound,
+        "metric": metric,
+        "stratify": stratify or "none",
+        "paths_relative_to": "library root",
+    }
+    meta = table_metadata(
+        table=TABLE_KIND,
+        schema_version=TABLE_SCHEMA_VERSIONS["textures"],
+        parameters=params,
+        seed=seed,
+        library_content_hash=library.content_hash(),
+        extra={"summary": summary},
+    )
     path = write_table(out, samples_table(samples), meta, fmt)
     return {"path": str(path), **summary, "parameters": params, "seed": seed}

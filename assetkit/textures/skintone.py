@@ -28,8 +28,16 @@ from ..errors import BadImage
 # The 10 Monk Skin Tone (MST) swatches as published by Google with the scale (Monk, E. 2019;
 # https://skintone.google/get-started, "MST swatches" sRGB hex values), MST 1 (lightest) .. 10.
 MONK_SWATCHES_HEX = (
-    "#f6ede4", "#f3e7db", "#f7ead0", "#eadaba", "#d7bd96",
-    "#a07e56", "#825c43", "#604134", "#3a312a", "#292420",
+    "#f6ede4",
+    "#f3e7db",
+    "#f7ead0",
+    "#eadaba",
+    "#d7bd96",
+    "#a07e56",
+    "#825c43",
+    "#604134",
+    "#3a312a",
+    "#292420",
 )
 
 
@@ -107,7 +115,7 @@ def linear_to_srgb8(linear: np.ndarray) -> np.ndarray:
 
 def monk_swatches_lab() -> np.ndarray:
     """CIELAB (D65) of the 10 MST swatches, (10, 3)."""
-    rgb8 = np.array([[int(h[i:i + 2], 16) for i in (1, 3, 5)] for h in MONK_SWATCHES_HEX], dtype=np.float64)
+    rgb8 = np.array([[int(h[i : i + 2], 16) for i in (1, 3, 5)] for h in MONK_SWATCHES_HEX], dtype=np.float64)
     lin = _colour().cctf_decoding(rgb8 / 255.0, function="sRGB")
     return linear_to_lab(lin)
 
@@ -160,7 +168,12 @@ def skin_tone_stats(linear_rgb: np.ndarray) -> SkinToneStats:
     lab_mean = lab.mean(axis=0)
     lab_std = lab.std(axis=0)
     return SkinToneStats(
-        mean_linear=_t(mean), std_linear=_t(std), srgb8_mean=_t(linear_to_srgb8(mean)),
-        lab_mean=_t(lab_mean), lab_std=_t(lab_std), ita_deg=float(ita_degrees(lab_mean)),
-        monk=int(monk_bucket(lab_mean)), pixel_count=int(px.shape[0]),
+        mean_linear=_t(mean),
+        std_linear=_t(std),
+        srgb8_mean=_t(linear_to_srgb8(mean)),
+        lab_mean=_t(lab_mean),
+        lab_std=_t(lab_std),
+        ita_deg=float(ita_degrees(lab_mean)),
+        monk=int(monk_bucket(lab_mean)),
+        pixel_count=int(px.shape[0]),
     )

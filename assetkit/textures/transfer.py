@@ -24,8 +24,9 @@ ADJUST_SPACE = "CIELAB-D65"  # the space adjustment parameters apply in (from li
 _MIN_STD = 1e-6
 
 
-def lab_transfer(face_mean: np.ndarray, face_std: np.ndarray, body_mean: np.ndarray, body_std: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def lab_transfer(
+    face_mean: np.ndarray, face_std: np.ndarray, body_mean: np.ndarray, body_std: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """``(scale, offset)`` per CIELAB channel, arrays broadcasting to (..., 3), float64."""
     fm, fs, bm, bs = (np.asarray(a, dtype=np.float64) for a in (face_mean, face_std, body_mean, body_std))
     scale = np.where(bs > _MIN_STD, fs / np.maximum(bs, _MIN_STD), 1.0)
