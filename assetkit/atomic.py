@@ -95,3 +95,51 @@ def remove_stale_temps(folder: str | Path) -> list[Path]:
                     entry.unlink()
             removed.append(entry)
     return removed
+
+
+@contextlib.contextmanager
+def atomic_dir(target: str | Path) -> Iterator[Path]:
+    """Yield a temp folder beside ``target``; on clean exit its files are fsynced and it is
+    renamed to ``target`` (which must not exist), so a killed writer never leaves a half folder."""
+    import shutil
+
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=TEMP_PREFIX, dir=target.parent))
+    try:
+        yield tmp
+        for dirpath, _, filenames in os.walk(tmp):
+            for name in filenames:
+                with open(Path(dirpath) / name, "rb+") as fh:
+                    os.fsync(fh.fileno())
+        os.chmod(tmp, 0o777 & ~_current_umask())  # mkdtemp makes 0700 folders; readers need more
+        os.replace(tmp, target)
+        _fsync_dir(target.parent)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def prune_versions(root: str | Path, base: str, live: set[str], depth: int) -> list[Path]:
+    """Remove version folders ``<root>/<base>/<d1>/.../<d_depth>/<version>`` whose path
+    relative to ``root`` (POSIX) is not in ``live``, then the parents left empty. Call under
+    the library's write lock, after the catalog that lists ``live`` is written."""
+    import shutil
+
+    root = Path(root)
+    removed: list[Path] = []
+
+    def sweep(folder: Path, level: int) -> None:
+        for entry in sorted(folder.iterdir()):
+            if level <= depth:
+                if entry.is_dir():
+                    sweep(entry, level + 1)
+                    with contextlib.suppress(OSError):
+                        entry.rmdir()  # only succeeds when empty
+            elif entry.relative_to(root).as_posix() not in live:
+                shutil.rmtree(entry, ignore_errors=True) if entry.is_dir() else entry.unlink(missing_ok=True)
+                removed.append(entry)
+
+    if (root / base).is_dir():
+        sweep(root / base, 1)
+    return removed

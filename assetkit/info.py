@@ -11,6 +11,7 @@ INFO_PROVIDERS: list[tuple[str, str]] = [
     ("identity", "assetkit.identity.info"),
     ("clothing", "assetkit.clothing.info"),
     ("textures", "assetkit.textures.info"),
+    ("environments", "assetkit.environments.info"),
 ]
 
 

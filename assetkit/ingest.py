@@ -21,6 +21,7 @@ from .progress import NULL_PROGRESS, ProgressSink
 # Modules that provide ``claims_directory(path) -> bool`` and
 # ``ingest_roots(library, roots, options, progress) -> list[Outcome]`` for a domain.
 DOMAIN_MODULES: list[str] = [
+    "assetkit.environments.ingest",
     "assetkit.textures.ingest",
     "assetkit.clothing.ingest",
 ]

@@ -3,10 +3,11 @@
 ::
 
     <library>/
-      catalogs/library.usda     root layer; sublayers the three domain layers below
+      catalogs/library.usda     root layer; sublayers the domain layers below
       catalogs/poses.usda       pose sequences, hand-pose and expression libraries
       catalogs/textures.usda    skin texture sets (Materials) with skin-tone statistics
       catalogs/clothing.usda    garments and mesh accessories
+      catalogs/environments.usda  HDR environment maps (DomeLights) with lighting statistics
       data/                     frame store, derived tables, fitted models (see each domain)
       .assetkit.lock            write lock (see assetkit.lock)
 
@@ -26,8 +27,8 @@ from .hashing import combine_hashes, sha256_file
 from .lock import LibraryLock
 
 ENV_LIBRARY = "ASSETKIT_LIBRARY"
-DOMAINS = ("poses", "textures", "clothing")
-ROOT_PRIMS = {"poses": "Poses", "textures": "Textures", "clothing": "Clothing"}
+DOMAINS = ("poses", "textures", "clothing", "environments")
+ROOT_PRIMS = {"poses": "Poses", "textures": "Textures", "clothing": "Clothing", "environments": "Environments"}
 
 
 @dataclass(frozen=True)
@@ -81,8 +82,19 @@ class Library:
             if not path.exists():
                 layer, _ = usd.new_layer(domain, ROOT_PRIMS[domain])
                 usd.save_layer(layer, path)
-        if not self.root_layer.exists():
+        if not self.root_layer.exists() or self._root_lacks_sublayers():
             self._write_root_layer()
+
+    def _root_lacks_sublayers(self) -> bool:
+        """A root layer written before a domain was added does not sublayer its layer yet."""
+        from . import usd
+
+        try:
+            layer = usd.open_layer(self.root_layer)  # keep the layer alive while its list is read
+            present = set(layer.subLayerPaths)
+        except LibraryError:
+            return False  # unreadable: left for QA to report, never silently replaced
+        return any(f"./{d}.usda" not in present for d in DOMAINS)
 
     def _write_root_layer(self) -> None:
         from . import usd

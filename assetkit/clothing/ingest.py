@@ -12,16 +12,14 @@ entry points to are removed.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from ..atomic import TEMP_PREFIX
+from ..atomic import atomic_dir, prune_versions
 from ..errors import AssetkitError, BadImage, BadMesh, BadSidecar, UnreadableFile
 from ..hashing import combine_hashes, sha256_file
 from ..ingest import IngestOptions, Outcome
@@ -129,22 +127,12 @@ def _store(
     final = library.root / rel
     if final.is_dir():  # same content stored before: version folders are never modified
         return rel, final
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=TEMP_PREFIX, dir=final.parent))
-    try:
+    with atomic_dir(final) as tmp:
         for f in files:
             dst = tmp / "files" / f
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(folder / f, dst)
         derive(tmp)
-        for dirpath, _, filenames in os.walk(tmp):
-            for name in filenames:
-                with open(Path(dirpath) / name, "rb+") as fh:
-                    os.fsync(fh.fileno())
-        os.replace(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return rel, final
 
 
@@ -358,19 +346,4 @@ def _ingested_message(e: ClothingEntry) -> str:
 def garbage_collect(library: Library, live: set[str]) -> list[Path]:
     """Remove version folders under ``data/clothing/`` that no catalog entry points to, and
     temp folders killed ingests left. Call under the library lock, after the catalog is written."""
-    base = library.domain_data(DATA)
-    removed = []
-    if not base.is_dir():
-        return removed
-    for cat_dir in sorted(p for p in base.iterdir() if p.is_dir()):
-        for asset_dir in sorted(p for p in cat_dir.iterdir() if p.is_dir()):
-            for ver in sorted(asset_dir.iterdir()):
-                rel = f"data/{DATA}/{cat_dir.name}/{asset_dir.name}/{ver.name}"
-                if rel not in live:
-                    shutil.rmtree(ver, ignore_errors=True) if ver.is_dir() else ver.unlink(missing_ok=True)
-                    removed.append(ver)
-            with contextlib.suppress(OSError):
-                asset_dir.rmdir()  # only succeeds when empty
-        with contextlib.suppress(OSError):
-            cat_dir.rmdir()
-    return removed
+    return prune_versions(library.root, f"data/{DATA}", live, depth=2)

@@ -29,11 +29,13 @@ attach                   accessory   4x4 matrix (rows), the mesh's transform rel
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from ..errors import BadSidecar, UnreadableFile
+from ..errors import BadSidecar
+from ..sidecars import is_number as _is_number
+from ..sidecars import read_json
+from ..sidecars import type_name as _type_name
 from .categories import ACCESSORY, GARMENT, GENDER_FITS, SIDES, category, category_names
 
 SIDECAR_NAME = "asset.json"
@@ -82,16 +84,6 @@ class Sidecar:
         d["tags"] = tuple(d.get("tags", ()))
         d["attach"] = tuple(tuple(float(v) for v in r) for r in d.get("attach", IDENTITY))
         return cls(**d)
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _type_name(v) -> str:
-    return {dict: "object", list: "array", str: "string", bool: "boolean", type(None): "null"}.get(
-        type(v), "number" if isinstance(v, (int, float)) else type(v).__name__
-    )
 
 
 def parse_sidecar(data: dict, folder_category: str | None = None, folder_name: str | None = None) -> Sidecar:
@@ -208,23 +200,8 @@ def _is_matrix(v) -> bool:
 def read_sidecar(path: str | Path, folder_category: str | None = None, folder_name: str | None = None) -> Sidecar:
     """Read and validate ``<asset folder>/asset.json`` (UTF-8 JSON)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise BadSidecar("asset.json is missing", path=path) from None
-    except UnicodeDecodeError:
-        raise BadSidecar("asset.json is not UTF-8 text", path=path) from None
-    except OSError as exc:
-        raise UnreadableFile(f"asset.json cannot be read ({exc.strerror or exc})", path=path) from None
-    try:
-        data = json.loads(text, parse_constant=_reject_constant)
-    except ValueError as exc:
-        raise BadSidecar(f"asset.json is not valid JSON ({exc})", path=path) from None
+    data = read_json(path, SIDECAR_NAME)
     try:
         return parse_sidecar(data, folder_category, folder_name)
     except BadSidecar as exc:
         raise BadSidecar(exc.message, path=path) from None
-
-
-def _reject_constant(name: str):
-    raise ValueError(f"{name} is not allowed")

@@ -31,6 +31,7 @@ PARTS: list[str] = [
     "assetkit.default_library.identity",
     "assetkit.default_library.textures",
     "assetkit.default_library.clothing",
+    "assetkit.default_library.environments",
 ]
 
 
@@ -62,6 +63,10 @@ def build_key(seed: int = DEFAULT_SEED) -> str:
         "assetkit.clothing.meshes",
         "assetkit.clothing.payload",
         "assetkit.clothing.sidecar",
+        "assetkit.environments.ingest",
+        "assetkit.environments.catalog",
+        "assetkit.environments.latlong",
+        "assetkit.environments.sidecar",
     ):
         mod = importlib.import_module(modname)
         h.update(Path(mod.__file__).read_bytes())

@@ -73,6 +73,12 @@ class QAContext:
 
         return self._read("clothing", read_catalog)
 
+    @cached_property
+    def _environments(self):
+        from ..environments.catalog import read_catalog
+
+        return self._read("environments", read_catalog)
+
     @property
     def poses(self):
         """The pose catalog, ``None`` if the layer is absent; CannotCheck if unreadable."""
@@ -85,6 +91,10 @@ class QAContext:
     @property
     def clothing(self):
         return self._catalog(self._clothing, "clothing")
+
+    @property
+    def environments(self):
+        return self._catalog(self._environments, "environments")
 
     # --- files -----------------------------------------------------------------------------
     def file_status(self, refs: list[FileRef]) -> dict[str, str]:

@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 from enum import Enum
 
 SEVERITIES = ("error", "warning")
-CATALOGS = ("library", "poses", "textures", "clothing", "identity")
+CATALOGS = ("library", "poses", "textures", "clothing", "environments", "identity")
 
 
 class Outcome(str, Enum):

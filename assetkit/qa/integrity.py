@@ -73,6 +73,15 @@ def referenced_files(ctx: QAContext) -> tuple[list[FileRef], list[CannotCheck]]:
         for e in clothing.sorted_entries():
             for rel, sha in sorted(e.files.items()):
                 refs.append(FileRef("clothing", e.asset_id, rel, sha))
+    try:
+        environments = ctx.environments
+    except CannotCheck as exc:
+        problems.append(exc)
+        environments = None
+    if environments is not None:
+        for env in environments.sorted_entries():
+            for rel, sha in sorted(env.files.items()):
+                refs.append(FileRef("environments", env.env_id, rel, sha))
     ctx._referenced = (refs, problems)
     return refs, problems
 

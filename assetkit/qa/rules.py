@@ -107,7 +107,7 @@ def register(cls: type[Rule]) -> type[Rule]:
 
 def _load_rule_modules() -> None:
     # Import order is run order: integrity first, coverage last.
-    from . import integrity, usd_rules, pose_rules, texture_rules, clothing_rules, coverage  # noqa: F401, I001
+    from . import integrity, usd_rules, pose_rules, texture_rules, clothing_rules, environment_rules, coverage  # noqa: F401, I001
 
 
 def all_rules() -> list[type[Rule]]:

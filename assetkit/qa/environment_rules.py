@@ -1,0 +1,78 @@
+"""Environment rules: the checks of environment ingest re-run on the stored maps
+(:mod:`assetkit.environments.latlong`), the catalogued statistics recomputed, and the
+sidecar facts sampling and coverage rely on."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+
+from .context import FileRef, QAContext
+from .findings import Finding
+from .rules import Rule, register
+
+STATS_RTOL = 1e-4  # recomputed statistics agree with the catalogue's to this relative tolerance
+
+
+@register
+class EnvironmentMapsRule(Rule):
+    id = "environments.maps"
+    description = (
+        "stored environment maps pass ingest's checks again (float RGB, 2:1, minimum size, finite and "
+        "non-negative texels, not black) and give the catalogued statistics"
+    )
+    catalog = "environments"
+
+    def check(self, ctx: QAContext) -> Iterator[Finding]:
+        from ..environments import latlong
+        from ..errors import AssetkitError
+
+        catalog = ctx.environments
+        if catalog is None or not catalog.entries:
+            return
+        entries = catalog.sorted_entries()
+        status = ctx.file_status([FileRef("environments", e.env_id, f, s) for e in entries for f, s in e.files.items()])
+        with ctx.progress.task("check environments", total=len(entries), unit="map") as task:
+            for e in entries:
+                task.advance()
+                if status.get(e.map_file) != "ok":
+                    yield self.could_not_check(
+                        "stored map is missing or changed (see integrity rules)", e.env_id, e.map_file
+                    )
+                    continue
+                path = ctx.library.root / e.map_file
+                try:
+                    _, rgb = latlong.read_map(path)
+                    latlong.check_texels(rgb, path)
+                    stats = latlong.compute_stats(rgb)
+                    latlong.check_not_black(stats, path)
+                except AssetkitError as exc:
+                    yield self.failed(exc.message, e.env_id, e.map_file)
+                    continue
+                for key in ("mean_luminance", "illuminance_up", "dominant_share"):
+                    got, want = getattr(stats, key), getattr(e.stats, key)
+                    if not math.isclose(got, want, rel_tol=STATS_RTOL, abs_tol=1e-9):
+                        yield self.failed(
+                            f"{key} is {got:.6g} recomputed, {want:.6g} in the catalog", e.env_id, e.map_file, check=key
+                        )
+
+
+@register
+class EnvironmentMetadataRule(Rule):
+    id = "environments.metadata"
+    description = "every environment states its licence and whether it is indoor or outdoor (its sidecar)"
+    severity = "warning"
+    catalog = "environments"
+
+    def check(self, ctx: QAContext) -> Iterator[Finding]:
+        catalog = ctx.environments
+        if catalog is None:
+            return
+        for e in catalog.sorted_entries():
+            missing = [k for k, v in (("licence", e.sidecar.licence), ("setting", e.sidecar.setting)) if not v]
+            if missing:
+                yield self.failed(
+                    f"sidecar does not state {' or '.join(missing)}",
+                    e.env_id,
+                    e.source_file.rsplit(".", 1)[0] + ".json",
+                )
