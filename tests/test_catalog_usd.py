@@ -11,7 +11,7 @@ import assetkit
 from assetkit import usd
 from assetkit.errors import LibraryError, SchemaVersionError
 from assetkit.ingest import ingest
-from assetkit.library import DOMAINS, Library
+from assetkit.library import DOMAINS, ROOT_PRIMS, Library
 from assetkit.poses.catalog import read_catalog
 from assetkit.schema import CATALOG_SCHEMA_VERSION
 from tests.conftest import make_tree, smplh_npz, smplx_npz
@@ -141,10 +141,10 @@ def test_layer_metadata(awkward_lib):
         assert layer.pseudoRoot.GetInfo("metersPerUnit") == 1.0 and layer.pseudoRoot.GetInfo("upAxis") == "Y"
         assert (
             layer.defaultPrim
-            == {"library": "Library", "poses": "Poses", "textures": "Textures", "clothing": "Clothing"}[domain]
+            == {"library": "Library", **ROOT_PRIMS}[domain]
         )
     root = Sdf.Layer.OpenAsAnonymous(str(awkward_lib.root_layer))
-    assert list(root.subLayerPaths) == ["./poses.usda", "./textures.usda", "./clothing.usda"]
+    assert list(root.subLayerPaths) == [f"./{d}.usda" for d in DOMAINS]
 
 
 def test_composed_stage_and_attribute_types(awkward_lib):

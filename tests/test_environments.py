@@ -257,7 +257,10 @@ print("ENV", [bpy.path.abspath(n.image.filepath) for n in nodes if n.bl_idname =
 
 @pytest.mark.blender
 def test_blender_imports_the_catalog_as_world_lighting(tmp_path):
-    pytest.importorskip("bpy", reason="bpy (Blender as a Python module) is not installed")
+    import importlib.util
+
+    if importlib.util.find_spec("bpy") is None:  # not imported here: Blender runs in its own process
+        pytest.skip("bpy (Blender as a Python module) is not installed")
     lib, _ = _lib_with(tmp_path, {"sky": (sky(256), ".exr", None)})
     script = tmp_path / "imp.py"
     script.write_text(BLENDER_SCRIPT)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from assetkit.errors import BadArgument
+from assetkit.library import DOMAINS
 from assetkit.qa import Finding, run_qa, select_rules
 from assetkit.qa.report_json import report_to_json
 from assetkit.qa.rules import all_rules
@@ -38,7 +39,7 @@ def test_clean_library_reports_only_the_known_warning(clean):
     assert {r["id"] for r in report.rules} == {c.id for c in all_rules()}
     assert unexpected(report) == []
     # the known warning is reported, not hidden
-    assert [f.check for f in report.findings] in ([], ["DefaultPrimChecker"] * 3)
+    assert [f.check for f in report.findings] in ([], ["DefaultPrimChecker"] * len(DOMAINS))  # one per domain root
     assert all(f.file == "catalogs/library.usda" for f in report.findings)
     cov = report.coverage
     assert all(v == 1 for v in cov["textures"]["face"]["monk"].values())

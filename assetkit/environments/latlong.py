@@ -308,8 +308,8 @@ def write_png(path: str | Path, pixels: np.ndarray) -> None:
 
 
 def write_map(path: str | Path, rgb: np.ndarray, pixel_format: str = "half") -> None:
-    """Write (H, W, 3) float linear RGB as OpenEXR (``half``/``float``) or Radiance ``.hdr``
-    (the default library and the tests make their maps with it)."""
+    """Write (H, W, 3) float linear RGB as OpenEXR (``half``/``float``, zip) or Radiance ``.hdr``
+    (the default library and the tests make their maps with it); same pixels, same bytes."""
     oiio = _oiio()
     h, w, c = rgb.shape
     path = Path(path)
@@ -318,6 +318,7 @@ def write_map(path: str | Path, rgb: np.ndarray, pixel_format: str = "half") -> 
     spec = oiio.ImageSpec(w, h, c, fmt)
     if path.suffix.lower() == ".exr":
         spec.attribute("compression", "zip")
+        spec.attribute("DateTime", "2000:01:01 00:00:00")  # fixed, else OpenEXR files differ by write time
     if out is None or not out.open(str(path), spec):
         raise UnreadableFile(f"cannot write the map ({oiio.geterror().strip()})", path=path)
     try:
