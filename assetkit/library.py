@@ -3,7 +3,8 @@
 ::
 
     <library>/
-      catalogs/library.usda     root layer; sublayers the three domain layers below
+      catalogs/library.usda     root layer; sublayers the domain layers below, whose roots
+                              compose under its default prim /Library (/Library/Poses, ...)
       catalogs/poses.usda       pose sequences, hand-pose and expression libraries
       catalogs/textures.usda    skin texture sets (Materials) with skin-tone statistics
       catalogs/clothing.usda    garments and mesh accessories
@@ -70,7 +71,9 @@ class Library:
         return LibraryLock(self.root, timeout=timeout)
 
     def ensure_layout(self) -> None:
-        """Create the folders and any missing catalog layer (empty). Call under the write lock."""
+        """Create the folders and any missing catalog layer (empty), and migrate layers of an older
+        catalog schema in place (see :func:`assetkit.usd.migrate_catalog_layer`). Call under the
+        write lock."""
         from . import usd
 
         self.catalogs_dir.mkdir(parents=True, exist_ok=True)
@@ -79,10 +82,14 @@ class Library:
         for domain in DOMAINS:
             path = self.catalog(domain)
             if not path.exists():
-                layer, _ = usd.new_layer(domain, ROOT_PRIMS[domain])
+                layer, _ = usd.new_domain_layer(domain, ROOT_PRIMS[domain])
                 usd.save_layer(layer, path)
+            else:
+                usd.migrate_catalog_layer(path, ROOT_PRIMS[domain])
         if not self.root_layer.exists():
             self._write_root_layer()
+        else:  # last: a library whose root layer is current has every domain layer current
+            usd.migrate_catalog_layer(self.root_layer, None)
 
     def _write_root_layer(self) -> None:
         from . import usd

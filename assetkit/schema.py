@@ -9,8 +9,10 @@ from __future__ import annotations
 from .errors import SchemaVersionError
 
 # Catalog layers (catalogs/*.usda): customLayerData["assetkit"]["schemaVersion"].
-CATALOG_SCHEMA_VERSION = 1
-CATALOG_READABLE = frozenset({1})
+# 2: every domain root under the one default prim, /Library/<Domain> (1: /<Domain> beside /Library;
+# refused by readers, migrated in place by the next ingest: assetkit.usd.migrate_catalog_layer).
+CATALOG_SCHEMA_VERSION = 2
+CATALOG_READABLE = frozenset({2})
 
 # Frame store segments (data/poses/store/seg-*/segment.json).
 STORE_SCHEMA_VERSION = 1

@@ -5,6 +5,14 @@ Conventions of every assetkit layer: ``metersPerUnit = 1``, ``upAxis = "Y"`` (SM
 one root prim that is the ``defaultPrim``, assetkit metadata under
 ``customLayerData["assetkit"]`` = {schemaVersion, version, domain}. Custom attributes live in
 the ``assetkit:`` namespace.
+
+Catalog layers compose into one asset: every domain layer (``catalogs/<domain>.usda``) holds
+``/Library`` (Scope, kind assembly, the default prim) with the domain's root
+``/Library/<Prim>`` (Scope, kind group) beneath it, and ``library.usda`` sublayers them all, so
+the composed ``/Library`` holds every domain and referencing ``library.usda`` brings everything.
+A domain writes its layer with :func:`new_domain_layer`, reads it with :func:`domain_root`, and
+nothing else: the composition (and the migration of older layers, :func:`migrate_catalog_layer`)
+follows from those two.
 """
 
 from __future__ import annotations
@@ -15,10 +23,13 @@ from pathlib import Path
 
 from . import __version__
 from .atomic import atomic_path
-from .errors import LibraryError
+from .errors import LibraryError, SchemaVersionError
 from .schema import CATALOG_READABLE, CATALOG_SCHEMA_VERSION, check_version
 
 NAMESPACE = "assetkit"
+LIBRARY_PRIM = "Library"  # the default prim of every catalog layer; domain roots are its children
+# Catalog schema 1 put each domain's root at the top of its layer (/Poses beside /Library).
+_SIBLING_ROOTS_VERSION = 1
 
 
 @functools.cache  # called per authored attribute: ~90,000 times for a 2M-frame catalog
@@ -43,6 +54,55 @@ def new_layer(domain: str, root_name: str, root_type: str = "Scope", root_kind: 
     if root_kind:
         root.SetInfo("kind", root_kind)
     return layer, root
+
+
+def new_domain_layer(domain: str, prim: str):
+    """A domain's catalog layer: ``/Library`` (Scope, kind assembly, the default prim) holding the
+    domain root ``/Library/<prim>`` (Scope, kind group); returns (layer, domain root spec).
+
+    Every domain layer is written through this, so that ``library.usda``, which sublayers them,
+    composes every domain under its one default prim.
+    """
+    layer, library = new_layer(domain, LIBRARY_PRIM)
+    return layer, define_prim(library, prim, kind="group")
+
+
+def domain_root(layer, prim: str):
+    """The spec of the domain root ``/Library/<prim>`` in a catalog layer, or ``None``."""
+    return layer.GetPrimAtPath(f"/{LIBRARY_PRIM}/{prim}")
+
+
+def migrate_catalog_layer(path: str | Path, prim: str | None) -> bool:
+    """Bring a catalog layer of an older schema to the current one in place (atomically).
+
+    Schema 1 -> 2: the domain root ``/<prim>`` moves under ``/Library`` (``prim`` ``None`` for the
+    root ``library.usda``, whose metadata only changes). Prim specs are copied with Sdf, which
+    remaps paths inside the moved tree (shader connections, material bindings); asset paths are
+    relative to the file, which does not move. Returns whether the layer was rewritten; a layer
+    already current is left alone, a layer of an unknown version raises as :func:`open_layer`.
+    """
+    Sdf, *_ = _pxr()
+    path = Path(path)
+    old = Sdf.Layer.OpenAsAnonymous(str(path))
+    if old is None:
+        raise LibraryError("catalog layer does not open as USD", path=path)
+    meta = dict(dict(old.customLayerData).get(NAMESPACE, {}))
+    if meta.get("schemaVersion") != _SIBLING_ROOTS_VERSION:
+        open_layer(path)  # current: nothing to do; anything else: its version error
+        return False
+    domain = str(meta.get("domain", path.stem))
+    if prim is None:
+        new, _ = new_layer(domain, LIBRARY_PRIM)
+        new.subLayerPaths = list(old.subLayerPaths)
+    elif old.GetPrimAtPath(f"/{prim}") is None:
+        new, _ = new_domain_layer(domain, prim)
+    else:
+        new, library = new_layer(domain, LIBRARY_PRIM)
+        if not Sdf.CopySpec(old, f"/{prim}", new, library.path.AppendChild(prim)):
+            raise LibraryError(f"could not move /{prim} under /{LIBRARY_PRIM}", path=path)
+        domain_root(new, prim).SetInfo("kind", "group")
+    save_layer(new, path)
+    return True
 
 
 def define_prim(parent, name: str, type_name: str = "Scope", kind: str | None = None):
@@ -154,7 +214,15 @@ def open_layer(path: str | Path, data: bytes | None = None):
     if layer is None:
         raise LibraryError("catalog layer does not open as USD", path=path)
     meta = dict(layer.customLayerData).get(NAMESPACE, {})
-    check_version(meta.get("schemaVersion") if meta else None, CATALOG_READABLE, "catalog layer", str(path))
+    found = meta.get("schemaVersion") if meta else None
+    if found == _SIBLING_ROOTS_VERSION:
+        raise SchemaVersionError(
+            f"catalog layer has schema version {found} (domain roots beside /{LIBRARY_PRIM}); this assetkit "
+            f"reads {sorted(CATALOG_READABLE)}. Migrate the library in place with `assetkit ingest --library "
+            f"{path.parent.parent}` (no sources needed; any ingest into it migrates it)",
+            path=path,
+        )
+    check_version(found, CATALOG_READABLE, "catalog layer", str(path))
     return layer
 
 

@@ -17,8 +17,9 @@ from .clothing_fixtures import good_root
 from .sampling_fixtures import build_sources
 from .texture_fixtures import sidecar, skin8, write_image
 
-# DefaultPrimChecker on library.usda: the domain roots are siblings of its default prim, by design.
-KNOWN_WARNING_CHECKS = {"DefaultPrimChecker"}
+# Warnings a clean library is known to carry: none (catalog schema 2 composes every domain under
+# the default prim /Library, which ended library.usda's DefaultPrimChecker warnings).
+KNOWN_WARNING_CHECKS: set[str] = set()
 
 
 def swatch_rgb(bucket: int) -> tuple[int, int, int]:
@@ -82,5 +83,5 @@ def problems(report, outcome: str | None = None) -> list:
 
 
 def unexpected(report) -> list:
-    """Findings other than the known, documented DefaultPrimChecker warnings."""
+    """Findings other than the known warnings (:data:`KNOWN_WARNING_CHECKS`)."""
     return [f for f in report.findings if not (f.outcome == "warning" and f.check in KNOWN_WARNING_CHECKS)]

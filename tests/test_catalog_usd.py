@@ -11,7 +11,7 @@ import assetkit
 from assetkit import usd
 from assetkit.errors import LibraryError, SchemaVersionError
 from assetkit.ingest import ingest
-from assetkit.library import DOMAINS, Library
+from assetkit.library import DOMAINS, ROOT_PRIMS, Library
 from assetkit.poses.catalog import read_catalog
 from assetkit.schema import CATALOG_SCHEMA_VERSION
 from tests.conftest import make_tree, smplh_npz, smplx_npz
@@ -59,11 +59,9 @@ def test_domain_layers_validate_without_errors_or_warnings(awkward_lib, domain):
     assert [f for f in findings if f.severity in ("error", "warning")] == []
 
 
-def test_root_layer_validates_without_errors(awkward_lib):
+def test_root_layer_validates_without_errors_or_warnings(awkward_lib):
     findings = usd.validate_usd(awkward_lib.root_layer)
-    assert _errors(findings) == []
-    # the only warnings: sublayered domain roots are siblings of the root's default prim (README)
-    assert {(f.validator, f.rule) for f in findings if f.severity == "warning"} <= {("nvidia", "DefaultPrimChecker")}
+    assert [f for f in findings if f.severity in ("error", "warning")] == []
 
 
 def test_validators_do_report_errors():
@@ -85,7 +83,7 @@ def test_validators_do_report_errors():
 
 def test_default_library_layers_validate(default_lib):
     for path in _layers(default_lib):
-        assert _errors(usd.validate_usd(path)) == [], path
+        assert [f for f in usd.validate_usd(path) if f.severity in ("error", "warning")] == [], path
 
 
 def test_prim_names_are_safe_and_originals_kept(awkward_lib):
@@ -96,11 +94,11 @@ def test_prim_names_are_safe_and_originals_kept(awkward_lib):
     # three names that make the same safe name: the first in sorted order keeps it, the
     # others get a suffix from a hash of their id (deterministic)
     same = ["BML-movi/01/01 01_poses", "BML-movi/01/01.01_poses", "BML-movi/01/01_01_poses"]
-    assert paths[same[0]] == "/Poses/BML_movi/_01/_01_01_poses"
+    assert paths[same[0]] == "/Library/Poses/BML_movi/_01/_01_01_poses"
     for sid in same[1:]:
-        assert paths[sid].startswith("/Poses/BML_movi/_01/_01_01_poses_") and len(paths[sid]) == 41
-    assert paths["BML-movi/9/take_poses"] == "/Poses/BML_movi/_9/take_poses"
-    assert paths["BML-movi/8/take_poses"] == "/Poses/BML_movi/_8/take_poses"
+        assert paths[sid].startswith("/Library/Poses/BML_movi/_01/_01_01_poses_") and len(paths[sid]) == 49
+    assert paths["BML-movi/9/take_poses"] == "/Library/Poses/BML_movi/_9/take_poses"
+    assert paths["BML-movi/8/take_poses"] == "/Library/Poses/BML_movi/_8/take_poses"
     assert len(set(paths.values())) == len(paths)  # collisions got a hash suffix
     for e in cat.sequences.values():
         for part in e.prim_path.split("/")[1:]:
@@ -109,9 +107,9 @@ def test_prim_names_are_safe_and_originals_kept(awkward_lib):
     assert (u.dataset, u.subject, u.name) == ("Ünïcode data", "sübject", "tänz_stageii")
     assert u.prim_path.isascii()
     # a dataset called PoseLibraries keeps its name; the libraries group moves aside
-    assert paths["PoseLibraries/x/y_poses"] == "/Poses/PoseLibraries/x/y_poses"
+    assert paths["PoseLibraries/x/y_poses"] == "/Library/Poses/PoseLibraries/x/y_poses"
     libs = read_catalog(awkward_lib).libraries
-    assert all(e.prim_path.startswith("/Poses/PoseLibraries_") for e in libs.values())
+    assert all(e.prim_path.startswith("/Library/Poses/PoseLibraries_") for e in libs.values())
     assert libs["faces/take 1"].prim_path.endswith("/Expressions/take_1")
 
 
@@ -139,10 +137,9 @@ def test_layer_metadata(awkward_lib):
         domain = path.stem
         assert meta == {"schemaVersion": CATALOG_SCHEMA_VERSION, "version": assetkit.__version__, "domain": domain}
         assert layer.pseudoRoot.GetInfo("metersPerUnit") == 1.0 and layer.pseudoRoot.GetInfo("upAxis") == "Y"
-        assert (
-            layer.defaultPrim
-            == {"library": "Library", "poses": "Poses", "textures": "Textures", "clothing": "Clothing"}[domain]
-        )
+        assert layer.defaultPrim == "Library" and [p.name for p in layer.rootPrims] == ["Library"]
+        if domain != "library":
+            assert usd.domain_root(layer, ROOT_PRIMS[domain]) is not None
     root = Sdf.Layer.OpenAsAnonymous(str(awkward_lib.root_layer))
     assert list(root.subLayerPaths) == ["./poses.usda", "./textures.usda", "./clothing.usda"]
 
@@ -151,9 +148,10 @@ def test_composed_stage_and_attribute_types(awkward_lib):
     from pxr import Usd
 
     stage = Usd.Stage.Open(str(awkward_lib.root_layer))
-    prim = stage.GetPrimAtPath("/Poses/BML_movi/_01/_01_01_poses")
+    prim = stage.GetPrimAtPath("/Library/Poses/BML_movi/_01/_01_01_poses")
     assert prim.IsValid() and Usd.ModelAPI(prim).GetKind() == "component"
-    assert Usd.ModelAPI(stage.GetPrimAtPath("/Poses")).GetKind() == "assembly"
+    assert Usd.ModelAPI(stage.GetPrimAtPath("/Library/Poses")).GetKind() == "group"
+    assert Usd.ModelAPI(stage.GetPrimAtPath("/Library")).GetKind() == "assembly"
     types = {a.GetName(): str(a.GetTypeName()) for a in prim.GetAttributes()}
     assert types["assetkit:frameCount"] == "int" and types["assetkit:store:start"] == "int64"
     assert types["assetkit:betas"] == "float[]" and types["assetkit:handsCaptured"] == "bool"
@@ -281,4 +279,4 @@ def test_any_names_round_trip_through_the_catalog(names):
     paths = [e.prim_path for e in back.sequences.values()]
     assert len(set(paths)) == len(paths)
     for p in paths:
-        assert p.startswith("/Poses/") and all(Sdf.Path.IsValidIdentifier(part) for part in p.split("/")[1:])
+        assert p.startswith("/Library/Poses/") and all(Sdf.Path.IsValidIdentifier(part) for part in p.split("/")[1:])

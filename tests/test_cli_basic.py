@@ -183,9 +183,13 @@ def test_ingest_missing_source_exits_1(tmp_path):
     assert "rejected by reason: UnreadableFile 1" in result.stdout
 
 
-def test_ingest_requires_a_source():
+def test_ingest_without_sources_needs_a_library_and_creates_it(tmp_path):
     result = run(["ingest"])
-    assert result.exit_code == 2 and "Missing argument" in result.stderr
+    assert result.exit_code == 2 and "ingest needs a target" in result.stderr
+    result = run(["ingest", "--library", str(tmp_path / "lib")])
+    assert result.exit_code == 0, result.output
+    assert "0 ingested, 0 unchanged, 0 rejected" in result.stdout
+    assert (tmp_path / "lib" / "catalogs" / "library.usda").is_file()
 
 
 # --- progress sinks ----------------------------------------------------------------------------

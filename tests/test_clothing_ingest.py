@@ -120,7 +120,7 @@ def test_catalog_wiring(built):
 
     lib, _, _ = built
     stage = Usd.Stage.Open(str(lib.catalog("clothing")))
-    mat = UsdShade.Material(stage.GetPrimAtPath("/Clothing/Garments/top/shirt/Material"))
+    mat = UsdShade.Material(stage.GetPrimAtPath("/Library/Clothing/Garments/top/shirt/Material"))
     surface = mat.ComputeSurfaceSource()[0]
     assert surface.GetIdAttr().Get() == "UsdPreviewSurface"
     sources = {
@@ -135,21 +135,21 @@ def test_catalog_wiring(built):
         "metallic": "MetallicTexture",
         "displacement": "DisplacementTexture",
     }
-    disp = UsdShade.Shader(stage.GetPrimAtPath("/Clothing/Garments/top/shirt/Material/DisplacementTexture"))
+    disp = UsdShade.Shader(stage.GetPrimAtPath("/Library/Clothing/Garments/top/shirt/Material/DisplacementTexture"))
     # (d - 0.5) * 0.01 m  ==  d * 0.01 - 0.005
     assert disp.GetInput("scale").Get() == Gf.Vec4f(0.01, 0.01, 0.01, 1)
     assert disp.GetInput("bias").Get() == Gf.Vec4f(-0.005, -0.005, -0.005, 0)
-    albedo = UsdShade.Shader(stage.GetPrimAtPath("/Clothing/Garments/top/shirt/Material/AlbedoTexture"))
-    rough = UsdShade.Shader(stage.GetPrimAtPath("/Clothing/Garments/top/shirt/Material/RoughnessTexture"))
+    albedo = UsdShade.Shader(stage.GetPrimAtPath("/Library/Clothing/Garments/top/shirt/Material/AlbedoTexture"))
+    rough = UsdShade.Shader(stage.GetPrimAtPath("/Library/Clothing/Garments/top/shirt/Material/RoughnessTexture"))
     assert albedo.GetInput("sourceColorSpace").Get() == "sRGB" and rough.GetInput("sourceColorSpace").Get() == "raw"
-    cap = stage.GetPrimAtPath("/Clothing/Accessories/headwear/cap")
+    cap = stage.GetPrimAtPath("/Library/Clothing/Accessories/headwear/cap")
     assert cap.HasAuthoredPayloads() and cap.GetAttribute("assetkit:parentJoint").Get() == "head"
     m = UsdGeom.Xformable(cap).GetLocalTransformation()
     assert m.ExtractTranslation() == Gf.Vec3d(0, 0.17, 0.01)
     cap.Load()
-    geom = stage.GetPrimAtPath("/Clothing/Accessories/headwear/cap/Geom")
+    geom = stage.GetPrimAtPath("/Library/Clothing/Accessories/headwear/cap/Geom")
     assert geom.IsA(UsdGeom.Mesh) and len(UsdGeom.Mesh(geom).GetPointsAttr().Get()) == 8
-    shirt = stage.GetPrimAtPath("/Clothing/Garments/top/shirt")
+    shirt = stage.GetPrimAtPath("/Library/Clothing/Garments/top/shirt")
     assert shirt.GetAttribute("assetkit:sidecar:layer").Get() == 1
     assert shirt.GetAttribute("assetkit:check:coveredShare").Get() == 0.25
 
@@ -310,7 +310,7 @@ def test_names_that_make_the_same_prim_name(tmp_path):
     assert ingest(lib, [root], IngestOptions()).counts == {"ingested": 3}
     cat = read_catalog(lib)
     paths = {e.prim_path for e in cat.entries.values()}
-    assert len(paths) == 3 and "/Clothing/Garments/top/a_b" in paths
+    assert len(paths) == 3 and "/Library/Clothing/Garments/top/a_b" in paths
     assert {e.sidecar.name for e in cat.entries.values()} == {"a-b", "a_b", "1st"}
     assert [f for f in validate_usd(lib.catalog("clothing")) if f.severity == "error"] == []
 

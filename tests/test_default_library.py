@@ -40,9 +40,7 @@ def _structure(path: Path) -> list[tuple]:
 def test_catalogs_validate(default_lib):
     for name in LAYERS:
         findings = validate_usd(default_lib.catalogs_dir / name)
-        assert [f for f in findings if f.severity == "error"] == [], name
-        if name != "library.usda":  # the root layer's sublayer siblings warn by design (README)
-            assert findings == [], name
+        assert findings == [], name  # the root layer too: every domain composes under /Library
 
 
 def test_matches_snapshot_structure(default_lib):

@@ -49,10 +49,9 @@ def test_clean_library_exit_codes_and_reports(clean, tmp_path):
     obj = json.loads(js.read_text())
     assert obj["summary"]["poses"] == {"failed": 0, "could-not-check": 0, "warning": 0}
     assert out.read_text().startswith("<!DOCTYPE html>")
-    # the documented DefaultPrimChecker warnings fail --fail-on warning
-    r = run("-L", str(clean.root), "--rules", "usd.nvidia", "--fail-on", "warning")
-    assert r.exit_code == 1  # its warnings, or could-not-check where NVIDIA's package is absent
-    assert "--fail-on warning" in r.stderr
+    # no warning either: --fail-on warning passes (the validators run: both rules are selected)
+    r = run("-L", str(clean.root), "--rules", "usd.core,usd.nvidia", "--fail-on", "warning")
+    assert r.exit_code == 0, r.stdout + r.stderr
 
 
 def test_findings_exit_1_and_json_to_stdout(clean, tmp_path):

@@ -1,5 +1,5 @@
 """QA rules on libraries with planted defects: each defect appears with the right rule and
-outcome, and the clean library reports nothing but the documented DefaultPrimChecker warning."""
+outcome, and the clean library reports nothing."""
 
 from __future__ import annotations
 
@@ -37,9 +37,7 @@ def test_clean_library_reports_only_the_known_warning(clean):
     report = run_qa(clean)
     assert {r["id"] for r in report.rules} == {c.id for c in all_rules()}
     assert unexpected(report) == []
-    # the known warning is reported, not hidden
-    assert [f.check for f in report.findings] in ([], ["DefaultPrimChecker"] * 3)
-    assert all(f.file == "catalogs/library.usda" for f in report.findings)
+    assert report.findings == []  # every layer, library.usda included, validates clean
     cov = report.coverage
     assert all(v == 1 for v in cov["textures"]["face"]["monk"].values())
     assert cov["poses"]["frames"] > 0 and 0 <= cov["poses"]["weights"]["tpose_share_after"] < 0.2

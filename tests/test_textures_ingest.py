@@ -80,16 +80,19 @@ def test_catalog_validates_and_paths_are_relative(tmp_path, root):
     assert errors == [], errors
     assert [f for f in findings if f.severity == "warning"] == []
     stage = Usd.Stage.Open(str(path))
-    mat = UsdShade.Material(stage.GetPrimAtPath("/Textures/Body/b1"))
+    mat = UsdShade.Material(stage.GetPrimAtPath("/Library/Textures/Body/b1"))
     surface = mat.ComputeSurfaceSource()[0]
     assert surface.GetIdAttr().Get() == "UsdPreviewSurface"
-    albedo = UsdShade.Shader(stage.GetPrimAtPath("/Textures/Body/b1/Albedo"))
+    albedo = UsdShade.Shader(stage.GetPrimAtPath("/Library/Textures/Body/b1/Albedo"))
     f = albedo.GetInput("file").Get()
     assert f.path.startswith("../data/textures/body/b1/albedo-") and Path(f.resolvedPath).is_file()
     assert albedo.GetInput("sourceColorSpace").Get() == "sRGB"
-    assert UsdShade.Shader(stage.GetPrimAtPath("/Textures/Body/b1/Normal")).GetInput("sourceColorSpace").Get() == "raw"
-    assert stage.GetPrimAtPath("/Textures/Body/b1/Displacement").IsValid()
-    assert stage.GetPrimAtPath("/Textures/Body/b1").GetAttribute("assetkit:skin:monk").Get() >= 1
+    assert (
+        UsdShade.Shader(stage.GetPrimAtPath("/Library/Textures/Body/b1/Normal")).GetInput("sourceColorSpace").Get()
+        == "raw"
+    )
+    assert stage.GetPrimAtPath("/Library/Textures/Body/b1/Displacement").IsValid()
+    assert stage.GetPrimAtPath("/Library/Textures/Body/b1").GetAttribute("assetkit:skin:monk").Get() >= 1
 
 
 def test_reingest_unchanged_is_noop_changed_replaces(tmp_path, root):

@@ -13,12 +13,13 @@ from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, pr
 @command("ingest")
 def ingest_cmd(
     sources: Annotated[
-        list[Path],
+        list[Path] | None,
         typer.Argument(
             help="Files or folders to ingest (AMASS/MoSh mocap, MANO hand "
-            "libraries, expression libraries, texture and clothing roots)."
+            "libraries, expression libraries, texture and clothing roots). None: only create the "
+            "library, or migrate an existing one to the current catalog schema."
         ),
-    ],
+    ] = None,
     library: LibraryOpt = None,
     fps: Annotated[float, typer.Option(help="Frame rate to store pose sequences at.")] = 30.0,
     dataset: Annotated[
@@ -59,7 +60,7 @@ def ingest_cmd(
         body_mask=body_mask,
     )
     with progress_sink() as sink:
-        report = ingest(lib, sources, options, sink)
+        report = ingest(lib, sources or [], options, sink)
     for o in report.rejected:
         err(f"rejected: {o.path}: {o.message}")
     if json_out:

@@ -2,7 +2,8 @@
 
 ::
 
-    /Clothing                               Scope, kind assembly (defaultPrim)
+    /Library                                Scope, kind assembly (defaultPrim)
+    /Library/Clothing                       Scope, kind group
       /Garments/<category>/<name>           Scope, kind component: one displacement garment
         /Material                           Material (surface and displacement outputs)
           /Surface                          UsdPreviewSurface
@@ -125,7 +126,7 @@ def write_catalog(library: Library, catalog: ClothingCatalog) -> None:
     """Rebuild ``clothing.usda`` from ``catalog`` and replace it atomically (the commit point)."""
     from pxr import Gf, Usd, UsdGeom
 
-    layer, root = usd.new_layer(DOMAIN, ROOT)
+    layer, root = usd.new_domain_layer(DOMAIN, ROOT)
     # LoadNone: the payloads are only referenced here, never opened.
     stage = Usd.Stage.Open(layer, Usd.Stage.LoadNone)
     groups: dict[str, object] = {}

@@ -3,7 +3,8 @@ expression library, with their provenance and where their data sits in ``data/po
 
 ::
 
-    /Poses                                   Scope, kind assembly (defaultPrim)
+    /Library                                 Scope, kind assembly (defaultPrim)
+    /Library/Poses                           Scope, kind group
       /<dataset>/<subject>/<name>            Scope, kind component: one mocap sequence
       /PoseLibraries                         Scope, kind group (renamed if a dataset takes the name)
         /Hands/<name>                        a MANO hand pose library (one side)
@@ -157,7 +158,7 @@ def _unique_name(parent_children: set[str], text: str, key: str) -> str:
 
 def write_catalog(library: Library, catalog: PoseCatalog) -> None:
     """Rebuild ``poses.usda`` from ``catalog`` and replace the file atomically (the commit point)."""
-    layer, root = usd.new_layer("poses", "Poses")
+    layer, root = usd.new_domain_layer("poses", "Poses")
     groups: dict[tuple[str, ...], tuple[object, set[str]]] = {(): (root, set())}
 
     def group(path: tuple[str, ...]):

@@ -2,9 +2,9 @@
 when installed, NVIDIA's ``usd_validation_nvidia``; each validator finding becomes a QA
 finding whose ``check`` is the validator's rule name.
 
-The root ``library.usda`` sublayers the three domain layers, so NVIDIA's DefaultPrimChecker
-warns that their roots are siblings of its default prim: that warning is expected (see the
-README) and reported as a warning, like every validator warning.
+The root ``library.usda`` sublayers the domain layers, whose roots compose under its default
+prim ``/Library`` (``/Library/Poses``, ...): every layer, the root included, is expected to
+validate with zero errors and zero warnings, and every validator warning is reported.
 
 Validation of large layers is slow (NVIDIA's engine takes ~10 s on a 2-million-frame pose
 catalog), so:
@@ -63,7 +63,8 @@ def _short_site(at: str) -> str:
 
 def _skeleton_library(root_layer: Path, folder: Path) -> Path:
     """A copy of ``library.usda`` in ``folder`` over skeleton domain layers: each domain layer's
-    layer metadata and root prims (type, specifier, kind, assetInfo), without their children."""
+    layer metadata, root prims and their children (the domain roots under ``/Library``: type,
+    specifier, kind, assetInfo), without anything deeper."""
     from pxr import Sdf
 
     shutil.copyfile(root_layer, folder / root_layer.name)
@@ -76,11 +77,18 @@ def _skeleton_library(root_layer: Path, folder: Path) -> Path:
         for key in src.pseudoRoot.ListInfoKeys():
             if key not in ("primChildren", "subLayers", "subLayerOffsets"):
                 dst.pseudoRoot.SetInfo(key, src.pseudoRoot.GetInfo(key))
-        for prim in src.rootPrims:
-            spec = Sdf.PrimSpec(dst, prim.name, prim.specifier, prim.typeName)
+
+        def copy_head(prim, parent, depth: int) -> None:
+            spec = Sdf.PrimSpec(parent, prim.name, prim.specifier, prim.typeName)
             for key in ("kind", "assetInfo", "documentation"):
                 if prim.HasInfo(key):
                     spec.SetInfo(key, prim.GetInfo(key))
+            if depth:
+                for child in prim.nameChildren:
+                    copy_head(child, spec, depth - 1)
+
+        for prim in src.rootPrims:
+            copy_head(prim, dst, 1)
         dst.Save()
     return folder / root_layer.name
 

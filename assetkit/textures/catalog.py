@@ -2,7 +2,8 @@
 
 ::
 
-    /Textures                     Scope (defaultPrim), assetkit:statsTable, assetkit:regionMask:*
+    /Library                      Scope, kind assembly (defaultPrim)
+    /Library/Textures             Scope, assetkit:statsTable, assetkit:regionMask:*
       /Face/<name>                Material: one face texture set
         /Surface                  UsdPreviewSurface (diffuseColor, normal, displacement)
         /TexCoord                 UsdPrimvarReader_float2 reading primvar "st"
@@ -198,9 +199,9 @@ def _entry_values(e: TextureEntry) -> dict[str, tuple[str, object]]:
 
 def write_catalog(library: Library, catalog: TextureCatalog) -> None:
     """Rebuild ``textures.usda`` from ``catalog`` and replace it atomically (the commit point)."""
-    from pxr import Sdf, Usd, UsdGeom
+    from pxr import Usd, UsdGeom
 
-    layer, root = usd.new_layer("textures", "Textures")
+    layer, root = usd.new_domain_layer("textures", "Textures")
     if catalog.stats_table:
         usd.set_attr(root, "statsTable", "string", catalog.stats_table)
     for region, (file, sha) in sorted(catalog.region_masks.items()):
@@ -211,7 +212,7 @@ def write_catalog(library: Library, catalog: TextureCatalog) -> None:
         entries = catalog.sorted_entries(region)
         if not entries:
             continue
-        group = UsdGeom.Scope.Define(stage, Sdf.Path(f"/Textures/{prim_name}"))
+        group = UsdGeom.Scope.Define(stage, root.path.AppendChild(prim_name))
         Usd.ModelAPI(group.GetPrim()).SetKind("group")
         used: set[str] = set()
         for e in entries:
@@ -246,7 +247,7 @@ def read_catalog(library: Library) -> TextureCatalog:
     if not path.exists():
         return catalog
     layer = usd.open_layer(path)
-    root = layer.GetPrimAtPath("/Textures")
+    root = usd.domain_root(layer, "Textures")
     if root is None:
         return catalog
     rattrs = usd.get_attrs(root)
