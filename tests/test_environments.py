@@ -206,7 +206,7 @@ def test_catalog_domelights_resolve_and_validate(tmp_path):
 
     lib, _ = _lib_with(tmp_path, {"sky": (sky(256), ".exr", {"rotation_offset_deg": 30.0, "exposure_ev": 0.5})})
     stage = Usd.Stage.Open(str(lib.root_layer))
-    dome = UsdLux.DomeLight(stage.GetPrimAtPath("/Environments/sky"))
+    dome = UsdLux.DomeLight(stage.GetPrimAtPath("/Library/Environments/sky"))
     assert dome and dome.GetTextureFormatAttr().Get() == "latlong"
     assert Path(dome.GetTextureFileAttr().Get().resolvedPath).is_file()
     assert dome.GetExposureAttr().Get() == pytest.approx(0.5)

@@ -2,18 +2,19 @@
 
 ::
 
-    /Environments                           Scope, kind assembly (defaultPrim)
-      /<name>                               UsdLux.DomeLight, one per map
-        inputs:texture:file                 @../data/environments/<name>/<hash12>/<file>@
-        inputs:texture:format               "latlong"
-        inputs:exposure                     the sidecar's exposure_ev (stops)
-        xformOp:rotateY                     the sidecar's rotation_offset_deg (degrees about +Y)
-        assetkit:envId, sourceFile, sourceSha256, dataDir, sidecarJson, thumbnail
-        assetkit:sidecar:tags, licence, setting
-        assetkit:stats:meanLuminance, illuminanceUp, dominantDirection (double3, Y up, the
+    /Library                                Scope, kind assembly (defaultPrim)
+      /Environments                         Scope, kind group (the domain root)
+        /<name>                             UsdLux.DomeLight, one per map
+          inputs:texture:file                 @../data/environments/<name>/<hash12>/<file>@
+          inputs:texture:format               "latlong"
+          inputs:exposure                     the sidecar's exposure_ev (stops)
+          xformOp:rotateY                     the sidecar's rotation_offset_deg (degrees about +Y)
+          assetkit:envId, sourceFile, sourceSha256, dataDir, sidecarJson, thumbnail
+          assetkit:sidecar:tags, licence, setting
+          assetkit:stats:meanLuminance, illuminanceUp, dominantDirection (double3, Y up, the
           map's own frame), dominantShare, maxLuminance, upperShare, lighting (token)
-        assetkit:check:resolution (int[2] width, height), check:pixelFormat
-        assetkit:file:paths / file:sha256   stored files relative to the library root
+          assetkit:check:resolution (int[2] width, height), check:pixelFormat
+          assetkit:file:paths / file:sha256   stored files relative to the library root
 
 Blender's USD importer turns a DomeLight into the scene's World lighting (with
 ``create_world_material=True`` and a World in the scene); a renderer referencing one entry
@@ -76,7 +77,7 @@ def write_catalog(library: Library, catalog: EnvCatalog) -> None:
     """Rebuild ``environments.usda`` from ``catalog`` and replace it atomically (the commit point)."""
     from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux
 
-    layer, root = usd.new_layer(DOMAIN, PRIM)
+    layer, root = usd.new_domain_layer(DOMAIN, PRIM)
     stage = Usd.Stage.Open(layer, Usd.Stage.LoadNone)
     root_path = str(root.path)
     for e in catalog.sorted_entries():
@@ -118,7 +119,8 @@ def read_catalog(library: Library) -> EnvCatalog:
     if not path.exists():
         return catalog
     layer = usd.open_layer(path)
-    stack = list(layer.rootPrims)
+    root = usd.domain_root(layer, PRIM)
+    stack = list(root.nameChildren) if root is not None else []
     while stack:
         spec = stack.pop()
         a = usd.get_attrs(spec)
