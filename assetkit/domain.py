@@ -22,9 +22,10 @@ function-local imports included):
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -32,42 +33,67 @@ if TYPE_CHECKING:
     from .library import Library
     from .progress import ProgressSink
 
-    IngestRoots = Callable[[Library, list[Path], IngestOptions, ProgressSink], list[Outcome]]
+    IngestRoots = Callable[[Library, list[Any], IngestOptions, ProgressSink], list[Outcome]]
 
 
 @dataclass(frozen=True)
 class Domain:
     """One kind of asset and everything the rest of assetkit needs to know about it.
 
-    ``name``: the domain's name, also its package and its ``data/<name>/`` folder.
-    ``prim``: the name of its root prim under ``/Library`` (``"Poses"`` → ``/Library/Poses``),
-    ``None`` for a domain without a catalog layer (identity keeps fitted models in ``data/``).
-    ``claims_directory(path)``: does this folder belong to the domain (a texture root, a
-    clothing root, ...)? ``None`` for a domain whose files are recognised by content one by one
-    (poses: any file the walk does not give to a directory-claiming domain).
-    ``ingest_roots(library, roots, options, progress)``: ingest the claimed folders (or, for
-    the content-recognised domain, the files), one :class:`~assetkit.ingest_types.Outcome` per
-    input; never raises for bad input.
-    ``read_catalog(library)``: the domain's catalog object (raises
-    :class:`~assetkit.errors.AssetkitError` for an unreadable layer).
-    ``summarise(library)``: the JSON-ready ``assetkit info`` section.
-    ``qa_rule_modules``: modules whose import registers the domain's QA rules, in run order.
-    ``default_part``: module of the embedded default library that writes this domain's synthetic
-    sources (``make_sources(folder, seed) -> list[Path]``, optional ``after_ingest``).
-    ``content_files(library)``: files outside the catalog layer that the library content hash
-    must cover (identity fits); the layer itself is always covered.
+    ``name``: the domain's name, also its package ``assetkit/<name>/`` and its ``data/<name>/``
+    folder. ``prim``: the name of its root prim under ``/Library`` (``"Poses"`` →
+    ``/Library/Poses``) in ``catalogs/<name>.usda``; ``None`` for a domain without a catalog layer
+    (identity keeps fitted models in ``data/identity/``, covered by the content hash instead).
+
+    Ingest (all optional; a domain without ``ingest_roots`` is not ingested from sources):
+
+    - ``claims_directory(path)``: does this folder belong to the domain (a texture root, a
+      clothing root, ...)? The walk hands a claimed folder whole to the domain.
+    - ``recognises_file(path)``: for a domain whose files are recognised one by one by content
+      (poses; ``claims_directory`` is then ``None``): is this file, met by the walk, one of its
+      files? ``file_suffixes``: its file suffixes (a *folder* named like one is rejected).
+    - ``ingest_roots(library, inputs, options, progress)``: ingest the claimed folders (a list
+      of :class:`~pathlib.Path`) or, for a content-recognised domain, the recognised files (a
+      list of :class:`~assetkit.ingest_types.SourceFile`). One
+      :class:`~assetkit.ingest_types.Outcome` per input; never raises for bad input. Called under
+      the library's write lock, after the layout exists.
+    - ``ingest_flags``: ``(IngestOptions attribute, CLI flag)`` pairs only this domain reads;
+      set while the domain got no input, ingest reports them ignored, naming ``inputs``
+      (how the domain's inputs are described, e.g. ``"texture roots (<root>/face, <root>/body)"``).
+
+    Reading and reporting:
+
+    - ``read_catalog(library)``: the domain's catalog object (raises
+      :class:`~assetkit.errors.AssetkitError` for an unreadable layer; QA reads it once per run).
+    - ``summarise(library)``: the JSON-ready ``assetkit info`` section.
+    - ``qa_rule_modules()``: the modules defining the domain's QA rules, in run order (their
+      import registers the rules; see :mod:`assetkit.qa.rule`).
+    - ``default_part()``: the module of the embedded default library that writes this domain's
+      synthetic sources: ``make_sources(folder, seed) -> list[Path]`` (folders or files to
+      ingest) and optionally ``after_ingest(library, sources, seed)``.
+
+    Callables import their implementation inside the function, so importing the registry stays
+    light (no pxr, OpenImageIO, sklearn) and no domain module imports the registry back.
     """
 
     name: str
     prim: str | None
     claims_directory: Callable[[Path], bool] | None = None
+    recognises_file: Callable[[Path], bool] | None = None
+    file_suffixes: frozenset[str] = frozenset()
     ingest_roots: IngestRoots | None = None
+    ingest_flags: tuple[tuple[str, str], ...] = ()
+    inputs: str = ""
     read_catalog: Callable[[Library], Any] | None = None
     summarise: Callable[[Library], dict] | None = None
-    qa_rule_modules: tuple[str, ...] = ()
-    default_part: str | None = None
-    content_files: Callable[[Library], list[Path]] | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
+    qa_rule_modules: Callable[[], Sequence[ModuleType]] | None = None
+    default_part: Callable[[], ModuleType] | None = None
+
+    def __post_init__(self) -> None:
+        if self.claims_directory is not None and self.recognises_file is not None:
+            raise TypeError(f"domain {self.name!r}: claims folders or recognises files, not both")
+        if self.ingest_roots is not None and self.claims_directory is None and self.recognises_file is None:
+            raise TypeError(f"domain {self.name!r}: ingest_roots needs claims_directory or recognises_file")
 
     @property
     def layer_name(self) -> str | None:

@@ -1,56 +1,15 @@
-"""``library_info``: a JSON-friendly summary of what a library holds."""
+"""``library_info``: a JSON-friendly summary of what a library holds, one section per domain."""
 
 from __future__ import annotations
 
-from collections import defaultdict
-
+from . import domains
 from .library import Library
-
-# Domain modules that provide ``summarise(library) -> dict`` for ``info``.
-INFO_PROVIDERS: list[tuple[str, str]] = [
-    ("identity", "assetkit.identity.info"),
-    ("clothing", "assetkit.clothing.info"),
-    ("textures", "assetkit.textures.info"),
-]
 
 
 def library_info(library: Library) -> dict:
-    """Counts per domain. Pose figures: sequences, frames, hours, per-dataset and hand coverage."""
-    import importlib
-
-    from .poses.catalog import read_catalog
-
-    cat = read_catalog(library)
-    seqs = cat.sorted_sequences()
-    datasets: dict[str, dict] = defaultdict(
-        lambda: {"sequences": 0, "frames": 0, "hours": 0.0, "hands_captured_sequences": 0}
-    )
-    frames = 0
-    hand_frames = 0
-    fps = sorted({e.stored_fps for e in seqs})
-    for e in seqs:
-        d = datasets[e.dataset]
-        d["sequences"] += 1
-        d["frames"] += e.frame_count
-        d["hours"] += e.frame_count / e.stored_fps / 3600.0
-        d["hands_captured_sequences"] += int(e.hands_captured)
-        frames += e.frame_count
-        hand_frames += e.frame_count if e.hands_captured else 0
-    out = {
-        "library": str(library.root),
-        "content_hash": library.content_hash(),
-        "poses": {
-            "sequences": len(seqs),
-            "frames": frames,
-            "hours": sum(e.frame_count / e.stored_fps for e in seqs) / 3600.0,
-            "stored_fps": fps[0] if len(fps) == 1 else fps,
-            "hands_captured_sequences": sum(e.hands_captured for e in seqs),
-            "hands_captured_frame_share": hand_frames / frames if frames else 0.0,
-            "datasets": dict(sorted(datasets.items())),
-            "hand_libraries": len(cat.sorted_libraries("hands")),
-            "expression_libraries": len(cat.sorted_libraries("expressions")),
-        },
-    }
-    for domain, modname in INFO_PROVIDERS:
-        out[domain] = importlib.import_module(modname).summarise(library)
+    """``{"library", "content_hash", <domain>: <its summary>, ...}`` in registry order."""
+    out: dict = {"library": str(library.root), "content_hash": library.content_hash()}
+    for domain in domains.DOMAINS:
+        if domain.summarise is not None:
+            out[domain.name] = domain.summarise(library)
     return out

@@ -3,38 +3,56 @@
 ::
 
     <library>/
-      catalogs/library.usda     root layer; sublayers the three domain layers below
-      catalogs/poses.usda       pose sequences, hand-pose and expression libraries
-      catalogs/textures.usda    skin texture sets (Materials) with skin-tone statistics
-      catalogs/clothing.usda    garments and mesh accessories
-      data/                     frame store, derived tables, fitted models (see each domain)
+      catalogs/library.usda     root layer; sublayers every domain's layer (assetkit.domains)
+      catalogs/<domain>.usda    one layer per domain with a catalog (poses, textures, clothing, ...)
+      data/<domain>/            frame store, derived tables, fitted models (see each <domain>/paths.py)
       .assetkit.lock            write lock (see assetkit.lock)
 
 Catalog layers are the commit points: everything in ``data/`` they refer to is written first
 and never modified afterwards, so a reader that opens a catalog sees consistent data.
+
+This module is a leaf: :class:`Library` is the folder's paths and the policies every writer
+obeys, whether it is called from the CLI or from Python:
+
+- **who takes the lock**: the public function that writes (ingest, a fit, ``classify-poses``)
+  takes :meth:`Library.lock` once, around all its writes; the domain writers it calls do not.
+- **the embedded default library's content is never written**: it is a generated cache shared
+  by every command, so a :class:`Library` opened as the embedded default (``embedded=True``)
+  refuses :meth:`Library.lock`, and with it ingest and fits; derived data (pose classes fitted
+  for sampling) takes ``lock(derived=True)``, allowed everywhere.
+
+What needs the list of domains (creating the layout, :mod:`assetkit.layout`) and which library
+to use when none is named (:func:`assetkit.default_library.resolve_library`) live above the
+domain registry.
 """
 
 from __future__ import annotations
 
-import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from .atomic import remove_stale_temps
 from .errors import LibraryError
 from .hashing import combine_hashes, sha256_file
 from .lock import LibraryLock
 
 ENV_LIBRARY = "ASSETKIT_LIBRARY"
-DOMAINS = ("poses", "textures", "clothing")
-ROOT_PRIMS = {"poses": "Poses", "textures": "Textures", "clothing": "Clothing"}
+ROOT_LAYER = "catalogs/library.usda"
+# Domains whose content lives outside a catalog layer: their data/<name>/*.npz files are part
+# of the content hash (tests/test_domains.py checks this is every registered domain without a layer).
+UNCATALOGUED_CONTENT = ("identity",)
+_NAME = re.compile(r"[a-z][a-z0-9_-]*")
 
 
 @dataclass(frozen=True)
 class Library:
-    """Paths of one library folder. Cheap to construct; touches no file."""
+    """Paths of one library folder. Cheap to construct; touches no file.
+
+    ``embedded``: this is the embedded default library (read-only; see the module docstring).
+    """
 
     root: Path
+    embedded: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.root, Path):  # Library("/some/dir") works too
@@ -50,46 +68,41 @@ class Library:
 
     @property
     def root_layer(self) -> Path:
-        return self.catalogs_dir / "library.usda"
+        return self.root / ROOT_LAYER
 
     def catalog(self, domain: str) -> Path:
-        """Path of a domain layer (``poses``, ``textures`` or ``clothing``)."""
-        if domain not in DOMAINS:
-            raise LibraryError(f"unknown catalog domain {domain!r}; expected one of {', '.join(DOMAINS)}")
+        """Path of a domain's layer, ``catalogs/<domain>.usda``."""
+        if not _NAME.fullmatch(domain):
+            raise LibraryError(f"not a domain name: {domain!r}")
         return self.catalogs_dir / f"{domain}.usda"
 
     def domain_data(self, domain: str) -> Path:
         """Folder for a domain's derived data, ``data/<domain>/``."""
+        if not _NAME.fullmatch(domain):
+            raise LibraryError(f"not a domain name: {domain!r}")
         return self.data_dir / domain
+
+    def path(self, rel: str) -> Path:
+        """The absolute path of ``rel`` (POSIX, relative to the library root, as catalogs record)."""
+        return self.root / rel
 
     def exists(self) -> bool:
         return self.root_layer.is_file()
 
-    def lock(self, timeout: float | None = 60.0) -> LibraryLock:
-        """The library's write lock (a context manager)."""
+    def lock(self, timeout: float | None = 60.0, *, derived: bool = False) -> LibraryLock:
+        """The library's write lock (a context manager). Every write happens under it.
+
+        Raises :class:`LibraryError` for the embedded default library, whose content is never
+        written, unless ``derived``: data that is a function of the content alone and outside
+        the content hash (pose classes, caches), which any reader may (re)compute.
+        """
+        if self.embedded and not derived:
+            raise LibraryError(
+                "the embedded default library is generated and read-only; pass --library DIR "
+                "(or set $ASSETKIT_LIBRARY) to write a library of your own",
+                path=self.root,
+            )
         return LibraryLock(self.root, timeout=timeout)
-
-    def ensure_layout(self) -> None:
-        """Create the folders and any missing catalog layer (empty). Call under the write lock."""
-        from . import usd
-
-        self.catalogs_dir.mkdir(parents=True, exist_ok=True)
-        self.data_dir.mkdir(parents=True, exist_ok=True)
-        remove_stale_temps(self.catalogs_dir)
-        for domain in DOMAINS:
-            path = self.catalog(domain)
-            if not path.exists():
-                layer, _ = usd.new_layer(domain, ROOT_PRIMS[domain])
-                usd.save_layer(layer, path)
-        if not self.root_layer.exists():
-            self._write_root_layer()
-
-    def _write_root_layer(self) -> None:
-        from . import usd
-
-        layer, root = usd.new_layer("library", "Library")
-        layer.subLayerPaths = [f"./{d}.usda" for d in DOMAINS]
-        usd.save_layer(layer, self.root_layer)
 
     def require(self) -> Library:
         """Raise :class:`LibraryError` unless this folder holds a library."""
@@ -104,40 +117,24 @@ class Library:
             )
         return self
 
-    def content_hash(self, domains: tuple[str, ...] = (*DOMAINS, "identity")) -> str:
-        """``sha256:`` over the named catalog layers' bytes (and, for ``"identity"``, the identity
-        fits in ``data/identity/``, which live outside the catalogs).
+    def content_hash(self, domains: tuple[str, ...] | None = None) -> str:
+        """``sha256:`` over the catalog layers' bytes and the content kept outside catalogs.
 
-        Catalogs record every source file's hash and where derived data sits, so this hash
-        changes exactly when the library's content does.
+        ``domains``: the domains to cover (a layer name, or one of :data:`UNCATALOGUED_CONTENT`
+        for its ``data/<name>/*.npz`` files); ``None``: every layer in ``catalogs/`` and all
+        uncatalogued content. Catalogs record every source file's hash and where derived data
+        sits, so this hash changes exactly when the library's content does.
         """
+        if domains is None:
+            layers = sorted(p.stem for p in self.catalogs_dir.glob("*.usda") if p.name != "library.usda")
+            domains = (*layers, *UNCATALOGUED_CONTENT)
         parts = []
         for domain in domains:
-            if domain == "identity":
-                folder = self.domain_data("identity")
-                fits = sorted(folder.glob("*.npz")) if folder.is_dir() else []
-                parts.extend((f"identity/{f.name}", sha256_file(f)) for f in fits)
+            if domain in UNCATALOGUED_CONTENT:
+                folder = self.domain_data(domain)
+                files = sorted(folder.glob("*.npz")) if folder.is_dir() else []
+                parts.extend((f"{domain}/{f.name}", sha256_file(f)) for f in files)
                 continue
             path = self.catalog(domain)
             parts.append((domain, sha256_file(path) if path.exists() else "sha256:absent"))
         return combine_hashes(parts)
-
-
-def resolve_library(path: str | os.PathLike | None = None, *, create: bool = False) -> Library:
-    """The library to use: ``path``, else ``$ASSETKIT_LIBRARY``, else the embedded default.
-
-    The embedded default library is built on first use (see
-    :mod:`assetkit.default_library`). With ``create=True`` a named folder that does not hold a
-    library yet is accepted (ingest creates it); otherwise it must exist.
-    """
-    if path is None:
-        env = os.environ.get(ENV_LIBRARY)
-        path = env if env else None
-    if path is None:
-        from .default_library import default_library
-
-        return default_library()
-    lib = Library(Path(path).expanduser().absolute())
-    if not create:
-        lib.require()
-    return lib

@@ -135,7 +135,7 @@ def test_dataset_flag_and_ids(tmp_path):
 
 
 def test_source_key_layouts(tmp_path):
-    from assetkit.ingest import SourceFile
+    from assetkit.ingest_types import SourceFile
 
     root = tmp_path / "amass"
     sf = SourceFile(root / "CMU/01/01_01_poses.npz", root, "CMU/01/01_01_poses.npz")

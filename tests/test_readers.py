@@ -12,7 +12,8 @@ import pytest
 
 from assetkit.errors import MissingKey, UnsupportedFormat
 from assetkit.poses import layout as L
-from assetkit.poses.readers import ExpressionLibrary, HandLibrary, Motion, SubjectShape, read_source
+from assetkit.poses.readers import read_source
+from assetkit.poses.records import ExpressionLibrary, HandLibrary, Motion, SubjectShape
 from tests.conftest import smplh_npz, smplx_npz
 from tests.pose_fixtures import livelink_csv, mosh_legacy, mosh_stageii, npy_bytes, npz_bytes, py2_pickle
 

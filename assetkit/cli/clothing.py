@@ -67,8 +67,8 @@ def sample_clothing_cmd(
     --identities gives it.
     """
     from ..clothing.outfits import OutfitConfig, write_outfit_table
+    from ..default_library import resolve_library
     from ..errors import BadArgument
-    from ..library import resolve_library
 
     if n is not None and n < 0:
         raise BadArgument(f"--n must be >= 0, got {n}")

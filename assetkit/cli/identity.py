@@ -45,8 +45,8 @@ def fit_body_cmd(
     the fit residuals and, per gender, the RMS and max rest-pose vertex distance (mm) between
     the gendered shape and its neutral transfer.
     """
+    from ..default_library import resolve_library
     from ..identity.fits import fit_body_into
-    from ..library import resolve_library
 
     lib = resolve_library(library)
     stored = fit_body_into(
@@ -95,9 +95,9 @@ def transfer_betas_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Convert gendered betas (for example an AMASS subject's) to neutral betas and print them."""
+    from ..default_library import resolve_library
     from ..errors import BadArgument
     from ..identity.fits import betas_from_file, to_neutral_betas
-    from ..library import resolve_library
 
     if from_file is not None:
         if betas:
@@ -132,8 +132,8 @@ def fit_face_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Fit face identity Gaussians (mean, full covariance) for male, female and everyone."""
+    from ..default_library import resolve_library
     from ..identity.fits import fit_face_into
-    from ..library import resolve_library
 
     stored = fit_face_into(resolve_library(library), table, shrinkage=shrinkage, lock_timeout=lock_timeout)
     if json_out:
@@ -168,8 +168,8 @@ def sample_identities_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Sample identities: gender, neutral-space body betas and a face identity per row."""
+    from ..default_library import resolve_library
     from ..identity.sample import write_identities
-    from ..library import resolve_library
 
     lib = resolve_library(library)
     with progress_sink() as sink:

@@ -10,8 +10,8 @@ from .app import JsonOpt, LibraryOpt, command, emit_json
 @command("info")
 def info_cmd(library: LibraryOpt = None, json_out: JsonOpt = False) -> None:
     """Summarise the library: sequences, frames, hours, datasets, hand coverage, libraries."""
+    from ..default_library import resolve_library
     from ..info import library_info
-    from ..library import resolve_library
 
     info = library_info(resolve_library(library))
     if json_out:

@@ -37,9 +37,9 @@ def ingest_cmd(
     Each bad file gets a one-line error naming it; the others are ingested. Exits 1 when
     anything was rejected, 2 when the library itself could not be written.
     """
+    from ..default_library import resolve_library
     from ..errors import BadArgument
     from ..ingest import IngestOptions, ingest
-    from ..library import resolve_library
 
     if library is None:
         # The embedded default library is a generated cache; ingesting into it would silently

@@ -34,11 +34,11 @@ def classify_poses_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Fit pose classes (GMM over body-joint rotations) and find the T-pose class."""
-    from ..library import resolve_library
+    from ..default_library import resolve_library
     from ..poses.classify import fit_classes
 
     lib = resolve_library(library)
-    with progress_sink() as sink, lib.lock(lock_timeout):
+    with progress_sink() as sink, lib.lock(lock_timeout, derived=True):
         classes = fit_classes(lib, components=components, seed=seed, subsample=subsample, progress=sink)
     meta = classes.meta
     if json_out:
@@ -72,8 +72,8 @@ def sample_poses_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Write the pose sampling table: poses, hands, eyes and expressions, final values."""
+    from ..default_library import resolve_library
     from ..errors import AssetkitWarning
-    from ..library import resolve_library
     from ..poses.sample import PoseSampleParams, sample_poses
 
     lib = resolve_library(library)

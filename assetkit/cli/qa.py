@@ -32,14 +32,15 @@ def _print_summary(report) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from ..qa.findings import CATALOGS, OUTCOMES
+    from ..qa.findings import OUTCOMES
+    from ..qa.rules import catalogs
 
     table = Table(title=f"QA of {report.library}")
     table.add_column("catalog")
     for o in OUTCOMES:
         table.add_column(o, justify="right")
     summary = report.summary
-    for cat in CATALOGS:
+    for cat in catalogs():
         table.add_row(cat, *[str(summary[cat][o]) if summary[cat][o] else "·" for o in OUTCOMES])
     console = Console(stderr=False)
     console.print(table)
@@ -89,8 +90,8 @@ def qa_cmd(
     """Check every catalog of the library: files present and intact, USD valid, maps and poses
     sane, coverage of skin tones, genders and poses. Exit 0 clean, 1 findings at or above
     --fail-on, 2 the report could not be made."""
+    from ..default_library import resolve_library
     from ..errors import BadArgument
-    from ..library import resolve_library
     from ..qa.report_html import write_html_report
     from ..qa.report_json import report_to_json, write_json_report
     from ..qa.rules import select_rules

@@ -55,9 +55,9 @@ def sample_cmd(
 ) -> None:
     """One row per image: identity, skin textures and colour adjustment, outfit, pose, hands, expression."""
     from ..clothing.outfits import OutfitConfig
+    from ..default_library import resolve_library
     from ..errors import AssetkitWarning
     from ..identity.sample import parse_mix
-    from ..library import resolve_library
     from ..poses.sample import PoseSampleParams
     from ..recipes.params import RecipeParams
     from ..recipes.shards import write_recipes

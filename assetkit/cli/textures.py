@@ -30,7 +30,7 @@ def match_skin_cmd(
 
     Exits 1 when no body texture is within the bound (the nearest one is named).
     """
-    from ..library import resolve_library
+    from ..default_library import resolve_library
     from ..textures.index import load_index
     from ..textures.match import match_skin
 
@@ -71,7 +71,7 @@ def bake_skin_cmd(
 
     Exits 1 if the baked tone misses the target (mean within 1 ΔE2000, std within 5%).
     """
-    from ..library import resolve_library
+    from ..default_library import resolve_library
     from ..textures.bake import bake_skin
 
     result = bake_skin(resolve_library(library), face_id, body_id, out)
@@ -105,8 +105,8 @@ def sample_textures_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Write the texture sampling table: face, matched body, ΔC, adjustment and file paths per row."""
+    from ..default_library import resolve_library
     from ..errors import BadArgument
-    from ..library import resolve_library
     from ..textures.sample import write_samples
 
     if stratify not in ("none", "monk"):

@@ -28,13 +28,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import usd
-from ..library import ROOT_PRIMS, Library
+from ..library import Library
+from . import paths
 from .categories import ACCESSORY, GARMENT, category
 from .materials import author_preview_material
 from .sidecar import Sidecar
 
-DOMAIN = "clothing"
-ROOT = ROOT_PRIMS[DOMAIN]
+DOMAIN = paths.NAME
+ROOT = paths.PRIM
 
 
 @dataclass

@@ -24,7 +24,7 @@ import numpy as np
 from ..atomic import TEMP_PREFIX
 from ..errors import AssetkitError, BadImage, BadMesh, BadSidecar, UnreadableFile
 from ..hashing import combine_hashes, sha256_file
-from ..ingest import IngestOptions, Outcome
+from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from .catalog import ClothingEntry, read_catalog, write_catalog

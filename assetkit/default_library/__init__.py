@@ -1,37 +1,28 @@
 """The embedded default library: a small synthetic library generated from a seed on first use.
 
-No download and no network: each part module (``PARTS``) writes source files in the real
-layouts (AMASS npz, MANO npy, expression npz/CSV, later textures and clothing), then they are
-ingested like a user's own. The result is cached under ``$ASSETKIT_CACHE`` (default
-``$XDG_CACHE_HOME/assetkit`` or ``~/.cache/assetkit``) in a folder keyed by a hash of this
-package's code and the seed, so a changed generator never serves a stale library.
+No download and no network: each domain's part (its declaration's ``default_part``, a module
+of this package) writes source files in the real layouts (AMASS npz, MANO npy, expression
+npz/CSV, texture sets, clothing assets), then they are ingested like a user's own. The result
+is cached under ``$ASSETKIT_CACHE`` (default ``$XDG_CACHE_HOME/assetkit`` or
+``~/.cache/assetkit``) in a folder keyed by a hash of every module of assetkit, its version
+and the seed, so changed code never serves a stale library.
 """
 
 from __future__ import annotations
 
 import hashlib
-import importlib
 import os
 import shutil
 from pathlib import Path
 
-from .. import __version__
+from .. import __version__, domains
 from ..atomic import TEMP_PREFIX
 from ..errors import LibraryError
-from ..library import Library
+from ..library import ENV_LIBRARY, Library
 from ..lock import LibraryLock
 
 DEFAULT_SEED = 20240613
 ENV_CACHE = "ASSETKIT_CACHE"
-
-# Each part provides ``make_sources(folder: Path, seed: int) -> list[Path]`` (folders or files
-# to ingest) and optionally ``after_ingest(library: Library, sources: Path, seed: int)``.
-PARTS: list[str] = [
-    "assetkit.default_library.poses",
-    "assetkit.default_library.identity",
-    "assetkit.default_library.textures",
-    "assetkit.default_library.clothing",
-]
 
 
 def cache_root() -> Path:
@@ -43,28 +34,19 @@ def cache_root() -> Path:
     return (base / "assetkit").absolute()
 
 
-def build_key(seed: int = DEFAULT_SEED) -> str:
-    """Hash of the generator code (this package), the assetkit version and the seed."""
-    h = hashlib.sha256(f"{__version__}\0{seed}\0".encode())
-    pkg = Path(__file__).parent
-    for path in sorted(pkg.glob("*.py")):
-        h.update(path.name.encode() + b"\0" + path.read_bytes())
-    for modname in (
-        "assetkit.poses.ingest",
-        "assetkit.poses.catalog",
-        "assetkit.poses.store",
-        "assetkit.identity.body_transfer",
-        "assetkit.identity.face_gaussians",
-        "assetkit.identity.store",
-        "assetkit.clothing.ingest",
-        "assetkit.clothing.catalog",
-        "assetkit.clothing.maps",
-        "assetkit.clothing.meshes",
-        "assetkit.clothing.payload",
-        "assetkit.clothing.sidecar",
-    ):
-        mod = importlib.import_module(modname)
-        h.update(Path(mod.__file__).read_bytes())
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+
+
+def build_key(seed: int = DEFAULT_SEED, package_root: Path = PACKAGE_ROOT, version: str = __version__) -> str:
+    """Hash of every module of assetkit (each ``.py`` under ``package_root``, sorted by POSIX
+    path, path and bytes), the assetkit version and the seed: any code change, not only in the
+    generators, gives a new key (a changed reader or writer changes what ingest produces)."""
+    h = hashlib.sha256(f"{version}\0{seed}\0".encode())
+    files = sorted(package_root.rglob("*.py"), key=lambda p: p.relative_to(package_root).as_posix())
+    for path in files:
+        data = path.read_bytes()
+        h.update(f"{path.relative_to(package_root).as_posix()}\0{len(data)}\0".encode())
+        h.update(data)
     return h.hexdigest()[:16]
 
 
@@ -75,7 +57,7 @@ def build_library(dest: Path, seed: int = DEFAULT_SEED) -> Library:
     lib = Library(dest)
     sources = dest / "sources"
     sources.mkdir(parents=True, exist_ok=True)
-    modules = [importlib.import_module(name) for name in PARTS]
+    modules = [d.default_part() for d in domains.DOMAINS if d.default_part is not None]
     roots: list[Path] = []
     for mod in modules:
         roots.extend(mod.make_sources(sources, seed))
@@ -96,14 +78,31 @@ def default_library(seed: int = DEFAULT_SEED) -> Library:
     key = build_key(seed)
     final = root / f"default-{key}"
     if (final / "catalogs" / "library.usda").is_file():
-        return Library(final)
+        return Library(final, embedded=True)
     root.mkdir(parents=True, exist_ok=True)
     with LibraryLock(root, timeout=600):
-        if (final / "catalogs" / "library.usda").is_file():
-            return Library(final)
-        tmp = root / f"{TEMP_PREFIX}default-{key}"
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        build_library(tmp, seed)
-        os.replace(tmp, final)
-    return Library(final)
+        if not (final / "catalogs" / "library.usda").is_file():
+            tmp = root / f"{TEMP_PREFIX}default-{key}"
+            if tmp.exists():
+                shutil.rmtree(tmp)
+            build_library(tmp, seed)
+            os.replace(tmp, final)
+    return Library(final, embedded=True)
+
+
+def resolve_library(path: str | os.PathLike | None = None, *, create: bool = False) -> Library:
+    """The library to use: ``path``, else ``$ASSETKIT_LIBRARY``, else the embedded default.
+
+    The embedded default library is built on first use and is read-only (``embedded=True``).
+    With ``create=True`` a named folder that does not hold a library yet is accepted (ingest
+    creates it); otherwise it must exist.
+    """
+    if path is None:
+        env = os.environ.get(ENV_LIBRARY)
+        path = env if env else None
+    if path is None:
+        return default_library()
+    lib = Library(Path(path).expanduser().absolute())
+    if not create:
+        lib.require()
+    return lib

@@ -67,7 +67,6 @@ def fit_body_into(
     models = {g: read_shape_model(given[g]) for g in MODEL_FILES}
     fit = fit_body_transfer(models, samples=samples, seed=seed)
     with library.lock(timeout=lock_timeout):
-        library.ensure_layout()
         return save_body_fit(library, fit)
 
 
@@ -78,7 +77,6 @@ def fit_face_into(
     path = embedded_face_table(library) if table is None else Path(table)
     fit = fit_face_gaussians(read_face_table(path), shrinkage=shrinkage)
     with library.lock(timeout=lock_timeout):
-        library.ensure_layout()
         return save_face_fit(library, fit)
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadShape, EmptySequence, MissingKey, NonFiniteValues, UnreadableFile, UnsupportedFormat
+from .records import ExpressionLibrary
 from .rotations import euler_yx_to_axis_angle
 
 ARKIT_BLENDSHAPES = (
@@ -35,9 +36,7 @@ EYE_COLUMNS = ("LeftEyeYaw", "LeftEyePitch", "RightEyeYaw", "RightEyePitch")
 
 
 def read_arkit_csv(path: Path, data: bytes):
-    """Parse a Live Link Face CSV into an :class:`~assetkit.poses.readers.ExpressionLibrary`."""
-    from .readers import ExpressionLibrary
-
+    """Parse a Live Link Face CSV into an :class:`~assetkit.poses.records.ExpressionLibrary`."""
     p = str(path)
     try:
         text = data.decode("utf-8-sig")

@@ -26,6 +26,7 @@ from pathlib import Path
 from .. import usd
 from ..atomic import atomic_write_text
 from ..library import Library
+from . import paths
 from .store import StoredRange
 
 
@@ -157,7 +158,7 @@ def _unique_name(parent_children: set[str], text: str, key: str) -> str:
 
 def write_catalog(library: Library, catalog: PoseCatalog) -> None:
     """Rebuild ``poses.usda`` from ``catalog`` and replace the file atomically (the commit point)."""
-    layer, root = usd.new_layer("poses", "Poses")
+    layer, root = usd.new_layer(paths.NAME, paths.PRIM)
     groups: dict[tuple[str, ...], tuple[object, set[str]]] = {(): (root, set())}
 
     def group(path: tuple[str, ...]):

@@ -230,7 +230,7 @@ def ensure_classes(
     current = load_classes(library)
     if usable(current):
         return current, False
-    with library.lock(lock_timeout):
+    with library.lock(lock_timeout, derived=True):
         current = load_classes(library)  # another process may have fitted while we waited
         if usable(current):
             return current, False

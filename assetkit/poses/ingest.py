@@ -21,12 +21,13 @@ import numpy as np
 from ..atomic import atomic_path, remove_stale_temps
 from ..errors import AssetkitError, BadArgument, NotAFile, UnreadableFile
 from ..hashing import sha256_bytes, sha256_file
-from ..ingest import IngestOptions, Outcome, SourceFile
+from ..ingest_types import IngestOptions, Outcome, SourceFile
 from ..library import Library
 from ..progress import ProgressSink
 from . import layout as L
 from .catalog import PoseCatalog, PoseLibraryEntry, SequenceEntry, read_catalog, write_catalog
-from .readers import ExpressionLibrary, HandLibrary, Motion, SubjectShape, read_source
+from .readers import read_source
+from .records import ExpressionLibrary, HandLibrary, Motion, SubjectShape
 from .resample import resample_indices
 from .store import FrameStore, SegmentWriter
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 import io
 import zipfile
 import zlib
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -45,65 +44,25 @@ from ..errors import (
 )
 from ..safe_pickle import safe_loads
 from . import layout as L
+from .arkit import read_arkit_csv
+from .paths import SOURCE_SUFFIXES
+from .records import ExpressionLibrary, HandLibrary, Motion, Record, SubjectShape
 
 MAX_FPS = 1000.0  # above this a "frame rate" is a unit mistake (e.g. a timestamp), not a capture
+_MAGICS = (b"PK\x03\x04", b"\x93NUMPY", b"\x80")  # zip (npz), npy, pickle protocol >= 2
 
 
-@dataclass
-class Motion:
-    """A validated mocap sequence in the 54-joint layout, at its source frame rate.
-
-    ``pose`` (F,162) float64 axis-angle radians (layout.py order); ``jaw`` (F,3);
-    ``trans`` (F,3) metres; ``betas`` (B,); ``gender`` None when the file has none.
-    """
-
-    kind: str
-    surface_model: str  # "smplh" | "smplx"
-    fps: float | None
-    pose: np.ndarray
-    jaw: np.ndarray
-    trans: np.ndarray
-    betas: np.ndarray
-    gender: str | None
-    fps_source: str = "file"  # "file" | "flag"
-
-    @property
-    def frames(self) -> int:
-        return int(self.pose.shape[0])
-
-
-@dataclass
-class SubjectShape:
-    """A subject shape file (``shape.npz`` / ``*_stagei.npz``): gender and betas."""
-
-    kind: str
-    gender: str | None
-    betas: np.ndarray
-
-
-@dataclass
-class HandLibrary:
-    """A MANO hand pose library: ``poses`` (N,45) axis-angle radians, 15 joints in MANO order."""
-
-    side: str  # "L" | "R"
-    poses: np.ndarray
-    kind: str = "mano-hands"
-
-
-@dataclass
-class ExpressionLibrary:
-    """Expression frames: ``weights`` (F,K) blendshape activations, optional ``eye_pose`` (F,6,
-    left then right eye axis-angle, radians) and ``jaw`` (F,3)."""
-
-    weights: np.ndarray
-    names: list[str]
-    eye_pose: np.ndarray | None = None
-    jaw: np.ndarray | None = None
-    kind: str = "expressions"
-    extra: dict = field(default_factory=dict)
-
-
-Record = Motion | SubjectShape | HandLibrary | ExpressionLibrary
+def looks_like_pose_file(path: Path) -> bool:
+    """Whether ingest should hand ``path`` to :func:`read_source`: a pose suffix, or bytes that
+    start like an npz, npy or pickle (files from tools that drop the suffix)."""
+    if path.suffix.lower() in SOURCE_SUFFIXES:
+        return True
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(8)
+    except OSError:
+        return False
+    return any(head.startswith(m) for m in _MAGICS)
 
 
 def read_source(path: Path, data: bytes, *, source_fps: float | None = None) -> Record:
@@ -119,8 +78,6 @@ def read_source(path: Path, data: bytes, *, source_fps: float | None = None) -> 
     if data[:1] == b"\x80" or suffix in (".pkl", ".pickle"):
         return _read_pickle(path, data, source_fps)
     if suffix == ".csv":
-        from .arkit import read_arkit_csv
-
         return read_arkit_csv(path, data)
     if suffix == ".npz":
         raise UnreadableFile("not a zip archive, so not an .npz (truncated or another format)", path=p)

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 from .context import FileRef, QAContext
 from .findings import Finding
-from .rules import Rule, register
+from .rule import Rule, register
 
 
 @register

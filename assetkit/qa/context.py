@@ -1,19 +1,21 @@
 """What the rules of one QA run share: the library, each catalog read once, file hashes.
 
 A catalog that cannot be read makes every rule that needs it report *could not check* (via
-:class:`~assetkit.qa.rules.CannotCheck`) instead of aborting the run.
+:class:`~assetkit.qa.findings.CannotCheck`) instead of aborting the run.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 from ..errors import AssetkitError
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
+from .findings import CannotCheck
 from .hashcache import MISSING, HashCache
-from .rules import CannotCheck
 
 
 @dataclass(frozen=True)
@@ -29,62 +31,66 @@ class FileRef:
 
 
 class QAContext:
+    """What the rules of one run share.
+
+    ``readers``: ``{domain: read_catalog(library)}`` for every domain with a catalog (the
+    registry's, passed in by :func:`~assetkit.qa.run.run_qa`); each catalog is read once, on
+    first use. ``selected``: the rules of this run (the USD rules validate in one pass for all
+    selected validators). ``memo``: what a rule computes once per run for itself and the rules
+    after it, by key (``"referenced_files"``, ``"store_scan"``, ``"texture_coverage"``, ...);
+    the one place rules keep state, never ad-hoc attributes.
+    """
+
     def __init__(
         self,
         library: Library,
         hashes: HashCache | None = None,
         progress: ProgressSink = NULL_PROGRESS,
         fit_classes: bool = True,
+        *,
+        readers: Mapping[str, Callable[[Library], Any]] | None = None,
+        selected: Sequence[object] = (),
     ):
         self.library = library
         self.hashes = hashes or HashCache(library)
         self.progress = progress
         self.fit_classes = fit_classes
+        self.readers = dict(readers or {})
+        self.selected = list(selected)
+        self.memo: dict[str, Any] = {}
+        self._catalogs: dict[str, Any] = {}
 
-    def _read(self, domain: str, reader):
-        path = self.library.catalog(domain)
-        if not path.exists():
-            return None
-        try:
-            return reader(self.library)
-        except AssetkitError as exc:
-            return exc
-
-    def _catalog(self, value, domain: str):
+    def catalog(self, domain: str) -> Any:
+        """The domain's catalog, ``None`` if its layer is absent; raises :class:`CannotCheck` if
+        the layer cannot be read (or no reader was given for the domain)."""
+        if domain not in self._catalogs:
+            reader = self.readers.get(domain)
+            if reader is None:
+                raise CannotCheck(f"no reader for the {domain} catalog in this QA run")
+            value: Any = None
+            if self.library.catalog(domain).exists():
+                try:
+                    value = reader(self.library)
+                except AssetkitError as exc:
+                    value = exc
+            self._catalogs[domain] = value
+        value = self._catalogs[domain]
         if isinstance(value, AssetkitError):
             raise CannotCheck(f"the {domain} catalog cannot be read: {value.message}", file=f"catalogs/{domain}.usda")
         return value
 
-    @cached_property
-    def _poses(self):
-        from ..poses.catalog import read_catalog
-
-        return self._read("poses", read_catalog)
-
-    @cached_property
-    def _textures(self):
-        from ..textures.catalog import read_catalog
-
-        return self._read("textures", read_catalog)
-
-    @cached_property
-    def _clothing(self):
-        from ..clothing.catalog import read_catalog
-
-        return self._read("clothing", read_catalog)
-
     @property
     def poses(self):
-        """The pose catalog, ``None`` if the layer is absent; CannotCheck if unreadable."""
-        return self._catalog(self._poses, "poses")
+        """The pose catalog (:meth:`catalog` of ``"poses"``)."""
+        return self.catalog("poses")
 
     @property
     def textures(self):
-        return self._catalog(self._textures, "textures")
+        return self.catalog("textures")
 
     @property
     def clothing(self):
-        return self._catalog(self._clothing, "clothing")
+        return self.catalog("clothing")
 
     # --- files -----------------------------------------------------------------------------
     def file_status(self, refs: list[FileRef]) -> dict[str, str]:

@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .context import QAContext
-from .findings import Finding
-from .rules import CannotCheck, Rule, register
+from .findings import CannotCheck, Finding
+from .rule import Rule, register
 
 MONK_BUCKETS = tuple(range(1, 11))
 MIN_GENDER_SHARE = 0.3
@@ -82,15 +82,15 @@ def _require_textures(ctx: QAContext) -> TextureCoverage:
 def texture_coverage(ctx: QAContext) -> TextureCoverage | None:
     """Tones of every catalogued texture and the faces with no body within the bound; None
     when the library holds no textures."""
-    if hasattr(ctx, "_tex_cov"):
-        return ctx._tex_cov
+    if "texture_coverage" in ctx.memo:
+        return ctx.memo["texture_coverage"]
     from ..textures.delta import default_max_delta
     from ..textures.match import distances, gender_compatible
 
     catalog = ctx.textures
     entries = catalog.sorted_entries() if catalog else []
     if not entries:
-        ctx._tex_cov = None
+        ctx.memo["texture_coverage"] = None
         return None
     cov = TextureCoverage(
         ids=np.array([e.texture_id for e in entries]),
@@ -120,7 +120,7 @@ def texture_coverage(ctx: QAContext) -> TextureCoverage | None:
                     )
     elif faces.size:
         cov.unmatched_faces = [(str(cov.ids[i]), "", -1.0) for i in faces]
-    ctx._tex_cov = cov
+    ctx.memo["texture_coverage"] = cov
     return cov
 
 
@@ -150,13 +150,13 @@ class PoseCoverage:
 def pose_coverage(ctx: QAContext) -> PoseCoverage | None:
     """Pose-class histogram, T-pose share and effective sample size before/after the default
     sampling weights; None when the library holds no sequences."""
-    if hasattr(ctx, "_pose_cov"):
-        return ctx._pose_cov
+    if "pose_coverage" in ctx.memo:
+        return ctx.memo["pose_coverage"]
     from ..poses.weights import frame_weights
 
     poses = ctx.poses
     if poses is None or not poses.sequences:
-        ctx._pose_cov = None
+        ctx.memo["pose_coverage"] = None
         return None
     classes = ctx.classes
     if classes is None:
@@ -176,20 +176,20 @@ def pose_coverage(ctx: QAContext) -> PoseCoverage | None:
         sum(1 for e in seqs if e.hands_captured),
         len(seqs),
     )
-    ctx._pose_cov = cov
+    ctx.memo["pose_coverage"] = cov
     return cov
 
 
 def expression_coverage(ctx: QAContext) -> dict | None:
     """Activation distribution (mean |weight| per frame) of the stacked expression libraries."""
-    if hasattr(ctx, "_expr_cov"):
-        return ctx._expr_cov
+    if "expression_coverage" in ctx.memo:
+        return ctx.memo["expression_coverage"]
     from ..poses.expressions import load_expression_bank
 
     poses = ctx.poses
     bank = load_expression_bank(ctx.library, poses) if poses is not None else None
     if bank is None:
-        ctx._expr_cov = None
+        ctx.memo["expression_coverage"] = None
         return None
     act = bank.activation
     edges = np.linspace(0, max(1.0, float(act.max(initial=0))), 11)
@@ -204,7 +204,7 @@ def expression_coverage(ctx: QAContext) -> dict | None:
         },
         "activation_quantiles": [round(float(q), 6) for q in np.quantile(act, [0, 0.25, 0.5, 0.75, 1])],
     }
-    ctx._expr_cov = out
+    ctx.memo["expression_coverage"] = out
     return out
 
 

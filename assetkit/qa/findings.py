@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 from enum import Enum
 
 SEVERITIES = ("error", "warning")
-CATALOGS = ("library", "poses", "textures", "clothing", "identity")
+LIBRARY = "library"  # the catalog of findings about the library as a whole (the root layer)
 
 
 class Outcome(str, Enum):
@@ -51,8 +51,8 @@ class Finding:
             raise ValueError(f"outcome must be one of {OUTCOMES}, got {self.outcome!r}")
         if self.severity not in SEVERITIES:
             raise ValueError(f"severity must be one of {SEVERITIES}, got {self.severity!r}")
-        if self.catalog not in CATALOGS:
-            raise ValueError(f"catalog must be one of {CATALOGS}, got {self.catalog!r}")
+        if not self.catalog:
+            raise ValueError("a finding names its catalog (a domain, or 'library')")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -66,9 +66,17 @@ def at_or_above(finding: Finding, level: str) -> bool:
     return level == "warning" or finding.severity == "error"
 
 
-def summarise(findings: list[Finding]) -> dict[str, dict[str, int]]:
-    """``{catalog: {outcome: count}}`` over every catalog (zeros included), sorted."""
-    out = {c: {o: 0 for o in OUTCOMES} for c in CATALOGS}
+def summarise(findings: list[Finding], catalogs: tuple[str, ...]) -> dict[str, dict[str, int]]:
+    """``{catalog: {outcome: count}}`` over ``catalogs`` (zeros included), in that order."""
+    out = {c: {o: 0 for o in OUTCOMES} for c in catalogs}
     for f in findings:
         out[f.catalog][f.outcome] += 1
     return out
+
+
+class CannotCheck(Exception):
+    """Raised inside a rule (or by the context it reads) when the rule cannot be evaluated."""
+
+    def __init__(self, reason: str, asset: str = "", file: str = ""):
+        super().__init__(reason)
+        self.reason, self.asset, self.file = reason, asset, file

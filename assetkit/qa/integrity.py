@@ -9,10 +9,12 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..library import DOMAINS, Library
+from .. import domains
+from ..layout import sublayer_paths
+from ..library import Library
 from .context import FileRef, QAContext
-from .findings import Finding
-from .rules import CannotCheck, Rule, register
+from .findings import CannotCheck, Finding
+from .rule import Rule, register
 
 STORE = "data/poses/store"
 # Derived data that no catalog names but that is legitimately there (caches and fits).
@@ -36,7 +38,7 @@ def _segment_refs(library: Library, segment: str) -> tuple[list[FileRef], str | 
 
 def referenced_files(ctx: QAContext) -> tuple[list[FileRef], list[CannotCheck]]:
     """Every file the catalogs reference, and a CannotCheck per catalog that cannot be read."""
-    cached = getattr(ctx, "_referenced", None)
+    cached = ctx.memo.get("referenced_files")
     if cached is not None:
         return cached
     refs: list[FileRef] = []
@@ -73,7 +75,7 @@ def referenced_files(ctx: QAContext) -> tuple[list[FileRef], list[CannotCheck]]:
         for e in clothing.sorted_entries():
             for rel, sha in sorted(e.files.items()):
                 refs.append(FileRef("clothing", e.asset_id, rel, sha))
-    ctx._referenced = (refs, problems)
+    ctx.memo["referenced_files"] = (refs, problems)
     return refs, problems
 
 
@@ -94,13 +96,13 @@ class LayersRule(Rule):
         except AssetkitError as exc:  # LibraryError / SchemaVersionError from open_layer
             yield self.failed(exc.message, "library", "catalogs/library.usda")
         if layer is not None:
-            expected = [f"./{d}.usda" for d in DOMAINS]
+            expected = sublayer_paths()
             missing = [p for p in expected if p not in list(layer.subLayerPaths)]
             if missing:
                 yield self.failed(
                     f"root layer does not sublayer {', '.join(missing)}", "library", "catalogs/library.usda"
                 )
-        for domain in DOMAINS:
+        for domain in (d.name for d in domains.with_catalog()):
             rel = f"catalogs/{domain}.usda"
             try:
                 dl = usd.open_layer(lib.catalog(domain))
@@ -277,7 +279,7 @@ class OrphansRule(Rule):
             raise CannotCheck("a catalog cannot be read, so what is unreferenced is unknown")
         known = {r.file for r in refs}
         dead_segments: set[str] = set()
-        for domain in DOMAINS:
+        for domain in (d.name for d in domains.with_catalog()):
             for rel in _walk_files(ctx.library.root, f"data/{domain}"):
                 if rel in known or rel.startswith(KNOWN_DERIVED):
                     continue
@@ -291,28 +293,3 @@ class OrphansRule(Rule):
                     continue
                 what = "temp file of a killed writer" if "/.tmp-" in rel else "file no catalog refers to"
                 yield self.failed(what, "", rel, catalog=domain)
-
-
-@register
-class IdentityFitsRule(Rule):
-    id = "identity.fits"
-    description = (
-        "identity fits in data/identity/ (when present) load: known schema version, content matches their fit_hash"
-    )
-    catalog = "identity"
-
-    def check(self, ctx: QAContext) -> Iterator[Finding]:
-        from ..errors import AssetkitError
-        from ..identity import store
-
-        for path, load in (
-            (store.body_path(ctx.library), store.load_body_fit),
-            (store.face_path(ctx.library), store.load_face_fit),
-        ):
-            rel = path.relative_to(ctx.library.root).as_posix()
-            if not path.exists():
-                continue  # identity fits are optional: a library without them has nothing to check
-            try:
-                load(ctx.library)
-            except AssetkitError as exc:
-                yield self.failed(exc.message, path.stem, rel)

@@ -16,7 +16,7 @@ import numpy as np
 from ..poses import layout as L
 from .context import QAContext
 from .findings import Finding
-from .rules import Rule, register
+from .rule import Rule, register
 
 CHUNK_ROWS = 1 << 17
 MIN_SECONDS = 1.0  # shorter clips are mostly transitions and T-poses
@@ -87,7 +87,7 @@ class StoreScan:
 
 
 def scan_store(ctx: QAContext) -> StoreScan | None:
-    cached = getattr(ctx, "_pose_scan", None)
+    cached = ctx.memo.get("store_scan")
     if cached is not None:
         return cached
     from ..poses.ingest import store_dir
@@ -142,7 +142,7 @@ def scan_store(ctx: QAContext) -> StoreScan | None:
                     worst_j[i] = j if j < L.NUM_JOINTS else -1
                     worst_a[i] = float(np.nanmax(ang[:, j]))
     scan = StoreScan([e.sequence_id for e in seqs], nonfinite, over, worst_j, worst_a)
-    ctx._pose_scan = scan
+    ctx.memo["store_scan"] = scan
     return scan
 
 

@@ -12,7 +12,8 @@ import numpy as np
 
 from ..atomic import atomic_write_text
 from . import charts
-from .findings import CATALOGS, OUTCOMES
+from .findings import OUTCOMES
+from .rules import catalogs
 from .run import QAReport
 
 THUMBS_PER_REGION = 48  # evenly spaced along ITA°; 1,000 thumbnails would make a 10 MB page
@@ -39,11 +40,11 @@ def _e(text) -> str:
 def _summary(report: QAReport) -> str:
     rows = []
     summary = report.summary
-    for cat in CATALOGS:
+    for cat in catalogs():
         counts = summary[cat]
         cells = "".join(f'<td class="n {o if counts[o] else ""}">{counts[o]}</td>' for o in OUTCOMES)
         rows.append(f'<tr><td><a href="#cat-{cat}">{cat}</a></td>{cells}</tr>')
-    total = {o: sum(summary[c][o] for c in CATALOGS) for o in OUTCOMES}
+    total = {o: sum(summary[c][o] for c in catalogs()) for o in OUTCOMES}
     cells = "".join(f'<th class="n">{total[o]}</th>' for o in OUTCOMES)
     head = "".join(f"<th>{o}</th>" for o in OUTCOMES)
     verdict = (
@@ -230,14 +231,14 @@ def _rules_table(report: QAReport) -> str:
 
 
 def report_to_html(report: QAReport) -> str:
-    by_cat = {c: [f for f in report.findings if f.catalog == c] for c in CATALOGS}
+    by_cat = {c: [f for f in report.findings if f.catalog == c] for c in catalogs()}
     body = [
         f'<h1>assetkit QA report</h1><p class="muted">library <code>{_e(report.library)}</code><br>'
         f"content <code>{_e(report.content_hash)}</code></p>",
         _summary(report),
     ]
     extra = {"textures": _texture_section(report), "poses": _pose_section(report)}
-    for cat in CATALOGS:
+    for cat in catalogs():
         body.append(
             f'<section id="cat-{cat}"><h2>{cat.capitalize()}</h2>{_findings_table(by_cat[cat])}'
             f"{extra.get(cat, '')}</section>"

@@ -5,12 +5,14 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+from .. import domains
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from .context import QAContext
-from .findings import SEVERITIES, Finding, at_or_above, summarise
+from .findings import SEVERITIES, CannotCheck, Finding, at_or_above, summarise
 from .hashcache import HashCache
-from .rules import CannotCheck, Rule, select_rules
+from .rule import Rule
+from .rules import catalogs, select_rules
 
 REPORT_SCHEMA_VERSION = 1
 
@@ -34,7 +36,7 @@ class QAReport:
 
     @property
     def summary(self) -> dict[str, dict[str, int]]:
-        return summarise(self.findings)
+        return summarise(self.findings, catalogs())
 
     def count_at(self, level: str) -> int:
         """Findings at or above ``level`` (``error`` | ``warning``)."""
@@ -99,8 +101,14 @@ def run_qa(
     """
     library.require()
     selected: list[Rule] = select_rules(rules, skip)
-    ctx = QAContext(library, HashCache(library, workers=workers, use_cache=use_hash_cache), progress, fit_classes)
-    ctx.selected_usd_rules = [r for r in selected if r.id.startswith("usd.")]
+    ctx = QAContext(
+        library,
+        HashCache(library, workers=workers, use_cache=use_hash_cache),
+        progress,
+        fit_classes,
+        readers={d.name: d.read_catalog for d in domains.DOMAINS if d.read_catalog is not None},
+        selected=selected,
+    )
     findings: list[Finding] = []
     timings: dict[str, float] = {}
     for rule in selected:

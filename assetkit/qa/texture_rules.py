@@ -9,7 +9,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 from .context import FileRef, QAContext
 from .findings import Finding
-from .rules import Rule, register
+from .rule import Rule, register
 
 
 def _region_masks(ctx: QAContext, catalog) -> dict:

@@ -31,13 +31,17 @@ from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from .. import domains
 from ..atomic import atomic_write_text
-from ..library import DOMAINS
 from .context import QAContext
-from .findings import Finding
-from .rules import CannotCheck, Rule, register
+from .findings import CannotCheck, Finding
+from .rule import Rule, register
 
 VALIDATORS = ("usd", "nvidia")
+
+
+def _catalog_domains() -> list[str]:
+    return [d.name for d in domains.with_catalog()]
 
 
 def _validate(path: str, validator: str) -> list[tuple]:
@@ -67,7 +71,7 @@ def _skeleton_library(root_layer: Path, folder: Path) -> Path:
     from pxr import Sdf
 
     shutil.copyfile(root_layer, folder / root_layer.name)
-    for domain in DOMAINS:
+    for domain in _catalog_domains():
         src_path = root_layer.parent / f"{domain}.usda"
         if not src_path.is_file():
             continue
@@ -97,7 +101,7 @@ def _cache_key(ctx: QAContext, rel: str, validator: str) -> str:
         ".".join(map(str, Usd.GetVersion())),
         _nvidia_version() if validator == "nvidia" and usd.nvidia_available() else "",
     ]
-    layers = [rel] + ([f"catalogs/{d}.usda" for d in DOMAINS] if rel.endswith("library.usda") else [])
+    layers = [rel] + ([f"catalogs/{d}.usda" for d in _catalog_domains()] if rel.endswith("library.usda") else [])
     for layer in layers:
         parts.append(ctx.digest(layer))
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()
@@ -140,7 +144,7 @@ def _save_cache(ctx: QAContext, cache: dict) -> None:
 def _layers(ctx: QAContext) -> list[tuple[str, str]]:
     """(catalog name, path relative to the library root) of every layer present."""
     out = []
-    for name, path in [("library", ctx.library.root_layer)] + [(d, ctx.library.catalog(d)) for d in DOMAINS]:
+    for name, path in [("library", ctx.library.root_layer)] + [(d, ctx.library.catalog(d)) for d in _catalog_domains()]:
         if path.is_file():
             out.append((name, path.relative_to(ctx.library.root).as_posix()))
     return out
@@ -148,7 +152,7 @@ def _layers(ctx: QAContext) -> list[tuple[str, str]]:
 
 def _opens(ctx: QAContext, rel: str) -> bool:
     """Whether the layer (and, for the root layer, its sublayers) opens as USD; cached per run."""
-    cache = ctx.__dict__.setdefault("_usd_opens", {})
+    cache = ctx.memo.setdefault("usd_opens", {})
     if rel not in cache:
         from pxr import Sdf, Tf
 
@@ -159,7 +163,7 @@ def _opens(ctx: QAContext, rel: str) -> bool:
                 else [rel]
                 + [
                     ctx.library.catalog(d).relative_to(ctx.library.root).as_posix()
-                    for d in DOMAINS
+                    for d in _catalog_domains()
                     if ctx.library.catalog(d).is_file()
                 ]
             )
@@ -172,9 +176,7 @@ def _opens(ctx: QAContext, rel: str) -> bool:
 def validation_results(ctx: QAContext, validators: tuple[str, ...]) -> dict[tuple[str, str], list[tuple] | str]:
     """``{(layer rel, validator): findings | error text}``, computed once per run for all
     requested validators (worker processes when there is more than one job)."""
-    results = getattr(ctx, "_usd_results", None)
-    if results is None:
-        results = ctx._usd_results = {}
+    results = ctx.memo.setdefault("usd_results", {})
     jobs = [(rel, v) for _, rel in _layers(ctx) for v in validators if (rel, v) not in results]
     cache = _load_cache(ctx)
     keys = {job: _cache_key(ctx, *job) for job in jobs}
@@ -224,8 +226,9 @@ class _ValidatorRule(Rule):
 
         if self.validator == "nvidia" and not usd.nvidia_available():
             raise CannotCheck("usd_validation_nvidia is not installed (pip install usd-validation-nvidia)")
-        wanted = tuple(r.validator for r in getattr(ctx, "selected_usd_rules", [self]))
-        results = validation_results(ctx, wanted or (self.validator,))
+        # every selected validator in one pass over the layers (one pool of worker processes)
+        wanted = tuple(r.validator for r in ctx.selected if isinstance(r, _ValidatorRule)) or (self.validator,)
+        results = validation_results(ctx, wanted)
         for catalog, rel in _layers(ctx):
             found = results[(rel, self.validator)]
             if not _opens(ctx, rel):

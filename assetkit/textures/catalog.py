@@ -24,6 +24,7 @@ from pathlib import PurePosixPath
 
 from .. import usd
 from ..library import Library
+from . import paths
 from .skintone import SkinToneStats
 
 REGION_PRIMS = {"face": "Face", "body": "Body"}
@@ -200,7 +201,7 @@ def write_catalog(library: Library, catalog: TextureCatalog) -> None:
     """Rebuild ``textures.usda`` from ``catalog`` and replace it atomically (the commit point)."""
     from pxr import Sdf, Usd, UsdGeom
 
-    layer, root = usd.new_layer("textures", "Textures")
+    layer, root = usd.new_layer(paths.NAME, paths.PRIM)
     if catalog.stats_table:
         usd.set_attr(root, "statsTable", "string", catalog.stats_table)
     for region, (file, sha) in sorted(catalog.region_masks.items()):

@@ -24,7 +24,7 @@ from .. import errors as errors_mod
 from ..atomic import atomic_path
 from ..errors import AssetkitError, BadImage, DuplicateAsset
 from ..hashing import combine_hashes, sha256_file
-from ..ingest import IngestOptions, Outcome
+from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from . import imageio

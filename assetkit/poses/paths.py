@@ -1,0 +1,38 @@
+"""Where the pose domain keeps things in a library (paths relative to the library root, POSIX).
+
+The one definition of the pose domain's on-disk layout: ingest, the readers, the samplers and
+QA all build paths from here. A leaf module (no assetkit imports at run time).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..library import Library
+
+NAME = "poses"
+# Source files the pose readers take (a folder named like one is rejected, not walked).
+SOURCE_SUFFIXES = frozenset({".npz", ".npy", ".pkl", ".pickle", ".csv"})
+PRIM = "Poses"  # /Library/Poses in catalogs/poses.usda
+LAYER = f"catalogs/{NAME}.usda"
+DATA = f"data/{NAME}"
+STORE = f"{DATA}/store"  # frame-store segments: <STORE>/seg-*/segment.json + column .npy
+HANDS = f"{DATA}/hands"  # MANO hand-pose libraries, <key>-<sha12>.npy
+EXPRESSIONS = f"{DATA}/expressions"  # expression libraries, <key>-<sha12>.npz
+CLASSES = f"{DATA}/classes"  # fitted T-pose/GMM classes
+CATALOG_INDEX = f"{DATA}/catalog-index.json"  # JSON index of poses.usda, keyed by its sha256
+
+
+def store_dir(library: Library) -> Path:
+    """The frame store's folder."""
+    return library.root / STORE
+
+
+def classes_dir(library: Library) -> Path:
+    return library.root / CLASSES
+
+
+def catalog_index(library: Library) -> Path:
+    return library.root / CATALOG_INDEX
