@@ -77,3 +77,28 @@ def test_commands_run_on_default_library(default_lib, tmp_path, monkeypatch, cmd
     monkeypatch.chdir(tmp_path)
     r = CliRunner().invoke(app, cmd)
     assert r.exit_code == 0, r.output
+
+
+def test_cache_key_covers_every_module(tmp_path):
+    """One changed byte in any module of the package (a reader, usd.py, a QA rule, ...) gives a
+    new key, so a changed assetkit never serves a stale cached default library."""
+    import random
+    import shutil
+
+    from assetkit.default_library import PACKAGE_ROOT, build_key
+
+    copy = tmp_path / "assetkit"
+    shutil.copytree(PACKAGE_ROOT, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    base = build_key(package_root=copy)
+    assert base == build_key()  # the copy hashes like the package itself
+    modules = sorted(copy.rglob("*.py"))
+    for path in random.Random(0).sample(modules, 5) + [copy / "usd.py", copy / "poses" / "readers.py"]:
+        original = path.read_bytes()
+        path.write_bytes(original[:-1] + bytes([original[-1] ^ 1]) if original else b"#")
+        assert build_key(package_root=copy) != base, path
+        path.write_bytes(original)
+    assert build_key(package_root=copy) == base
+    (copy / "textures" / "new_module.py").write_text("")  # a new module counts too
+    assert build_key(package_root=copy) != base
+    assert build_key(seed=1, package_root=PACKAGE_ROOT) != build_key(package_root=PACKAGE_ROOT)
+    assert build_key(version="0.0.0") != build_key()
