@@ -3,7 +3,8 @@
 ::
 
     <library>/
-      catalogs/library.usda     root layer; sublayers every domain's layer (assetkit.domains)
+      catalogs/library.usda     root layer; sublayers every domain's layer (assetkit.domains), whose
+                              roots compose under its default prim /Library (/Library/Poses, ...)
       catalogs/<domain>.usda    one layer per domain with a catalog (poses, textures, clothing, ...)
       data/<domain>/            frame store, derived tables, fitted models (see each <domain>/paths.py)
       .assetkit.lock            write lock (see assetkit.lock)

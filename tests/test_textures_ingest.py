@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from assetkit.ingest import IngestOptions, ingest
+from assetkit.layout import ensure_layout
 from assetkit.library import Library
 from assetkit.textures import imageio
 from assetkit.textures.catalog import read_catalog
@@ -80,16 +81,19 @@ def test_catalog_validates_and_paths_are_relative(tmp_path, root):
     assert errors == [], errors
     assert [f for f in findings if f.severity == "warning"] == []
     stage = Usd.Stage.Open(str(path))
-    mat = UsdShade.Material(stage.GetPrimAtPath("/Textures/Body/b1"))
+    mat = UsdShade.Material(stage.GetPrimAtPath("/Library/Textures/Body/b1"))
     surface = mat.ComputeSurfaceSource()[0]
     assert surface.GetIdAttr().Get() == "UsdPreviewSurface"
-    albedo = UsdShade.Shader(stage.GetPrimAtPath("/Textures/Body/b1/Albedo"))
+    albedo = UsdShade.Shader(stage.GetPrimAtPath("/Library/Textures/Body/b1/Albedo"))
     f = albedo.GetInput("file").Get()
     assert f.path.startswith("../data/textures/body/b1/albedo-") and Path(f.resolvedPath).is_file()
     assert albedo.GetInput("sourceColorSpace").Get() == "sRGB"
-    assert UsdShade.Shader(stage.GetPrimAtPath("/Textures/Body/b1/Normal")).GetInput("sourceColorSpace").Get() == "raw"
-    assert stage.GetPrimAtPath("/Textures/Body/b1/Displacement").IsValid()
-    assert stage.GetPrimAtPath("/Textures/Body/b1").GetAttribute("assetkit:skin:monk").Get() >= 1
+    assert (
+        UsdShade.Shader(stage.GetPrimAtPath("/Library/Textures/Body/b1/Normal")).GetInput("sourceColorSpace").Get()
+        == "raw"
+    )
+    assert stage.GetPrimAtPath("/Library/Textures/Body/b1/Displacement").IsValid()
+    assert stage.GetPrimAtPath("/Library/Textures/Body/b1").GetAttribute("assetkit:skin:monk").Get() >= 1
 
 
 def test_reingest_unchanged_is_noop_changed_replaces(tmp_path, root):
@@ -375,7 +379,7 @@ def test_catalog_round_trip_with_awkward_names(tmp_path):
     from assetkit.textures.skintone import SkinToneStats
 
     lib = _lib(tmp_path)
-    lib.ensure_layout()
+    ensure_layout(lib)
     names = st.text(st.characters(blacklist_categories=("Cs", "Cc")), min_size=1, max_size=12)
 
     @settings(max_examples=25, deadline=None)
