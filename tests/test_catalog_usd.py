@@ -216,7 +216,6 @@ def test_make_prim_name():
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-
 NAME = st.text(st.characters(blacklist_categories=("Cs", "Cc")), min_size=1, max_size=10)
 
 
