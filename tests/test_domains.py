@@ -138,4 +138,5 @@ def test_sources_are_split_by_the_registry(tmp_path):
     files, roots, outcomes = collect_sources([tmp_path / "src"])
     assert {d.name: [f.rel for f in fs] for d, fs in files.items()} == {"poses": ["A/s1/walk_poses.npz"]}
     assert {d.name: [p.name for p in ps] for d, ps in roots.items()} == {"textures": ["tex"]}
-    assert sorted((Path(o.path).name, o.status) for o in outcomes) == [("notes.txt", "ignored"), ("odd.npz", "rejected")]
+    seen = sorted((Path(o.path).name, o.status) for o in outcomes)
+    assert seen == [("notes.txt", "ignored"), ("odd.npz", "rejected")]
