@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from .. import usd
 from ..library import Library
 from .latlong import EnvStats
-from .paths import DOMAIN, PRIM
+from .paths import NAME, PRIM
 from .sidecar import EnvSidecar
 
 
@@ -77,7 +77,7 @@ def write_catalog(library: Library, catalog: EnvCatalog) -> None:
     """Rebuild ``environments.usda`` from ``catalog`` and replace it atomically (the commit point)."""
     from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux
 
-    layer, root = usd.new_domain_layer(DOMAIN, PRIM)
+    layer, root = usd.new_domain_layer(NAME, PRIM)
     stage = Usd.Stage.Open(layer, Usd.Stage.LoadNone)
     root_path = str(root.path)
     for e in catalog.sorted_entries():
@@ -109,12 +109,12 @@ def write_catalog(library: Library, catalog: EnvCatalog) -> None:
         usd.set_attr(spec, "file:paths", "string[]", names)
         usd.set_attr(spec, "file:sha256", "string[]", [e.files[n] for n in names])
         e.prim_path = path
-    usd.save_layer(layer, library.catalog(DOMAIN))
+    usd.save_layer(layer, library.catalog(NAME))
 
 
 def read_catalog(library: Library) -> EnvCatalog:
     """Parse ``environments.usda`` into entries (no map is opened)."""
-    path = library.catalog(DOMAIN)
+    path = library.catalog(NAME)
     catalog = EnvCatalog()
     if not path.exists():
         return catalog

@@ -21,12 +21,12 @@ from pathlib import Path
 from ..atomic import atomic_dir, prune_versions
 from ..errors import AssetkitError
 from ..hashing import combine_hashes, sha256_file
-from ..ingest import IngestOptions, Outcome
+from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
-from .paths import DOMAIN, SIDECAR_SUFFIX, SOURCE_FOLDER, THUMBNAIL, is_map_file, version_dir
+from .paths import DATA, SIDECAR_SUFFIX, SOURCE_FOLDER, THUMBNAIL, is_map_file, version_dir
 from .sidecar import read_sidecar
 
 
@@ -196,5 +196,5 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
             )
     if changed:
         write_catalog(library, catalog)
-    prune_versions(library.root, f"data/{DOMAIN}", {e.data_dir for e in catalog.entries.values()}, depth=1)
+    prune_versions(library.root, DATA, {e.data_dir for e in catalog.entries.values()}, depth=1)
     return outcomes

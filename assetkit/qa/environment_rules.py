@@ -9,7 +9,7 @@ from collections.abc import Iterator
 
 from .context import FileRef, QAContext
 from .findings import Finding
-from .rules import Rule, register
+from .rule import Rule, register
 
 STATS_RTOL = 1e-4  # recomputed statistics agree with the catalogue's to this relative tolerance
 
@@ -27,7 +27,7 @@ class EnvironmentMapsRule(Rule):
         from ..environments import latlong
         from ..errors import AssetkitError
 
-        catalog = ctx.environments
+        catalog = ctx.catalog("environments")
         if catalog is None or not catalog.entries:
             return
         entries = catalog.sorted_entries()
@@ -65,7 +65,7 @@ class EnvironmentMetadataRule(Rule):
     catalog = "environments"
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
-        catalog = ctx.environments
+        catalog = ctx.catalog("environments")
         if catalog is None:
             return
         for e in catalog.sorted_entries():
