@@ -41,9 +41,13 @@ def atomic_path(target: str | Path, suffix: str | None = None) -> Iterator[Path]
     """Yield a temp path beside ``target``; on clean exit it replaces ``target`` atomically.
 
     The caller writes the temp path by any means (a library's own ``Export``/``write``); on an
-    exception the temp file is removed and ``target`` is untouched.
+    exception the temp file is removed and ``target`` is untouched. A ``target`` that exists
+    and is not a regular file is refused (:class:`assetkit.errors.BadOutput`).
     """
+    from .safe_io import check_output_path
+
     target = Path(target)
+    check_output_path(target)  # never rename over a device, FIFO, socket or directory
     target.parent.mkdir(parents=True, exist_ok=True)
     suffix = target.suffix if suffix is None else suffix
     fd, tmp = tempfile.mkstemp(prefix=TEMP_PREFIX + target.stem + "-", suffix=suffix, dir=target.parent)

@@ -124,5 +124,10 @@ class BadArgument(AssetkitError):
     """A command-line or API argument is out of range or inconsistent."""
 
 
+class BadOutput(BadArgument):
+    """An output path names something assetkit must not replace (a device, FIFO, socket or
+    directory where a file goes; a file where a folder goes)."""
+
+
 class InsufficientData(AssetkitError):
     """Too few rows, or too little variation (zero variance, rank-deficient basis), for a fit."""

@@ -23,10 +23,11 @@ import numpy as np
 
 from .. import __version__
 from ..atomic import atomic_write_text
-from ..errors import AssetkitWarning, BadArgument
+from ..errors import AssetkitWarning
 from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
+from ..safe_io import check_output_dir
 from ..schema import TABLE_SCHEMA_VERSIONS
 from ..tables import TableWriter, table_metadata
 from .compose import RecipeSampler
@@ -67,8 +68,7 @@ def write_recipes(
     """Sample ``params.n`` recipe rows into ``out_dir`` (shards + manifest); returns the manifest."""
     params.validate()
     out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise BadArgument("--out must be a folder (it receives the shards and manifest.json)", path=out_dir)
+    check_output_dir(out_dir)  # it receives the shards and manifest.json
     out_dir.mkdir(parents=True, exist_ok=True)
     sampler = RecipeSampler(library, params, progress)
     # An earlier run's manifest must not describe shards this run is about to overwrite: until
