@@ -15,9 +15,15 @@ def sha256_bytes(data: bytes | memoryview) -> str:
 
 
 def sha256_file(path: str | Path) -> str:
-    """``sha256:<hex>`` of a file's bytes, read in 1 MiB chunks."""
+    """``sha256:<hex>`` of a file's bytes, read in 1 MiB chunks.
+
+    Only a regular file is read (:func:`assetkit.safe_io.open_regular`): hashing a FIFO would
+    block for ever and ``/dev/zero`` never ends; those raise :class:`~assetkit.errors.NotAFile`;
+    a missing or unreadable file raises ``OSError`` as ``open`` would."""
+    from .safe_io import open_regular_or_oserror
+
     h = hashlib.sha256()
-    with open(path, "rb") as fh:
+    with open_regular_or_oserror(path) as fh:
         while chunk := fh.read(CHUNK):
             h.update(chunk)
     return "sha256:" + h.hexdigest()

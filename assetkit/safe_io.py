@@ -16,14 +16,15 @@ Limits live in :mod:`assetkit.budgets`; ``docs/robustness.md`` lists them.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import stat
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 from .budgets import MAX_JSON_BYTES, MAX_JSON_DEPTH
-from .errors import AssetkitError, BadOutput, EmptyFile, NotAFile, UnreadableFile
+from .errors import AssetkitError, BadOutput, EmptyFile, LibraryError, NotAFile, UnreadableFile
 
 
 def file_kind(mode: int) -> str:
@@ -75,34 +76,46 @@ def is_regular(path: str | Path) -> bool:
         return False
 
 
-def read_regular_bytes(path: str | Path, max_bytes: int, what: str = "file", allow_empty: bool = False) -> bytes:
-    """All bytes of the regular file ``path``, at most ``max_bytes`` (else :class:`UnreadableFile`).
+def open_regular(path: str | Path, what: str = "file") -> BinaryIO:
+    """Open ``path`` for binary reading if it is a regular file (symlinks followed).
 
     Opened with ``O_NONBLOCK`` and checked with ``fstat`` on the open descriptor: a FIFO does
-    not block the open, and a file swapped for a device after a ``stat`` is still refused."""
+    not block the open, and a file swapped for a device after a ``stat`` is still refused.
+    Raises :class:`NotAFile` or :class:`UnreadableFile`."""
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        return open_regular_or_oserror(path, what)
     except OSError as exc:
-        if exc.errno == 6:  # ENXIO: a FIFO opened non-blocking with no writer (write-only side)
-            raise NotAFile(f"{what} is a FIFO (named pipe), not a regular file", path=path) from None
         raise _os_error(exc, path, what) from None
+
+
+def open_regular_or_oserror(path: str | Path, what: str = "file") -> BinaryIO:
+    """:func:`open_regular` for callers that handle ``OSError`` themselves (missing files,
+    permissions): only a non-regular file raises :class:`NotAFile`."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
             raise NotAFile(f"{what} is a {file_kind(st.st_mode)}, not a regular file", path=path)
-        if st.st_size > max_bytes:
-            raise UnreadableFile(
-                f"{what} is {st.st_size:,} bytes, more than the {max_bytes:,} bytes assetkit reads for it", path=path
-            )
         os.set_blocking(fd, True)
-        with os.fdopen(fd, "rb", closefd=True) as fh:
-            fd = -1
+        return os.fdopen(fd, "rb", closefd=True)
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_regular_bytes(path: str | Path, max_bytes: int, what: str = "file", allow_empty: bool = False) -> bytes:
+    """All bytes of the regular file ``path`` (see :func:`open_regular`), at most ``max_bytes``
+    (else :class:`UnreadableFile`); an empty file is :class:`EmptyFile` unless ``allow_empty``."""
+    with open_regular(path, what) as fh:
+        size = os.fstat(fh.fileno()).st_size
+        if size > max_bytes:
+            raise UnreadableFile(
+                f"{what} is {size:,} bytes, more than the {max_bytes:,} bytes assetkit reads for it", path=path
+            )
+        try:
             data = fh.read(max_bytes + 1)
-    except OSError as exc:
-        raise _os_error(exc, path, what) from None
-    finally:
-        if fd >= 0:
-            os.close(fd)
+        except OSError as exc:
+            raise _os_error(exc, path, what) from None
     if len(data) > max_bytes:  # the file grew while being read
         raise UnreadableFile(f"{what} is larger than the {max_bytes:,} bytes assetkit reads for it", path=path)
     if not data and not allow_empty:
@@ -195,3 +208,47 @@ def check_output_dir(path: str | Path) -> None:
         raise BadOutput(f"output folder cannot be checked ({exc.strerror or exc})", path=path) from None
     if not stat.S_ISDIR(st.st_mode):
         raise BadOutput(f"output must be a folder, but it is a {file_kind(st.st_mode)}", path=path)
+
+
+# --- isolation: one file's failure is that file's rejection ------------------------------------
+DISK_FULL_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT})
+
+
+def is_disk_full(exc: BaseException) -> bool:
+    """True for ``OSError`` ENOSPC/EDQUOT, and for USD's wrapped errors that report one."""
+    if isinstance(exc, OSError):
+        return exc.errno in DISK_FULL_ERRNOS
+    text = str(exc)
+    return "No space left on device" in text or "Disk quota exceeded" in text
+
+
+def library_write_error(exc: BaseException, library_root: str | Path) -> LibraryError:
+    """The error to raise when writing the library itself fails (disk full, read-only, ...):
+    it names the library, not the source file being ingested when it happened."""
+    if is_disk_full(exc):
+        reason = "the disk holding the library is full (no space left on device)"
+    else:
+        detail = [ln for ln in str(getattr(exc, "strerror", None) or exc).strip().splitlines() if ln.strip()]
+        reason = f"the library cannot be written ({detail[-1] if detail else type(exc).__name__})"
+    return LibraryError(
+        f"{reason}; nothing from this run was committed, the previous catalogs are intact", path=library_root
+    )
+
+
+def rejection(exc: BaseException) -> tuple[str, str]:
+    """``(error class, message)`` for a file whose reading raised ``exc``.
+
+    Every exception raised while reading one input is that input's rejection, never the
+    run's end: assetkit's own errors keep their class; anything else (RecursionError from a
+    deep document, ValueError from an odd USD type, OverflowError from absurd numbers, a
+    library's own exception) is reported under its class name with its last message line."""
+    if isinstance(exc, AssetkitError):
+        return type(exc).__name__, exc.message
+    if isinstance(exc, MemoryError):
+        return "MemoryError", "not enough memory to read it"
+    if isinstance(exc, RecursionError):
+        return "RecursionError", "nested too deeply to read"
+    if isinstance(exc, OSError):
+        return "UnreadableFile", f"cannot be read ({exc.strerror or exc})"
+    lines = [ln for ln in str(exc).strip().splitlines() if ln.strip()]
+    return type(exc).__name__, f"could not be read ({type(exc).__name__}: {lines[-1] if lines else 'no message'})"

@@ -126,8 +126,14 @@ def save_layer(layer, path: str | Path) -> None:
     """Export ``layer`` to ``path`` atomically (temp file in the same folder, then rename)."""
     path = Path(path)
     with atomic_path(path, suffix=".usda") as tmp:
-        if not layer.Export(str(tmp)):
-            raise LibraryError("USD could not export the layer", path=path)
+        try:
+            ok = layer.Export(str(tmp))
+        except Exception as exc:  # pxr.Tf.ErrorException, e.g. ENOSPC while writing
+            from .safe_io import library_write_error
+
+            raise library_write_error(exc, path) from None
+        if not ok:
+            raise LibraryError("USD could not export the layer (disk full or not writable?)", path=path)
 
 
 def open_layer(path: str | Path, data: bytes | None = None):
@@ -232,3 +238,46 @@ def _validate_nvidia(path: str | Path) -> list[ValidationFinding]:
         rule = getattr(issue.rule, "__name__", str(issue.rule)) if issue.rule else ""
         findings.append(ValidationFinding("nvidia", rule, sev, str(issue.message), str(issue.at or "")))
     return findings
+
+
+MAX_SOURCE_LAYERS = 256  # layers one source USD file may pull in (sublayers, references, payloads)
+
+
+def check_source_layers(path: str | Path, what: str = "USD file") -> None:
+    """Before composing a *source* USD file (not a catalog): every layer it pulls in, and it
+    itself, must be a regular file (:func:`assetkit.safe_io.require_regular`).
+
+    ``Usd.Stage.Open`` opens sublayers, references and payloads by path; one that names a FIFO
+    would block for ever, ``/dev/zero`` would be read until memory runs out. Each layer is
+    opened alone (``Sdf.Layer.FindOrOpen`` does not compose) and its asset dependencies are
+    checked in turn; missing ones are left for the stage to report."""
+    import os
+
+    from .errors import UnreadableFile
+    from .safe_io import require_regular
+
+    Sdf, *_ = _pxr()
+    root = os.path.abspath(path)
+    todo = [root]
+    seen: set[str] = set()
+    while todo:
+        layer_path = todo.pop()
+        if layer_path in seen:
+            continue
+        seen.add(layer_path)
+        if len(seen) > MAX_SOURCE_LAYERS:
+            raise UnreadableFile(f"{what} pulls in more than {MAX_SOURCE_LAYERS} layers", path=path)
+        require_regular(layer_path, what if layer_path == root else "USD layer it references")
+        try:
+            layer = Sdf.Layer.FindOrOpen(layer_path)
+        except Exception as exc:  # pxr.Tf.ErrorException: the parse error is the message
+            lines = [ln for ln in str(exc).strip().splitlines() if ln.strip()]
+            raise UnreadableFile(
+                f"USD layer does not parse ({lines[-1] if lines else 'unknown error'})", path=layer_path
+            ) from None
+        if layer is None:
+            raise UnreadableFile("USD layer does not open", path=layer_path)
+        for asset in layer.GetCompositionAssetDependencies():
+            dep = layer.ComputeAbsolutePath(asset) if asset else ""
+            if dep and os.path.lexists(dep):
+                todo.append(os.path.abspath(dep))

@@ -247,7 +247,15 @@ def _deny_open(monkeypatch, name: str, err: int):
             )
         return real_open(file, *args, **kwargs)
 
+    real_os_open = os.open
+
+    def fake_os_open(file, flags, *args, **kwargs):  # the read guard (assetkit.safe_io) opens with os.open
+        if isinstance(file, (str, os.PathLike)) and Path(file).name == name:
+            fake_open(file)
+        return real_os_open(file, flags, *args, **kwargs)
+
     monkeypatch.setattr(builtins, "open", fake_open)
+    monkeypatch.setattr(os, "open", fake_os_open)
 
 
 @pytest.mark.parametrize("err, fragment", [(errno.EACCES, "permission denied"), (errno.EIO, "cannot be read")])

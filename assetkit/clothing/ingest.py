@@ -27,6 +27,7 @@ from ..hashing import combine_hashes, sha256_file
 from ..ingest import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
+from ..safe_io import is_disk_full, library_write_error, rejection
 from .catalog import ClothingEntry, read_catalog, write_catalog
 from .categories import GARMENT, category_names
 from .findings import Finding, errors
@@ -302,10 +303,9 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                     )
                 )
                 continue
-            except AssetkitError as exc:
-                outcomes.append(
-                    Outcome(path, "rejected", asset_id=asset_id, error=type(exc).__name__, message=exc.message)
-                )
+            except Exception as exc:  # any failure reading one asset is that asset's rejection
+                error, message = rejection(exc)
+                outcomes.append(Outcome(path, "rejected", asset_id=asset_id, error=error, message=message))
                 continue
             prev = catalog.entries.get(asset_id)
             if prev is not None and prev.source_sha256 == sha:
@@ -322,6 +322,8 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                 )
                 continue
             except OSError as exc:
+                if is_disk_full(exc):  # the library's disk, not this asset: stop, commit nothing
+                    raise library_write_error(exc, library.root) from None
                 outcomes.append(
                     Outcome(
                         path,
@@ -331,6 +333,10 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                         message=f"cannot be read or stored ({exc.strerror or exc})",
                     )
                 )
+                continue
+            except Exception as exc:  # RecursionError, an odd USD type, a pxr error: this asset only
+                error, message = rejection(exc)
+                outcomes.append(Outcome(path, "rejected", asset_id=asset_id, error=error, message=message))
                 continue
             catalog.entries[asset_id] = entry
             changed = True

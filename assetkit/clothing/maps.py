@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadImage, UnreadableFile
+from ..safe_io import require_regular
 from . import coverage as cov
 from .findings import Finding, errors
 from .sidecar import Sidecar
@@ -78,6 +79,7 @@ def read_map(path: str | Path, role: str, max_pixels: int | None = None) -> MapI
     from ..textures.imageio import straight_alpha_config
 
     path = Path(path)
+    require_regular(path, f"{role} map")  # a FIFO or device named like a map would block OpenImageIO
     _reject_signed(path, role)
     if max_pixels is not None:
         sub = _read_map_subsampled(path, role, max_pixels)

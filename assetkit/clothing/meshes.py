@@ -13,7 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..budgets import check_claim
 from ..errors import BadMesh, UnreadableFile
+from ..safe_io import require_regular
 from .findings import Finding
 
 MESH_NAMES = ("mesh.obj", "mesh.ply", "mesh.usd", "mesh.usda", "mesh.usdc")
@@ -72,9 +74,18 @@ def _read_usd_mesh(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | Non
     mesh = next((UsdGeom.Mesh(p) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)), None)
     if mesh is None:
         raise BadMesh("USD file holds no Mesh prim", path=path)
-    points = np.asarray(mesh.GetPointsAttr().Get() or [], dtype=np.float64).reshape(-1, 3)
-    counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get() or [], dtype=np.int64)
-    indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get() or [], dtype=np.int64)
+    try:  # odd files declare e.g. `float[] points` or `float[] faceVertexIndices`
+        points = np.asarray(mesh.GetPointsAttr().Get() or [], dtype=np.float64)
+        counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get() or [], dtype=np.int64)
+        indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get() or [], dtype=np.int64)
+    except (TypeError, ValueError) as exc:
+        raise BadMesh(f"mesh attributes have unexpected types ({exc})", path=path) from None
+    for name, arr, ndim in (("points", points, 2), ("faceVertexCounts", counts, 1), ("faceVertexIndices", indices, 1)):
+        if arr.size and (arr.ndim != ndim or (ndim == 2 and arr.shape[1] != 3)):
+            raise BadMesh(f"mesh {name} has shape {arr.shape}; expected {'(V, 3)' if ndim == 2 else '(N,)'}", path=path)
+    points = points.reshape(-1, 3)
+    if not np.isfinite(points).all():
+        raise BadMesh("mesh points hold NaN or Inf", path=path)
     if counts.sum() != indices.size or (counts < 3).any():
         raise BadMesh("faceVertexCounts and faceVertexIndices disagree", path=path)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
@@ -156,14 +167,59 @@ def _declared_counts(path: Path) -> tuple[int, int] | None:
     return None
 
 
+_PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2, "uint16": 2}
+_PLY_HEADER_MAX = 1 << 16
+
+
+def _check_ply_claims(path: Path, size: int) -> None:
+    """Refuse a PLY whose header claims more elements than the file's bytes can hold, before
+    pymeshlab allocates for them (a 249-byte file claiming 2e8 vertices peaked at 15.8 GB).
+
+    Each element row needs at least one byte per property in binary (two in ASCII: a digit
+    and a separator); the claim is compared with the bytes after the header."""
+    with open(path, "rb") as fh:
+        head = fh.read(_PLY_HEADER_MAX)
+    end = head.find(b"end_header")
+    if not head.startswith(b"ply") or end < 0:
+        return  # no header to trust: pymeshlab reports what is wrong without allocating
+    binary = b"binary" in head[:end]
+    body = size - (end + len(b"end_header") + 1)
+    claimed = 0
+    element, count, props = None, 0, 0
+
+    def close() -> int:
+        per_row = max(1, props) * (1 if binary else 2)
+        return count * per_row if element is not None else 0
+
+    for raw in head[:end].splitlines():
+        words = raw.split()
+        if words[:1] == [b"element"] and len(words) >= 3:
+            claimed += close()
+            try:
+                element, count, props = words[1], int(words[2]), 0
+            except ValueError:
+                raise BadMesh(f"PLY element {words[1]!r} has a count that is not an integer", path=path) from None
+            if count < 0:
+                raise BadMesh(f"PLY element {words[1]!r} has a negative count", path=path)
+        elif words[:1] == [b"property"] and element is not None:
+            props += 1
+    claimed += close()
+    check_claim(claimed, max(0, body), "the PLY header's elements", str(path))
+
+
 def load_mesh(path: str | Path) -> MeshData:
     """Load a mesh file into a :class:`MeshData`; raise :class:`BadMesh` if it does not load or
     is empty (no vertices or no faces)."""
     import pymeshlab
 
     path = Path(path)
-    if not path.is_file():
-        raise UnreadableFile("mesh file does not exist", path=path)
+    size = require_regular(path, "mesh file").st_size  # FIFOs and devices would block or never end
+    if path.suffix.lower() == ".ply":
+        _check_ply_claims(path, size)
+    elif path.suffix.lower() in (".usd", ".usda", ".usdc"):
+        from ..usd import check_source_layers
+
+        check_source_layers(path, "mesh file")
     ms = pymeshlab.MeshSet()
     had_normals = False
     uv = None

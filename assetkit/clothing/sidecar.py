@@ -30,10 +30,13 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from ..errors import BadSidecar, UnreadableFile
+from ..budgets import MAX_JSON_BYTES
+from ..errors import BadSidecar
+from ..safe_io import parse_json_text, read_regular_bytes
 from .categories import ACCESSORY, GARMENT, GENDER_FITS, SIDES, category, category_names
 
 SIDECAR_NAME = "asset.json"
@@ -208,23 +211,15 @@ def _is_matrix(v) -> bool:
 def read_sidecar(path: str | Path, folder_category: str | None = None, folder_name: str | None = None) -> Sidecar:
     """Read and validate ``<asset folder>/asset.json`` (UTF-8 JSON)."""
     path = Path(path)
+    if not os.path.lexists(path):
+        raise BadSidecar("asset.json is missing", path=path)
+    raw = read_regular_bytes(path, MAX_JSON_BYTES, "asset.json", allow_empty=True)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise BadSidecar("asset.json is missing", path=path) from None
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise BadSidecar("asset.json is not UTF-8 text", path=path) from None
-    except OSError as exc:
-        raise UnreadableFile(f"asset.json cannot be read ({exc.strerror or exc})", path=path) from None
-    try:
-        data = json.loads(text, parse_constant=_reject_constant)
-    except ValueError as exc:
-        raise BadSidecar(f"asset.json is not valid JSON ({exc})", path=path) from None
+    data = parse_json_text(text, path, "asset.json", BadSidecar)
     try:
         return parse_sidecar(data, folder_category, folder_name)
     except BadSidecar as exc:
         raise BadSidecar(exc.message, path=path) from None
-
-
-def _reject_constant(name: str):
-    raise ValueError(f"{name} is not allowed")

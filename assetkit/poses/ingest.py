@@ -19,11 +19,13 @@ from pathlib import Path, PurePosixPath
 import numpy as np
 
 from ..atomic import atomic_path, remove_stale_temps
-from ..errors import AssetkitError, BadArgument, NotAFile, UnreadableFile
+from ..budgets import MAX_SOURCE_BYTES
+from ..errors import AssetkitError, BadArgument, UnreadableFile
 from ..hashing import sha256_bytes, sha256_file
 from ..ingest import IngestOptions, Outcome, SourceFile
 from ..library import Library
 from ..progress import ProgressSink
+from ..safe_io import read_regular_bytes
 from . import layout as L
 from .catalog import PoseCatalog, PoseLibraryEntry, SequenceEntry, read_catalog, write_catalog
 from .readers import ExpressionLibrary, HandLibrary, Motion, SubjectShape, read_source
@@ -31,7 +33,7 @@ from .resample import resample_indices
 from .store import FrameStore, SegmentWriter
 
 HAND_CONSTANT_TOL = 1e-6  # radians; float64 peak-to-peak below this = hand pose constant over time
-MAX_FILE_BYTES = 8 << 30
+MAX_FILE_BYTES = MAX_SOURCE_BYTES
 
 
 def store_dir(library: Library) -> Path:
@@ -55,20 +57,9 @@ def source_key(sf: SourceFile, dataset_flag: str | None) -> tuple[str, str, str,
 
 
 def _read_bytes(path: Path) -> bytes:
-    if path.is_dir():
-        raise NotAFile("is a directory, expected a file", path=path)
-    try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise UnreadableFile(f"file is {size / 2**30:.1f} GiB, larger than any mocap file should be", path=path)
-        with open(path, "rb") as fh:
-            return fh.read()
-    except PermissionError:
-        raise UnreadableFile("permission denied", path=path) from None
-    except IsADirectoryError:
-        raise NotAFile("is a directory, expected a file", path=path) from None
-    except OSError as exc:
-        raise UnreadableFile(f"cannot be read ({exc.strerror or exc})", path=path) from None
+    # The read guard every domain uses: regular files only (a FIFO or /dev/zero named like a
+    # mocap file is refused, not read), at most MAX_FILE_BYTES.
+    return read_regular_bytes(path, MAX_FILE_BYTES, "file", allow_empty=True)
 
 
 def _work(sf: SourceFile, key: str, known: dict[str, tuple[str, float | None, float | None]], options: IngestOptions):

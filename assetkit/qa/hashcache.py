@@ -15,6 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ..atomic import atomic_write_text
+from ..errors import NotAFile
 from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
@@ -90,7 +91,7 @@ class HashCache:
     def _hash_one(self, rel: str) -> str:
         try:
             return sha256_file(self.library.root / rel)
-        except OSError:
+        except (OSError, NotAFile):  # a FIFO or device where a data file belongs is as good as missing
             return MISSING
 
     def save(self) -> None:

@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import BadImage, EmptyFile, NotAFile, UnreadableFile, UnsupportedFormat
+from ..errors import BadImage, EmptyFile, UnreadableFile, UnsupportedFormat
+from ..safe_io import require_regular
 
 # Extensions assetkit reads (lower case) -> what the format is called in messages.
 EXTENSIONS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".tif": "TIFF", ".tiff": "TIFF", ".exr": "OpenEXR"}
@@ -72,10 +73,9 @@ def _classify_tag(tag: str) -> str:
 
 
 def _check_file(path: Path) -> None:
-    if path.is_dir():
-        raise NotAFile("is a directory, expected an image file", path=path)
-    if not path.exists():
-        raise UnreadableFile("does not exist", path=path)
+    # Regular files only (safe_io): OpenImageIO would block for ever opening a FIFO named
+    # like an image, and read /dev/zero until memory runs out.
+    st = require_regular(path, "image file")
     ext = path.suffix.lower()
     if ext not in EXTENSIONS:
         raise UnsupportedFormat(
@@ -83,11 +83,7 @@ def _check_file(path: Path) -> None:
             f"assetkit reads {', '.join(sorted(set(EXTENSIONS.values())))} ({' '.join(sorted(EXTENSIONS))})",
             path=path,
         )
-    try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise UnreadableFile(f"cannot be read ({exc.strerror or exc})", path=path) from None
-    if size == 0:
+    if st.st_size == 0:
         raise EmptyFile("image file is empty (0 bytes)", path=path)
 
 

@@ -27,6 +27,7 @@ from ..hashing import combine_hashes, sha256_file
 from ..ingest import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
+from ..safe_io import library_write_error, rejection, require_regular
 from . import imageio
 from .catalog import MapRecord, TextureCatalog, TextureEntry, read_catalog, write_catalog
 from .checks import SetMeasurement, check_headers, measure_set
@@ -137,6 +138,7 @@ class _Prepared:
     measurement: SetMeasurement | None = None
     warnings: list[str] = field(default_factory=list)
     error: AssetkitError | None = None
+    error_class: str = ""  # when the failure was not an AssetkitError: its class name
     unchanged: bool = False
 
 
@@ -147,6 +149,7 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
         if s.errors:
             raise s.errors[0]
         for role, path in s.maps.items():
+            require_regular(path, f"{role} map")  # a FIFO or device named like a map: refused, not opened
             try:
                 prep.hashes[role] = sha256_file(path)
             except OSError as exc:
@@ -173,8 +176,9 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
         prep.measurement = measure_set(s.maps, infos, region_mask)
     except AssetkitError as exc:
         prep.error = exc
-    except MemoryError:
-        prep.error = BadImage("not enough memory to read the texture set", path=s.maps.get("albedo"))
+    except Exception as exc:  # any failure reading one set is that set's rejection (class kept)
+        prep.error_class, message = rejection(exc)
+        prep.error = BadImage(message, path=s.maps.get("albedo"))
     return prep
 
 
@@ -251,7 +255,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                         "rejected",
                         kind=f"{s.region}-texture",
                         asset_id=show_path(s.texture_id),
-                        error=type(prep.error).__name__,
+                        error=prep.error_class or type(prep.error).__name__,
                         message=msg,
                     )
                 )
@@ -267,7 +271,10 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                     )
                 )
                 continue
-            entry = _entry(library, prep)
+            try:
+                entry = _entry(library, prep)
+            except OSError as exc:  # copying into the library failed: the library's problem, not the set's
+                raise library_write_error(exc, library.root) from None
             catalog.entries[s.texture_id] = entry
             changed = True
             st, a = entry.stats, entry.maps["albedo"]

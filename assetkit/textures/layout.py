@@ -14,7 +14,9 @@ import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..budgets import MAX_JSON_BYTES, MAX_JSON_DEPTH
 from ..errors import AssetkitError, BadImage, BadSidecar, DuplicateAsset, NotAFile, UnknownGender, UnsupportedFormat
+from ..safe_io import json_depth_exceeds, read_regular_bytes
 from .imageio import EXTENSIONS
 
 REGIONS = ("face", "body")
@@ -187,18 +189,21 @@ def discover(root: Path) -> Discovery:
 
 def read_sidecar(path: Path) -> dict:
     """The validated sidecar: ``{"gender", "source", "licence"}`` (missing keys are "")."""
+    raw = read_regular_bytes(path, MAX_JSON_BYTES, "sidecar", allow_empty=True)
     try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise BadSidecar(f"sidecar cannot be read ({exc.strerror or exc})", path=path) from None
-    try:
-        data = json.loads(raw.decode("utf-8"))
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise BadSidecar("sidecar is not UTF-8 text", path=path) from None
+    try:
+        if json_depth_exceeds(text, MAX_JSON_DEPTH):
+            raise BadSidecar(f"sidecar nests deeper than {MAX_JSON_DEPTH} levels", path=path)
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise BadSidecar(
             f"sidecar is not valid JSON (line {exc.lineno} column {exc.colno}: {exc.msg})", path=path
         ) from None
+    except RecursionError:
+        raise BadSidecar("sidecar nests too deeply to parse", path=path) from None
     if not isinstance(data, dict):
         raise BadSidecar(f"sidecar must be a JSON object, got {type(data).__name__}", path=path)
     out = {k: "" for k in SIDECAR_KEYS}
