@@ -10,12 +10,16 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from assetkit import domains as registry
 from assetkit import usd
 from assetkit.cli import app
 from assetkit.errors import SchemaVersionError
 from assetkit.ingest import ingest
-from assetkit.library import DOMAINS, ROOT_PRIMS, Library
+from assetkit.library import Library
 from assetkit.schema import CATALOG_SCHEMA_VERSION
+
+DOMAINS = tuple(d.name for d in registry.with_catalog())
+ROOT_PRIMS = {d.name: d.prim for d in registry.with_catalog()}
 
 
 def _count(stage_prim) -> int:

@@ -22,13 +22,14 @@ from ..atomic import atomic_path, remove_stale_temps
 from ..budgets import MAX_SOURCE_BYTES
 from ..errors import AssetkitError, BadArgument, UnreadableFile
 from ..hashing import sha256_bytes, sha256_file
-from ..ingest import IngestOptions, Outcome, SourceFile
+from ..ingest_types import IngestOptions, Outcome, SourceFile
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import read_regular_bytes
 from . import layout as L
 from .catalog import PoseCatalog, PoseLibraryEntry, SequenceEntry, read_catalog, write_catalog
-from .readers import ExpressionLibrary, HandLibrary, Motion, SubjectShape, read_source
+from .readers import read_source
+from .records import ExpressionLibrary, HandLibrary, Motion, SubjectShape
 from .resample import resample_indices
 from .store import FrameStore, SegmentWriter
 

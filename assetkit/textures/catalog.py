@@ -25,6 +25,7 @@ from pathlib import PurePosixPath
 
 from .. import usd
 from ..library import Library
+from . import paths
 from .skintone import SkinToneStats
 
 REGION_PRIMS = {"face": "Face", "body": "Body"}
@@ -201,7 +202,7 @@ def write_catalog(library: Library, catalog: TextureCatalog) -> None:
     """Rebuild ``textures.usda`` from ``catalog`` and replace it atomically (the commit point)."""
     from pxr import Usd, UsdGeom
 
-    layer, root = usd.new_domain_layer("textures", "Textures")
+    layer, root = usd.new_domain_layer(paths.NAME, paths.PRIM)
     if catalog.stats_table:
         usd.set_attr(root, "statsTable", "string", catalog.stats_table)
     for region, (file, sha) in sorted(catalog.region_masks.items()):
@@ -247,7 +248,7 @@ def read_catalog(library: Library) -> TextureCatalog:
     if not path.exists():
         return catalog
     layer = usd.open_layer(path)
-    root = usd.domain_root(layer, "Textures")
+    root = usd.domain_root(layer, paths.PRIM)
     if root is None:
         return catalog
     rattrs = usd.get_attrs(root)
