@@ -1,14 +1,15 @@
 """Helpers shared by the strict JSON sidecars of every domain (clothing ``asset.json``,
-environment ``<name>.json``, hair ``asset.json``): reading a file into a JSON object with
-a clear :class:`~assetkit.errors.BadSidecar`, and the value tests the validators use."""
+environment ``<name>.json``, hair ``asset.json``): the value tests the validators use and
+reading a sidecar through the read guard (:mod:`assetkit.safe_io`) with clear errors."""
 
 from __future__ import annotations
 
-import json
 import math
+import os
 from pathlib import Path
 
-from .errors import BadSidecar, UnreadableFile
+from .errors import BadSidecar
+from .safe_io import load_json_file
 
 
 def is_number(v) -> bool:
@@ -23,24 +24,9 @@ def type_name(v) -> str:
     )
 
 
-def reject_constant(name: str):
-    """``json.loads(parse_constant=...)``: NaN and Infinity are not JSON."""
-    raise ValueError(f"{name} is not allowed")
-
-
 def read_json(path: str | Path, what: str):
-    """Parse the UTF-8 JSON file ``path`` (called ``what`` in messages); :class:`BadSidecar`
-    for a missing, non-UTF-8 or invalid file, :class:`UnreadableFile` for an I/O error."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise BadSidecar(f"{what} is missing", path=path) from None
-    except UnicodeDecodeError:
-        raise BadSidecar(f"{what} is not UTF-8 text", path=path) from None
-    except OSError as exc:
-        raise UnreadableFile(f"{what} cannot be read ({exc.strerror or exc})", path=path) from None
-    try:
-        return json.loads(text, parse_constant=reject_constant)
-    except ValueError as exc:
-        raise BadSidecar(f"{what} is not valid JSON ({exc})", path=path) from None
+    """Parse the sidecar ``path`` (called ``what`` in messages): a regular file of bounded size,
+    UTF-8, nesting bounded, no NaN/Infinity; :class:`BadSidecar` when missing or malformed."""
+    if not os.path.lexists(path):
+        raise BadSidecar(f"{what} is missing", path=path)
+    return load_json_file(path, what, BadSidecar)

@@ -4,6 +4,7 @@ maps (per-file messages, nothing lost), the DomeLight catalog, info, QA and Blen
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -151,11 +152,21 @@ def test_ingest_good_and_bad_maps_per_file(tmp_path):
     write_ldr(env / "ldr.png")
     (env / "corrupt.exr").write_bytes((env / "clear.exr").read_bytes()[:300])
     (env / "orphan.json").write_text("{}")
+    os.mkfifo(env / "pipe.exr")  # would block a reader that opened it
     report = ingest(lib, [tmp_path / "src"])
     by = {Path(o.path).name: o for o in report.outcomes}
     assert by["clear.exr"].status == "unchanged" and by["radiance.hdr"].status == "unchanged"
     rejected = {n: o.message for n, o in by.items() if o.status == "rejected"}
-    assert set(rejected) == {"aspect.exr", "small.exr", "black.exr", "nan.exr", "badside.exr", "ldr.png", "corrupt.exr"}
+    assert set(rejected) == {
+        "aspect.exr",
+        "small.exr",
+        "black.exr",
+        "nan.exr",
+        "badside.exr",
+        "ldr.png",
+        "corrupt.exr",
+        "pipe.exr",
+    }
     assert "twice as wide as high" in rejected["aspect.exr"]
     assert f"at least {latlong.MIN_WIDTH} texels wide" in rejected["small.exr"]
     assert "black" in rejected["black.exr"]
@@ -164,6 +175,7 @@ def test_ingest_good_and_bad_maps_per_file(tmp_path):
     assert "uint8 LDR map" in rejected["ldr.png"]
     assert "corrupt" in rejected["corrupt.exr"] or "not a readable image" in rejected["corrupt.exr"]
     assert by["orphan.json"].status == "ignored"
+    assert by["pipe.exr"].error == "NotAFile" and "FIFO" in by["pipe.exr"].message
     cat = read_catalog(lib)
     assert sorted(cat.entries) == ["clear", "radiance"]
     clear = cat.entries["clear"]

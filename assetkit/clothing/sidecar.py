@@ -29,12 +29,14 @@ attach                   accessory   4x4 matrix (rows), the mesh's transform rel
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from ..budgets import MAX_JSON_BYTES
 from ..errors import BadSidecar
+from ..safe_io import parse_json_text, read_regular_bytes
 from ..sidecars import is_number as _is_number
-from ..sidecars import read_json
 from ..sidecars import type_name as _type_name
 from .categories import ACCESSORY, GARMENT, GENDER_FITS, SIDES, category, category_names
 
@@ -200,7 +202,14 @@ def _is_matrix(v) -> bool:
 def read_sidecar(path: str | Path, folder_category: str | None = None, folder_name: str | None = None) -> Sidecar:
     """Read and validate ``<asset folder>/asset.json`` (UTF-8 JSON)."""
     path = Path(path)
-    data = read_json(path, SIDECAR_NAME)
+    if not os.path.lexists(path):
+        raise BadSidecar("asset.json is missing", path=path)
+    raw = read_regular_bytes(path, MAX_JSON_BYTES, "asset.json", allow_empty=True)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise BadSidecar("asset.json is not UTF-8 text", path=path) from None
+    data = parse_json_text(text, path, "asset.json", BadSidecar)
     try:
         return parse_sidecar(data, folder_category, folder_name)
     except BadSidecar as exc:

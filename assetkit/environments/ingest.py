@@ -19,11 +19,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..atomic import atomic_dir, prune_versions
-from ..errors import AssetkitError
 from ..hashing import combine_hashes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
+from ..safe_io import rejection, require_regular
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
 from .paths import DATA, SIDECAR_SUFFIX, SOURCE_FOLDER, THUMBNAIL, is_map_file, version_dir
@@ -50,7 +50,7 @@ class _Source:
 
 def _discover(root: Path, outcomes: list[Outcome]) -> list[_Source]:
     files = sorted(p for p in root.iterdir() if not p.name.startswith("."))
-    maps = [p for p in files if p.is_file() and is_map_file(p)]
+    maps = [p for p in files if not p.is_dir() and is_map_file(p)]  # special files are rejected, not skipped
     stems = {p.stem for p in maps}
     for p in files:
         if p.is_dir():
@@ -146,17 +146,11 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
             continue
         seen[src.name] = path
         try:
+            require_regular(src.path, "environment map")
             sha, _ = _source_hash(src)
-        except OSError as exc:
-            outcomes.append(
-                Outcome(
-                    path,
-                    "rejected",
-                    asset_id=src.name,
-                    error="UnreadableFile",
-                    message=f"cannot be read ({exc.strerror or exc})",
-                )
-            )
+        except Exception as exc:
+            error, message = rejection(exc)
+            outcomes.append(Outcome(path, "rejected", asset_id=src.name, error=error, message=message))
             continue
         prev = catalog.entries.get(src.name)
         if prev is not None and prev.source_sha256 == sha:
@@ -170,10 +164,8 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
         src, rel_source, sha, _ = item
         try:
             return process_map(library, src, rel_source, sha), None
-        except AssetkitError as exc:
-            return None, (type(exc).__name__, exc.message)
-        except OSError as exc:
-            return None, ("UnreadableFile", f"cannot be read or stored ({exc.strerror or exc})")
+        except Exception as exc:  # any failure reading one map is that map's rejection
+            return None, rejection(exc)
 
     changed = False
     with (

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadImage, EmptyFile, NotAFile, UnreadableFile, UnsupportedFormat
+from ..safe_io import require_regular
 from .paths import HDR_SUFFIXES, LDR_SUFFIXES
 
 LUMA = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
@@ -98,10 +99,7 @@ def _check_path(path: Path) -> None:
             "use OpenEXR (.exr) or Radiance (.hdr)",
             path=path,
         )
-    try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise UnreadableFile(f"cannot be read ({exc.strerror or exc})", path=path) from None
+    size = require_regular(path, "environment map").st_size  # a FIFO would block OpenImageIO
     if size == 0:
         raise EmptyFile("map file is empty (0 bytes)", path=path)
 
