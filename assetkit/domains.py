@@ -11,11 +11,13 @@ from .clothing.domain import DOMAIN as CLOTHING
 from .domain import Domain
 from .environments.domain import DOMAIN as ENVIRONMENTS
 from .errors import BadArgument
+from .hair.domain import DOMAIN as HAIR
 from .identity.domain import DOMAIN as IDENTITY
 from .poses.domain import DOMAIN as POSES
 from .textures.domain import DOMAIN as TEXTURES
 
-DOMAINS: tuple[Domain, ...] = (POSES, IDENTITY, TEXTURES, CLOTHING, ENVIRONMENTS)
+# Hair before clothing: both hold <folder>/<name>/asset.json, and a hair root must be claimed as hair.
+DOMAINS: tuple[Domain, ...] = (POSES, IDENTITY, TEXTURES, HAIR, CLOTHING, ENVIRONMENTS)
 
 
 def get(name: str) -> Domain:

@@ -99,6 +99,10 @@ class BadMesh(AssetkitError):
     """A mesh does not load or fails a structural check."""
 
 
+class BadCurves(AssetkitError):
+    """A hair (BasisCurves) file does not load or fails a structural check."""
+
+
 class DuplicateAsset(AssetkitError):
     """Two inputs claim the same asset id."""
 

@@ -14,7 +14,7 @@ from assetkit.default_library import DEFAULT_SEED, build_library
 from assetkit.usd import validate_usd
 
 SNAPSHOT = Path(__file__).resolve().parent.parent / "catalogs"
-LAYERS = ("library.usda", "poses.usda", "textures.usda", "clothing.usda", "environments.usda")
+LAYERS = ("library.usda", "poses.usda", "textures.usda", "clothing.usda", "environments.usda", "hair.usda")
 
 
 def _structure(path: Path) -> list[tuple]:

@@ -42,6 +42,18 @@ def sample_cmd(
     outfit_per_frame: Annotated[bool, typer.Option(help="A new outfit for every row, not per identity.")] = False,
     body_sd: Annotated[float, typer.Option(help="Scale of the body-shape draws.")] = 1.0,
     usd: Annotated[bool, typer.Option("--usd", help="Also write a USD layer per shard.")] = False,
+    scene_config: Annotated[
+        Path | None,
+        typer.Option(help="Environment/camera/hair distributions file (JSON/TOML; docs/environments-hair.md)."),
+    ] = None,
+    framing: Annotated[
+        str | None, typer.Option(help="What the camera frames: body (pelvis) | face (head) | hands.")
+    ] = None,
+    image_width: Annotated[int | None, typer.Option(help="Image width in pixels (default 256).")] = None,
+    image_height: Annotated[int | None, typer.Option(help="Image height in pixels (default 256).")] = None,
+    scene: Annotated[
+        bool, typer.Option("--scene/--no-scene", help="Environment, camera and hair columns (on by default).")
+    ] = True,
     tpose_weight: TposeWeightOpt = 0.05,
     interest_power: InterestPowerOpt = 1.0,
     balance: BalanceOpt = "none",
@@ -53,13 +65,14 @@ def sample_cmd(
     classify_subsample: ClassifySubsampleOpt = 200_000,
     json_out: JsonOpt = False,
 ) -> None:
-    """One row per image: identity, skin textures and colour adjustment, outfit, pose, hands, expression."""
+    """One row per image: identity, skin, outfit, hair, pose, hands, expression, environment and camera."""
     from ..clothing.outfits import OutfitConfig
     from ..default_library import resolve_library
     from ..errors import AssetkitWarning
     from ..identity.sample import parse_mix
     from ..poses.sample import PoseSampleParams
     from ..recipes.params import RecipeParams
+    from ..recipes.scene import SceneConfig
     from ..recipes.shards import write_recipes
     from .clothing import _parse_probs
 
@@ -70,6 +83,10 @@ def sample_cmd(
         if prob:
             cfg = cfg.with_overrides(_parse_probs(prob))
         probs = dict(cfg.probabilities)
+    scene_cfg = SceneConfig.from_file(scene_config) if scene_config is not None else SceneConfig()
+    scene_cfg = scene_cfg.with_overrides(
+        {"camera": {"framing": framing, "image_width": image_width, "image_height": image_height}}
+    )
     params = RecipeParams(
         n=n,
         seed=seed,
@@ -81,6 +98,8 @@ def sample_cmd(
         outfit_probabilities=probs,
         outfit_per_frame=outfit_per_frame,
         body_sd=body_sd,
+        scene=scene_cfg,
+        scene_columns=scene,
         pose=PoseSampleParams(
             tpose_weight=tpose_weight,
             interest_power=interest_power,

@@ -84,6 +84,15 @@ def referenced_files(ctx: QAContext) -> tuple[list[FileRef], list[CannotCheck]]:
         for env in environments.sorted_entries():
             for rel, sha in sorted(env.files.items()):
                 refs.append(FileRef("environments", env.env_id, rel, sha))
+    try:
+        hair = ctx.catalog("hair")
+    except CannotCheck as exc:
+        problems.append(exc)
+        hair = None
+    if hair is not None:
+        for h in hair.sorted_entries():
+            for rel, sha in sorted(h.files.items()):
+                refs.append(FileRef("hair", h.asset_id, rel, sha))
     ctx.memo["referenced_files"] = (refs, problems)
     return refs, problems
 

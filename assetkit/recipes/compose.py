@@ -9,7 +9,8 @@ Every random decision comes from counter-based uniforms (:mod:`assetkit.rng`):
   the colour adjustment) from stream ``skin``; outfit from stream ``outfit`` (or, with
   ``outfit_per_frame``, per row);
 - row ``r``: pose frame, hands, expression and mirroring from stream ``row`` — its ``seed``
-  column.
+  column; environment from stream ``environment`` and camera from stream ``camera``;
+- identity ``i``: hair (assets and colour) from stream ``hair``.
 
 So any row range, even one row, is computed without the others: :meth:`RecipeSampler.rows`
 over ``[a, b)`` gives exactly the rows a full run writes there.
@@ -71,6 +72,12 @@ class RecipeSampler:
         self.outfits = OutfitSampler.from_library(library, config)
         self.genders = identity_genders(params)
         self._skin_schema = samples_schema()
+        if params.scene_columns:
+            from ..environments.sample import EnvSampler
+            from ..hair.sample import HairSampler
+
+            self.env = EnvSampler.from_library(library, params.scene.environment)
+            self.hair = HairSampler.from_library(library, params.scene.hair)
 
     # --- schema -------------------------------------------------------------------------
     def schema(self):
@@ -93,7 +100,7 @@ class RecipeSampler:
         skin = [pa.field("skin_" + f.name, f.type) for f in self._skin_schema if f.name != "sample_id"]
         outfit = [pa.field("outfit_" + s, pa.string()) for s in SLOTS]
         pose = [f for f in self.pose.schema("pose_") if f.name != "pose_sample_id"]
-        return pa.schema(id_fields + skin + outfit + pose)
+        return pa.schema(id_fields + skin + outfit + pose + (scene_fields() if self.params.scene_columns else []))
 
     # --- rows ---------------------------------------------------------------------------
     def _identity_block(self, ids: np.ndarray) -> dict:
@@ -118,6 +125,10 @@ class RecipeSampler:
         out = {"codes": codes, "seeds": seeds, "body": body, "face": face, "skin": skin}
         if not p.outfit_per_frame:
             out["outfit"] = self._outfits(derive_seeds(p.seed, "outfit", ids), gender_names)
+        if p.scene_columns:
+            from ..hair.sample import N_UNIFORMS as HAIR_U
+
+            out["hair"] = self.hair.draw(gender_names, uniforms(derive_seeds(p.seed, "hair", ids), HAIR_U))
         return out
 
     def _outfits(self, seeds: np.ndarray, gender_names: np.ndarray) -> dict:
@@ -179,7 +190,51 @@ class RecipeSampler:
         pose_cols = self.pose.columns(draw, r, prefix="pose_")
         del pose_cols["pose_sample_id"]
         cols.update(pose_cols)
+        if p.scene_columns:
+            cols.update(self._scene_columns(r, draw, block["hair"], inv))
         return pa.Table.from_pydict(cols, schema=self.schema())
+
+    def _scene_columns(self, r: np.ndarray, draw, hair: dict, inv: np.ndarray) -> dict:
+        """Environment and camera per row (streams ``environment``, ``camera``), hair per identity."""
+        import pyarrow as pa
+
+        from ..environments.sample import N_UNIFORMS as ENV_U
+        from ..hair.paths import KINDS
+        from ..poses import layout as L
+        from .camera import N_UNIFORMS as CAM_U
+        from .camera import draw_camera, look_at
+
+        p, cam_cfg = self.params, self.params.scene.camera
+        env = self.env.draw(uniforms(derive_seeds(p.seed, "environment", r), ENV_U))
+        u_cam = uniforms(derive_seeds(p.seed, "camera", r), CAM_U)
+        cam = draw_camera(cam_cfg, u_cam)
+        pose = draw["pose"]  # (n, 162) axis-angle in assetkit.poses.layout order; the columns' source
+        look = look_at(cam_cfg, pose[:, L.ROOT], pose[:, L.BODY], draw["trans"], u_cam[:, 5])
+        ids = np.append(self.env.ids, None).astype(object)
+        f32 = pa.float32()
+        cols = {
+            "env_id": pa.array(ids[env["index"]], pa.string()),
+            "env_rotation_deg": pa.array(env["rotation"], f32),
+            "env_exposure_ev": pa.array(env["exposure"], f32),
+            "ground_plane": pa.array(env["ground"]),
+            "camera_focal_mm": pa.array(cam["focal"], f32),
+            "camera_sensor_mm": pa.array(np.full(r.size, cam_cfg.sensor_mm), f32),
+            "camera_distance_m": pa.array(cam["distance"], f32),
+            "camera_yaw_deg": pa.array(cam["yaw"], f32),
+            "camera_pitch_deg": pa.array(cam["pitch"], f32),
+            "camera_roll_deg": pa.array(cam["roll"], f32),
+            "camera_look_at": _fixed(look),
+            "image_width": pa.array(np.full(r.size, cam_cfg.image_width, np.int32)),
+            "image_height": pa.array(np.full(r.size, cam_cfg.image_height, np.int32)),
+        }
+        for kind in KINDS:
+            names = np.append(self.hair.ids[kind], None).astype(object)
+            cols[f"hair_{kind}"] = pa.array(names[hair[kind][inv]], pa.string())
+        for key in ("melanin", "redness"):
+            v = hair[key][inv]
+            cols[f"hair_{key}"] = pa.array(v, f32, mask=np.isnan(v))
+            cols[f"hair_part_{key}"] = _fixed(hair[f"part_{key}"][inv])
+        return cols
 
     def metadata(self) -> dict:
         return {
@@ -192,6 +247,24 @@ class RecipeSampler:
                 "adjustment": "Lab' = scale * Lab + offset on the body albedo, CIELAB D65 from linear sRGB",
             },
             "outfit_probabilities": dict(self.outfits.config.probabilities),
+            **({"scene": self._scene_metadata()} if self.params.scene_columns else {}),
+        }
+
+    def _scene_metadata(self) -> dict:
+        from ..environments.catalog import read_catalog as read_env
+        from ..hair.catalog import read_catalog as read_hair
+        from .camera import EXTENT_M, apertures
+
+        h, v = apertures(self.params.scene.camera)
+        return {
+            "config": self.params.scene.to_dict(),
+            "environments": list(self.env.ids),
+            "hair_assets": {k: list(v) for k, v in self.hair.ids.items()},
+            "environments_content": sorted(e.source_sha256 for e in read_env(self.library).entries.values()),
+            "hair_content": sorted(e.source_sha256 for e in read_hair(self.library).entries.values()),
+            "camera": {"apertures_mm": [h, v], "framed_extent_m": EXTENT_M[self.params.scene.camera.framing]},
+            "conventions": "metres, degrees, Y up; env rotation about +Y; camera yaw/pitch about camera_look_at "
+            "(docs/environments-hair.md)",
         }
 
 
@@ -200,3 +273,33 @@ def _fixed(values: np.ndarray):
 
     v = np.ascontiguousarray(values, dtype=np.float32)
     return pa.FixedSizeListArray.from_arrays(pa.array(v.reshape(-1)), v.shape[1])
+
+
+def scene_fields() -> list:
+    """The environment, camera and hair columns (units in docs/environments-hair.md)."""
+    import pyarrow as pa
+
+    f32 = pa.float32()
+    names = ("env_rotation_deg", "env_exposure_ev")
+    cam = (
+        "camera_focal_mm",
+        "camera_sensor_mm",
+        "camera_distance_m",
+        "camera_yaw_deg",
+        "camera_pitch_deg",
+        "camera_roll_deg",
+    )
+    return [
+        pa.field("env_id", pa.string()),
+        *(pa.field(n, f32) for n in names),
+        pa.field("ground_plane", pa.bool_()),
+        *(pa.field(n, f32) for n in cam),
+        pa.field("camera_look_at", pa.list_(f32, 3)),
+        pa.field("image_width", pa.int32()),
+        pa.field("image_height", pa.int32()),
+        *(pa.field(f"hair_{k}", pa.string()) for k in ("scalp", "eyebrows", "eyelashes", "beard")),
+        pa.field("hair_melanin", f32),
+        pa.field("hair_part_melanin", pa.list_(f32, 4)),
+        pa.field("hair_redness", f32),
+        pa.field("hair_part_redness", pa.list_(f32, 4)),
+    ]

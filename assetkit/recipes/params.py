@@ -8,6 +8,7 @@ import numpy as np
 
 from ..errors import BadArgument
 from ..poses.sample import PoseSampleParams, check_rows_and_seed
+from .scene import SceneConfig
 
 MAX_SHARDS = 100_000
 
@@ -18,7 +19,9 @@ class RecipeParams:
     ``gender_mix`` male, female, neutral weights; skin matching bound ``max_delta`` (None: the
     metric's default) in ``metric``; outfit probabilities (None: defaults) and whether each
     frame of an identity gets its own outfit; ``body_sd`` scales the body-shape draws;
-    ``pose`` holds the pose sampler's options (its ``n``/``seed`` are ignored)."""
+    ``pose`` holds the pose sampler's options (its ``n``/``seed`` are ignored); ``scene`` the
+    environment, camera and hair distributions (:mod:`.scene`), whose columns ``scene_columns``
+    switches on (off only to measure or to reproduce tables of the four-stage schema)."""
 
     n: int = 100_000
     seed: int = 0
@@ -31,6 +34,8 @@ class RecipeParams:
     outfit_per_frame: bool = False
     body_sd: float = 1.0
     pose: PoseSampleParams = field(default_factory=PoseSampleParams)
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    scene_columns: bool = True
 
     @property
     def identities(self) -> int:
@@ -51,9 +56,11 @@ class RecipeParams:
             raise BadArgument(f"--body-sd must be a finite number >= 0, got {self.body_sd}")
         pose = PoseSampleParams(**{**asdict(self.pose), "n": 1, "seed": 0})
         pose.validate()
+        self.scene.validate()
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["gender_mix"] = [float(x) for x in self.gender_mix]
         d["pose"] = {k: v for k, v in asdict(self.pose).items() if k not in ("n", "seed")}
+        d["scene"] = self.scene.to_dict()
         return d

@@ -1,0 +1,60 @@
+"""The hair domain's declaration: BasisCurves strand assets parented to the head.
+
+A hair root is a folder named ``hair`` holding ``<kind>/<name>/`` asset folders (see
+:mod:`.paths`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..domain import Domain
+from . import paths
+
+
+def _claims_directory(path: Path) -> bool:
+    from .ingest import claims_directory
+
+    return claims_directory(path)
+
+
+def _ingest(library, roots, options, progress):
+    from .ingest import ingest_roots
+
+    return ingest_roots(library, roots, options, progress)
+
+
+def _read_catalog(library):
+    from .catalog import read_catalog
+
+    return read_catalog(library)
+
+
+def _summarise(library) -> dict:
+    from .info import summarise
+
+    return summarise(library)
+
+
+def _qa_rule_modules():
+    from ..qa import hair_rules
+
+    return (hair_rules,)
+
+
+def _default_part():
+    from ..default_library import hair
+
+    return hair
+
+
+DOMAIN = Domain(
+    name=paths.NAME,
+    prim=paths.PRIM,
+    claims_directory=_claims_directory,
+    ingest_roots=_ingest,
+    read_catalog=_read_catalog,
+    summarise=_summarise,
+    qa_rule_modules=_qa_rule_modules,
+    default_part=_default_part,
+)
