@@ -16,13 +16,18 @@ CATALOG_READABLE = frozenset({1})
 STORE_SCHEMA_VERSION = 1
 STORE_READABLE = frozenset({1})
 
+# Pose classes (data/poses/classes/meta.json "schema_version"). 2: T-pose components chosen by
+# their distance from the rest pose (1 had one T-pose class, the zero pose's); 1 is refitted.
+POSE_CLASSES_SCHEMA_VERSION = 2
+POSE_CLASSES_READABLE = frozenset({2})
+
 # Identity fits (data/identity/*.npz): the "meta" member's JSON "schema_version".
 IDENTITY_FIT_SCHEMA_VERSION = 1
 IDENTITY_FIT_READABLE = frozenset({1})
 
 # Sampling tables: Parquet key-value metadata "assetkit" -> JSON with "schema_version".
 TABLE_SCHEMA_VERSIONS: dict[str, int] = {
-    "poses": 1,
+    "poses": 2,  # 2: is_tpose = tpose_prob >= 0.5 over all T-pose components; metadata tpose_classes
     "clothing": 1,  # outfit samples (assetkit sample-clothing)
     "identities": 1,
     "recipes": 1,  # render-recipe shards and manifest.json (assetkit sample)

@@ -8,10 +8,13 @@ from typing import Annotated
 
 import typer
 
+from ..poses.tpose import DEFAULT_TPOSE_THRESHOLD
 from .app import JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
 
 # Pose-sampler options, shared by `sample-poses` and `sample` (render recipes).
-TposeWeightOpt = Annotated[float, typer.Option(help="Weight factor of frames in the T-pose class.")]
+TposeWeightOpt = Annotated[
+    float, typer.Option(help="Weight factor of a T-pose frame (c = 1 - tpose_prob * (1 - tpose_weight)).")
+]
 InterestPowerOpt = Annotated[float, typer.Option(help="Power p of the mean joint angle in w = c * m^p.")]
 BalanceOpt = Annotated[str, typer.Option(help="none | dataset (equal total weight per dataset).")]
 MirrorProbOpt = Annotated[float, typer.Option(help="Probability of mirroring a row left/right.")]
@@ -22,6 +25,13 @@ ClassifySeedOpt = Annotated[int, typer.Option(help="Seed of the pose-class fit (
 ClassifySubsampleOpt = Annotated[
     int, typer.Option(help="Frames the pose classes are fitted on (refits when different).")
 ]
+TposeThresholdOpt = Annotated[
+    float,
+    typer.Option(
+        help="Radians: a pose class is a T-pose when its mean's worst body joint is within this "
+        "geodesic angle of the rest pose (refits when different)."
+    ),
+]
 
 
 @command("classify-poses")
@@ -30,27 +40,38 @@ def classify_poses_cmd(
     components: Annotated[int, typer.Option(help="Number of Gaussian mixture components.")] = 8,
     seed: Annotated[int, typer.Option(help="Seed of the subsample and the GMM initialisation.")] = 0,
     subsample: Annotated[int, typer.Option(help="Frames the GMM is fitted on (deterministic subsample).")] = 200_000,
+    tpose_threshold: TposeThresholdOpt = DEFAULT_TPOSE_THRESHOLD,
     lock_timeout: Annotated[float, typer.Option(help="Seconds to wait for another writer.")] = 60.0,
     json_out: JsonOpt = False,
 ) -> None:
-    """Fit pose classes (GMM over body-joint rotations) and find the T-pose class."""
+    """Fit pose classes (GMM over body-joint rotations) and find the T-pose classes by their
+    distance from the rest pose."""
     from ..library import resolve_library
     from ..poses.classify import fit_classes
+    from ..poses.tpose import describe_tpose
 
     lib = resolve_library(library)
     with progress_sink() as sink, lib.lock(lock_timeout):
-        classes = fit_classes(lib, components=components, seed=seed, subsample=subsample, progress=sink)
+        classes = fit_classes(
+            lib, components=components, seed=seed, subsample=subsample, tpose_threshold=tpose_threshold, progress=sink
+        )
     meta = classes.meta
+    if not classes.tpose_classes:
+        err(f"warning: {describe_tpose(meta)}")
     if json_out:
         emit_json(meta)
         return
     typer.echo(
         f"{meta['frames']:,} frames in {components} classes (fitted on {meta['subsample']:,}); "
-        f"T-pose class {meta['tpose_class']} holds {meta['tpose_share']:.1%} of frames"
+        f"T-pose frames (expected share) {meta['tpose_share']:.1%}"
     )
+    typer.echo(describe_tpose(meta))
     for k, count in meta["counts"].items():
-        mark = "  <- T-pose" if int(k) == meta["tpose_class"] else ""
-        typer.echo(f"  class {k}: {count:,} frames ({count / meta['frames']:.1%}){mark}")
+        mark = "  <- T-pose" if int(k) in classes.tpose_classes else ""
+        typer.echo(
+            f"  class {k}: {count:,} frames ({count / meta['frames']:.1%}); mean {meta['rest_distance'][k]:.2f} rad "
+            f"from rest at {meta['rest_worst_joint'][k] or '-'}{mark}"
+        )
 
 
 @command("sample-poses")
@@ -69,6 +90,7 @@ def sample_poses_cmd(
     components: ComponentsOpt = 8,
     classify_seed: ClassifySeedOpt = 0,
     classify_subsample: ClassifySubsampleOpt = 200_000,
+    tpose_threshold: TposeThresholdOpt = DEFAULT_TPOSE_THRESHOLD,
     json_out: JsonOpt = False,
 ) -> None:
     """Write the pose sampling table: poses, hands, eyes and expressions, final values."""
@@ -89,6 +111,7 @@ def sample_poses_cmd(
         components=components,
         classify_seed=classify_seed,
         classify_subsample=classify_subsample,
+        tpose_threshold=tpose_threshold,
     )
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)

@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from ..poses.tpose import DEFAULT_TPOSE_THRESHOLD
 from .app import JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
 from .poses import (
     BalanceOpt,
@@ -18,6 +19,7 @@ from .poses import (
     HandSpliceProbOpt,
     InterestPowerOpt,
     MirrorProbOpt,
+    TposeThresholdOpt,
     TposeWeightOpt,
 )
 
@@ -51,6 +53,7 @@ def sample_cmd(
     components: ComponentsOpt = 8,
     classify_seed: ClassifySeedOpt = 0,
     classify_subsample: ClassifySubsampleOpt = 200_000,
+    tpose_threshold: TposeThresholdOpt = DEFAULT_TPOSE_THRESHOLD,
     json_out: JsonOpt = False,
 ) -> None:
     """One row per image: identity, skin textures and colour adjustment, outfit, pose, hands, expression."""
@@ -91,6 +94,7 @@ def sample_cmd(
             components=components,
             classify_seed=classify_seed,
             classify_subsample=classify_subsample,
+            tpose_threshold=tpose_threshold,
         ),
     )
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:

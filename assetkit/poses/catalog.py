@@ -19,14 +19,23 @@ Prim names are made safe for USD; original names stay in attributes. Attributes 
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
+import numpy as np
+
 from .. import usd
-from ..atomic import atomic_write_text
+from ..atomic import atomic_path, atomic_write_text
+from ..errors import LibraryError
 from ..library import Library
 from .store import StoredRange
+
+# Betas written into the layer: SMPL-H uses 16, and NVIDIA's UsdAsciiPerformanceChecker flags
+# arrays over 64 values in a .usda. Longer vectors (MoSh stores 300) are kept whole in
+# data/poses/betas/<digest>.npy, named by the layer's ``betasFile``; ``betaCount`` says how many.
+USD_BETAS = 16
 
 
 @dataclass
@@ -49,11 +58,13 @@ class SequenceEntry:
     duration: float
     gender: str
     gender_origin: str  # "file" | "subject-shape" | "default"
-    betas: list[float]
+    betas: list[float]  # all of them, however many the source has (the layer holds the first 16)
     hands_captured: bool
     left_hand_captured: bool
     right_hand_captured: bool
     store: StoredRange
+    # The --fps asked for; stored_fps is lower when the source is slower (its frames kept once).
+    target_fps: float = 0.0  # 0: a catalog written before this was recorded (then = stored_fps)
     prim_path: str = ""
 
 
@@ -107,6 +118,9 @@ _SEQ_TYPES = {
     "gender": "token",
     "genderOrigin": "token",
     "betas": "float[]",
+    "betaCount": "int",
+    "betasFile": "string",
+    "targetFps": "double",
     "handsCaptured": "bool",
     "leftHandCaptured": "bool",
     "rightHandCaptured": "bool",
@@ -141,10 +155,63 @@ def _shallow(obj) -> dict:
     return {f.name: getattr(obj, f.name) for f in fields(obj)}
 
 
-def _seq_values(e: SequenceEntry) -> dict:
+def _seq_values(library: Library, e: SequenceEntry) -> dict:
     d = {_camel(k): v for k, v in _shallow(e).items() if k not in ("store", "prim_path")}
     d["store:segment"], d["store:start"], d["store:count"] = e.store.segment, e.store.start, e.store.count
+    d["betas"], d["betaCount"] = e.betas[:USD_BETAS], len(e.betas)
+    if len(e.betas) > USD_BETAS:
+        d["betasFile"] = _write_betas(library, e.betas)
+    d["targetFps"] = e.target_fps or e.stored_fps
     return d
+
+
+def _betas_rel(digest: str) -> str:
+    return f"data/poses/betas/{digest}.npy"
+
+
+def _write_betas(library: Library, betas: list[float]) -> str:
+    """Store a long beta vector (float32) under its content digest; returns the relative path.
+
+    Written before the layer that names it (a kill leaves an unreferenced file, swept by
+    :func:`collect_betas_garbage`), never rewritten once present."""
+    arr = np.asarray(betas, dtype="<f4")
+    rel = _betas_rel(hashlib.sha256(arr.tobytes()).hexdigest()[:24])
+    path = library.root / rel
+    if not path.is_file():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        buf = io.BytesIO()
+        np.save(buf, arr, allow_pickle=False)
+        with atomic_path(path) as tmp:
+            tmp.write_bytes(buf.getvalue())
+    return rel
+
+
+def _read_betas(library: Library, rel: str, count: int, path: Path) -> list[float]:
+    try:
+        arr = np.load(library.root / rel, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise LibraryError(f"betas file {rel} named by the catalog is unreadable ({exc})", path=path) from None
+    if arr.shape != (count,):
+        raise LibraryError(f"betas file {rel} holds shape {arr.shape}, the catalog says {count} betas", path=path)
+    return [float(b) for b in arr]
+
+
+def collect_betas_garbage(library: Library, catalog: PoseCatalog) -> None:
+    """Remove stored beta vectors no catalogued sequence names (after the catalog commit)."""
+    folder = library.domain_data("poses") / "betas"
+    if not folder.is_dir():
+        return
+    live = {
+        _betas_rel(hashlib.sha256(np.asarray(e.betas, dtype="<f4").tobytes()).hexdigest()[:24])
+        for e in catalog.sequences.values()
+        if len(e.betas) > USD_BETAS
+    }
+    for f in folder.iterdir():
+        if f"data/poses/betas/{f.name}" not in live:
+            try:
+                f.unlink()
+            except OSError:
+                pass
 
 
 def _unique_name(parent_children: set[str], text: str, key: str) -> str:
@@ -171,7 +238,7 @@ def write_catalog(library: Library, catalog: PoseCatalog) -> None:
         parent, names = group((e.dataset, e.subject) if e.subject else (e.dataset,))
         spec = usd.define_prim(parent, _unique_name(names, e.name, e.sequence_id), kind="component")
         spec.assetInfo = {"identifier": e.source_file, "name": e.sequence_id, "version": e.source_sha256}
-        for key, value in _seq_values(e).items():
+        for key, value in _seq_values(library, e).items():
             usd.set_attr(spec, key, _SEQ_TYPES[key], value)
         e.prim_path = str(spec.path)
     if catalog.libraries:
@@ -247,8 +314,6 @@ def read_catalog(library: Library) -> PoseCatalog:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        from ..errors import LibraryError
-
         raise LibraryError(f"catalog layer cannot be read ({exc.strerror or exc})", path=path) from None
     digest = hashlib.sha256(data).hexdigest()
     cached = _read_cache(library, digest)
@@ -278,11 +343,16 @@ def read_catalog(library: Library) -> PoseCatalog:
                 duration=attrs["duration"],
                 gender=attrs["gender"],
                 gender_origin=attrs["genderOrigin"],
-                betas=[float(b) for b in attrs["betas"]],
+                betas=(
+                    _read_betas(library, attrs["betasFile"], int(attrs["betaCount"]), path)
+                    if int(attrs.get("betaCount", 0)) > len(attrs["betas"]) and attrs.get("betasFile")
+                    else [float(b) for b in attrs["betas"]]
+                ),
                 hands_captured=attrs["handsCaptured"],
                 left_hand_captured=attrs["leftHandCaptured"],
                 right_hand_captured=attrs["rightHandCaptured"],
                 store=StoredRange(attrs["store:segment"], int(attrs["store:start"]), int(attrs["store:count"])),
+                target_fps=float(attrs.get("targetFps", attrs["storedFps"])),
                 prim_path=str(spec.path),
             )
             catalog.sequences[e.sequence_id] = e

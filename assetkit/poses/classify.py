@@ -1,16 +1,26 @@
-"""Pose classes: a Gaussian mixture over body-pose features, and which class is the T-pose.
+"""Pose classes: a Gaussian mixture over body-pose features, and which classes are T-poses.
 
 Mocap sessions start and end in the canonical T-pose, so uniform sampling over-represents it.
-We fit a GMM (scikit-learn; one initial mean at the T-pose, the others from k-means) on continuous 6D features of body joints 1..21 (root excluded),
-after a PCA to ``PCA_DIMS`` dimensions (full covariances in 126 dimensions are slow to fit
-and poorly conditioned on 200k frames), on a deterministic subsample. The T-pose class is the
-component the canonical T-pose (zero body pose) is assigned to. Every frame then gets its
-class, its T-pose probability and its interest ``m`` (mean joint angle), computed in chunks.
+We fit a GMM (scikit-learn; one initial mean at the T-pose, the others from k-means) on
+continuous 6D features of body joints 1..21 (root excluded), after a PCA to ``PCA_DIMS``
+dimensions (full covariances in 126 dimensions are slow to fit and poorly conditioned on 200k
+frames), on a deterministic subsample.
+
+A component is a **T-pose component** by what it is, not by where the zero pose falls: its
+mean pose (the responsibility-weighted chordal mean of its frames' rotations, joint by joint)
+is compared with the rest pose, and the component is T-pose-like when its *worst* joint is
+within ``tpose_threshold`` radians (geodesic angle). The worst joint, not the average:
+standing with the arms down is ~0.1 rad from the T-pose averaged over 21 joints but 1.1 rad at
+each shoulder. Real calibration holds vary by subject, so they may split over several
+components; every T-pose-like component counts, and a frame's ``tpose_prob`` is its summed
+responsibility over them. A library without T-poses has no T-pose component and nothing is
+down-weighted.
 
 Stored in ``data/poses/classes/`` (one folder, replaced atomically): ``model.npz`` (PCA and
-GMM parameters), ``class.npy`` (N,) int32, ``tpose_prob.npy`` (N,) float32,
-``interest.npy`` (N,) float32 (radians), ``meta.json`` (pose catalog hash, parameters,
-counts). Arrays follow the global frame order of :class:`~assetkit.poses.frames.FrameIndex`.
+GMM parameters, per-component rest distances), ``class.npy`` (N,) int32, ``tpose_prob.npy``
+(N,) float32, ``interest.npy`` (N,) float32 (radians), ``meta.json`` (pose catalog hash,
+parameters, counts, the T-pose components and their distances). Arrays follow the global
+frame order of :class:`~assetkit.poses.frames.FrameIndex`.
 """
 
 from __future__ import annotations
@@ -27,30 +37,40 @@ from ..atomic import TEMP_PREFIX, _fsync_dir
 from ..errors import BadArgument, LibraryError
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
+from ..schema import POSE_CLASSES_READABLE, POSE_CLASSES_SCHEMA_VERSION
 from . import layout as L
 from .features import body_6d, mean_joint_angle, tpose_features
 from .frames import FrameIndex
+from .mixture import split_mixed_components
+from .tpose import DEFAULT_TPOSE_THRESHOLD, check_tpose_threshold, component_rest_distances, joint_cosines
 
-SCHEMA_VERSION = 1
 PCA_DIMS = 16  # a T-pose cluster separates in far fewer; EM cost grows with the square
 DEFAULT_COMPONENTS = 8
 DEFAULT_SUBSAMPLE = 200_000
+REG_COVAR = 1e-4
 CHUNK = 1 << 16
 
 
 @dataclass
 class PoseClasses:
-    """Per-frame classes of one pose catalog state. Arrays are (N,) in global frame order."""
+    """Per-frame classes of one pose catalog state. Arrays are (N,) in global frame order.
+
+    ``tpose_prob`` is the summed responsibility of the T-pose components ``tpose_classes``
+    (empty when no component is T-pose-like); ``rest_distance`` (K,) each component mean's
+    worst-joint geodesic distance from the rest pose, radians.
+    """
 
     klass: np.ndarray
     tpose_prob: np.ndarray
     interest: np.ndarray
-    tpose_class: int
+    tpose_classes: list[int]
+    rest_distance: np.ndarray
     meta: dict
 
     @property
     def is_tpose(self) -> np.ndarray:
-        return self.klass == self.tpose_class
+        """(N,) bool: frames more likely T-pose than not (``tpose_prob >= 0.5``)."""
+        return self.tpose_prob >= 0.5
 
     def counts(self) -> dict[str, int]:
         return {str(k): int(c) for k, c in enumerate(np.bincount(self.klass, minlength=self.meta["components"]))}
@@ -69,97 +89,178 @@ def fit_classes(
     components: int = DEFAULT_COMPONENTS,
     seed: int = 0,
     subsample: int = DEFAULT_SUBSAMPLE,
+    tpose_threshold: float = DEFAULT_TPOSE_THRESHOLD,
     progress: ProgressSink = NULL_PROGRESS,
 ) -> PoseClasses:
-    """Fit the GMM, classify every frame and store the result (caller holds the write lock)."""
-    from sklearn.decomposition import PCA
-    from sklearn.mixture import GaussianMixture
-
+    """Fit the GMM, find its T-pose components, classify every frame and store the result
+    (caller holds the write lock)."""
     if components < 2:
         raise BadArgument(f"--components must be at least 2, got {components}")
     if not isinstance(seed, int | np.integer) or not 0 <= seed < 2**32:
         raise BadArgument(f"--seed must be an integer in [0, 2**32), got {seed}")
     if subsample < 10 * components:
         raise BadArgument(f"--subsample must be at least 10 x components ({10 * components}), got {subsample}")
+    check_tpose_threshold(tpose_threshold)
     content = poses_hash(library)
     index = FrameIndex.open(library)
     n = index.n_frames
     if n < 10 * components:
         raise BadArgument(f"{n} frames are too few to fit {components} pose classes")
+    from threadpoolctl import threadpool_limits
+
+    # One BLAS/OpenMP thread throughout: the same bytes on any core count (KMeans' and BLAS
+    # reductions round differently with 1 or 2 threads), and on a loaded machine the many
+    # 16x16 LAPACK calls of EM run ~8x faster than with threads contending for the cores.
+    with threadpool_limits(limits=1):
+        return _fit(library, index, content, components, seed, subsample, tpose_threshold, progress)
+
+
+def _fit(
+    library: Library,
+    index: FrameIndex,
+    content: str,
+    components: int,
+    seed: int,
+    subsample: int,
+    tpose_threshold: float,
+    progress: ProgressSink,
+) -> PoseClasses:
+    from sklearn.decomposition import PCA
+    from sklearn.mixture import GaussianMixture
+
+    n = index.n_frames
     rng = np.random.default_rng(seed)
     fit_rows = np.sort(rng.choice(n, size=subsample, replace=False)) if n > subsample else np.arange(n)
     with progress.task("fit pose classes", total=3, unit="steps") as t:
         # In chunks: Rodrigues on 200k x 21 joints at once needs gigabytes of temporaries.
-        x = np.concatenate(
-            [body_6d(index.gather("pose", fit_rows[i : i + CHUNK])[:, L.BODY]) for i in range(0, fit_rows.size, CHUNK)]
-        )
+        parts, cos_parts = [], []
+        for i in range(0, fit_rows.size, CHUNK):
+            body = index.gather("pose", fit_rows[i : i + CHUNK])[:, L.BODY]
+            parts.append(body_6d(body))
+            cos_parts.append(joint_cosines(body).astype(np.float32))
+        x = np.concatenate(parts)
+        cosines = np.concatenate(cos_parts)
+        del parts, cos_parts
         t.advance()
         pca = PCA(n_components=min(PCA_DIMS, x.shape[1]), svd_solver="covariance_eigh").fit(x)
         z = pca.transform(x)
         t.advance()
+        w0, m0, p0 = _initial_params(z, pca.transform(tpose_features()), components, seed, REG_COVAR)
         gmm = GaussianMixture(
             n_components=components,
             covariance_type="full",
-            reg_covar=1e-4,
+            reg_covar=REG_COVAR,
             max_iter=100,
-            means_init=_initial_means(z, pca.transform(tpose_features()), components, seed),
+            weights_init=w0,
+            means_init=m0,
+            precisions_init=p0,
+            init_params="random_from_data",  # unused when all three are given; skips its k-means
             random_state=seed,
         ).fit(z)
         t.advance()
-    tpose_class = int(gmm.predict(pca.transform(tpose_features()))[0])
+    class_worst, class_joint = component_rest_distances(cosines, gmm.predict_proba(z))
+    mixture, worst, per_joint = split_mixed_components(gmm, z, cosines, tpose_threshold, seed, REG_COVAR)
+    del x, z, cosines
+    tpose_parts = [int(m) for m in np.flatnonzero(worst <= tpose_threshold)]
+    tpose_classes = sorted({int(mixture.parent[m]) for m in tpose_parts})
     klass = np.empty(n, dtype=np.int32)
     tprob = np.empty(n, dtype=np.float32)
     interest = np.empty(n, dtype=np.float32)
     with progress.task("classify frames", total=n, unit="frames") as t:
         for first, rows in index.iter_column("pose", CHUNK):
             body = rows[:, L.BODY]
-            proba = gmm.predict_proba(pca.transform(body_6d(body)))
+            proba = mixture.predict_proba(pca.transform(body_6d(body)))
+            by_class = np.zeros((proba.shape[0], components))
+            for m, k in enumerate(mixture.parent):  # fixed order: the same sums on any machine
+                by_class[:, k] += proba[:, m]
             sl = slice(first, first + rows.shape[0])
-            klass[sl] = np.argmax(proba, axis=1)
-            tprob[sl] = proba[:, tpose_class]
+            klass[sl] = np.argmax(by_class, axis=1)
+            q = np.zeros(proba.shape[0])
+            for m in tpose_parts:
+                q += proba[:, m]
+            tprob[sl] = np.minimum(q, 1.0)
             interest[sl] = mean_joint_angle(body)
             t.advance(rows.shape[0])
+    split = np.bincount(mixture.parent, minlength=components) > 1
     meta = {
-        "schema_version": SCHEMA_VERSION,
+        "schema_version": POSE_CLASSES_SCHEMA_VERSION,
         "poses_content_hash": content,
         "components": components,
         "seed": seed,
         "subsample": int(fit_rows.size),
         "subsample_requested": int(subsample),
+        "tpose_threshold": float(tpose_threshold),
         "frames": n,
-        "tpose_class": tpose_class,
+        "tpose_classes": tpose_classes,
+        "tpose_components": [
+            {
+                "class": int(mixture.parent[m]),
+                "rest_distance": round(float(worst[m]), 6),
+                "worst_joint": L.BODY_JOINTS[1 + int(per_joint[m].argmax())],
+                "weight": round(float(mixture.weights[m]), 6),
+                "part_of_split_class": bool(split[mixture.parent[m]]),
+            }
+            for m in tpose_parts
+        ],
+        "rest_distance": {str(k): round(float(d), 6) for k, d in enumerate(class_worst)},
+        "rest_worst_joint": {
+            str(k): L.BODY_JOINTS[1 + int(j)] if np.isfinite(class_worst[k]) else ""
+            for k, j in enumerate(class_joint.argmax(1))
+        },
+        "split_classes": [int(k) for k in np.flatnonzero(split)],
         "pca_dims": int(pca.n_components_),
         "converged": bool(gmm.converged_),
         "iterations": int(gmm.n_iter_),
         "counts": {str(k): int(c) for k, c in enumerate(np.bincount(klass, minlength=components))},
-        "tpose_share": float(np.mean(klass == tpose_class)),
+        "tpose_share": float(np.mean(tprob, dtype=np.float64)),
     }
     model = {
         "pca_mean": pca.mean_,
         "pca_components": pca.components_,
-        "weights": gmm.weights_,
-        "means": gmm.means_,
-        "covariances": gmm.covariances_,
+        "weights": mixture.weights,
+        "means": mixture.means,
+        "covariances": mixture.covariances,
+        "parent_class": mixture.parent,
+        "rest_distance_per_joint": per_joint,
     }
     _write(classes_dir(library), meta, model, klass, tprob, interest)
-    return PoseClasses(klass, tprob, interest, tpose_class, meta)
+    return PoseClasses(klass, tprob, interest, tpose_classes, class_worst, meta)
 
 
-def _initial_means(z: np.ndarray, tpose: np.ndarray, components: int, seed: int) -> np.ndarray:
-    """k-means centres for ``components - 1`` components plus one at the canonical T-pose.
+def _initial_params(
+    z: np.ndarray, tpose: np.ndarray, components: int, seed: int, reg: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Initial ``(weights (K,), means (K, d), precisions (K, d, d))``: k-means centres for
+    ``components - 1`` components plus one at the canonical T-pose, each frame assigned to the
+    nearest of them, and weights and covariances estimated from that assignment.
 
     EM from k-means++ alone often leaves a tight T-pose cluster inside a broad component (a
     local optimum); seeding one mean at the T-pose lets EM find that cluster when the data
-    has one. Membership is still decided by the fitted mixture, not by a rule.
+    has one. All three are given to scikit-learn together: given means alone, it estimates
+    weights and covariances from its own k-means labelling, whose clusters are in another
+    order than these means, and EM then starts from mismatched pairs and empties components.
+    Membership is still decided by the fitted mixture; which components are T-poses by their
+    fitted means (:mod:`.tpose`).
     """
     from sklearn.cluster import KMeans
-    from threadpoolctl import threadpool_limits
 
-    # KMeans' OpenMP reductions round differently with 1 or 2 threads; one thread makes the
-    # fit (and every table sampled from it) the same bytes on any core count.
-    with threadpool_limits(limits=1):
-        km = KMeans(n_clusters=components - 1, n_init=1, random_state=seed).fit(z)
-    return np.vstack([km.cluster_centers_, tpose])
+    # The caller limits BLAS/OpenMP to one thread: KMeans' reductions are thread-sensitive.
+    km = KMeans(n_clusters=components - 1, n_init=1, random_state=seed).fit(z)
+    means = np.vstack([km.cluster_centers_, tpose])
+    d2 = (z * z).sum(1)[:, None] - 2.0 * z @ means.T + (means * means).sum(1)[None]
+    label = np.argmin(d2, axis=1)
+    d = z.shape[1]
+    total = np.cov(z, rowvar=False).reshape(d, d) + reg * np.eye(d)
+    counts = np.bincount(label, minlength=components).astype(np.float64)
+    precisions = np.empty((components, d, d))
+    for k in range(components):
+        member = z[label == k]
+        # Fewer frames than dimensions give a singular covariance: use the data's own.
+        cov = np.cov(member, rowvar=False).reshape(d, d) + reg * np.eye(d) if member.shape[0] > d else total
+        precisions[k] = np.linalg.inv(cov)
+        precisions[k] = (precisions[k] + precisions[k].T) / 2.0
+    weights = np.maximum(counts, 1.0)
+    return weights / weights.sum(), means, precisions
 
 
 def _write(folder: Path, meta: dict, model: dict, klass, tprob, interest) -> None:
@@ -193,8 +294,8 @@ def load_classes(library: Library) -> PoseClasses | None:
         meta = json.loads((folder / "meta.json").read_text())
     except (OSError, ValueError):
         return None
-    if meta.get("schema_version") != SCHEMA_VERSION or meta.get("poses_content_hash") != poses_hash(library):
-        return None
+    if meta.get("schema_version") not in POSE_CLASSES_READABLE or meta.get("poses_content_hash") != poses_hash(library):
+        return None  # an older fit (e.g. one T-pose class by the zero pose) is refitted, not misread
     try:
         klass = np.load(folder / "class.npy", allow_pickle=False)
         tprob = np.load(folder / "tpose_prob.npy", allow_pickle=False)
@@ -203,7 +304,8 @@ def load_classes(library: Library) -> PoseClasses | None:
         raise LibraryError(f"pose classes are unreadable ({exc}); run `assetkit classify-poses`", path=folder) from None
     if not (klass.shape == tprob.shape == interest.shape == (meta["frames"],)):
         return None
-    return PoseClasses(klass, tprob, interest, int(meta["tpose_class"]), meta)
+    dist = np.array([meta["rest_distance"][str(k)] for k in range(meta["components"])], dtype=np.float64)
+    return PoseClasses(klass, tprob, interest, [int(k) for k in meta["tpose_classes"]], dist, meta)
 
 
 def ensure_classes(
@@ -211,21 +313,22 @@ def ensure_classes(
     components: int = DEFAULT_COMPONENTS,
     seed: int = 0,
     subsample: int = DEFAULT_SUBSAMPLE,
+    tpose_threshold: float = DEFAULT_TPOSE_THRESHOLD,
     progress: ProgressSink = NULL_PROGRESS,
     lock_timeout: float | None = 60.0,
 ) -> tuple[PoseClasses, bool]:
-    """Stored classes when fitted on the current pose catalog with these ``components``, ``seed``
-    and ``subsample``; else refit. Returns (classes, refitted).
+    """Stored classes when fitted on the current pose catalog with these ``components``, ``seed``,
+    ``subsample`` and ``tpose_threshold``; else refit. Returns (classes, refitted).
 
-    Matching all three keeps a sampled table a function of its own recorded parameters: a
+    Matching all four keeps a sampled table a function of its own recorded parameters: a
     `classify-poses` run with other settings is not silently reused."""
+    wanted = (components, seed, subsample, float(tpose_threshold))
 
     def usable(c: PoseClasses | None) -> bool:
-        return c is not None and (c.meta["components"], c.meta["seed"], c.meta.get("subsample_requested")) == (
-            components,
-            seed,
-            subsample,
-        )
+        if c is None:
+            return False
+        m = c.meta
+        return (m["components"], m["seed"], m.get("subsample_requested"), m.get("tpose_threshold")) == wanted
 
     current = load_classes(library)
     if usable(current):
@@ -234,4 +337,12 @@ def ensure_classes(
         current = load_classes(library)  # another process may have fitted while we waited
         if usable(current):
             return current, False
-        return fit_classes(library, components=components, seed=seed, subsample=subsample, progress=progress), True
+        fitted = fit_classes(
+            library,
+            components=components,
+            seed=seed,
+            subsample=subsample,
+            tpose_threshold=tpose_threshold,
+            progress=progress,
+        )
+        return fitted, True

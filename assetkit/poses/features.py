@@ -42,10 +42,21 @@ def body_6d(body: np.ndarray) -> np.ndarray:
     return out.reshape(-1, N_BODY * 6)
 
 
+def rotation_angle(aa: np.ndarray) -> np.ndarray:
+    """(..., 3) axis-angle -> (...,) rotation angle in [0, pi], radians.
+
+    The vector's norm wrapped: ``0.1 - 2 pi`` along an axis is the same rotation as 0.1
+    (angle 0.1), and ``pi + e`` is ``pi - e`` about the opposite axis; the 6D features treat
+    such encodings alike, so interest must too.
+    """
+    t = np.mod(np.linalg.norm(np.asarray(aa, dtype=np.float64), axis=-1), 2.0 * np.pi)
+    return np.minimum(t, 2.0 * np.pi - t)
+
+
 def mean_joint_angle(body: np.ndarray) -> np.ndarray:
-    """(n, 63) body axis-angle -> (n,) mean rotation angle over joints 1..21, radians."""
+    """(n, 63) body axis-angle -> (n,) mean rotation angle over joints 1..21, each in [0, pi], radians."""
     body = np.asarray(body, dtype=np.float64).reshape(-1, N_BODY, 3)
-    return np.linalg.norm(body, axis=-1).mean(axis=-1)
+    return rotation_angle(body).mean(axis=-1)
 
 
 def tpose_features() -> np.ndarray:

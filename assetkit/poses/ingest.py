@@ -25,7 +25,14 @@ from ..ingest import IngestOptions, Outcome, SourceFile
 from ..library import Library
 from ..progress import ProgressSink
 from . import layout as L
-from .catalog import PoseCatalog, PoseLibraryEntry, SequenceEntry, read_catalog, write_catalog
+from .catalog import (
+    PoseCatalog,
+    PoseLibraryEntry,
+    SequenceEntry,
+    collect_betas_garbage,
+    read_catalog,
+    write_catalog,
+)
 from .readers import ExpressionLibrary, HandLibrary, Motion, SubjectShape, read_source
 from .resample import resample_indices
 from .store import FrameStore, SegmentWriter
@@ -99,7 +106,7 @@ def _ordered_results(files, keys, known, options):
     workers = max(1, int(options.workers))
     with ThreadPoolExecutor(max_workers=workers) as pool:
         pending: deque = deque()
-        it = iter(zip(files, keys))
+        it = iter(zip(files, keys, strict=True))
         for sf, key in it:
             pending.append((sf, key, pool.submit(_work, sf, key, known, options)))
             if len(pending) >= 2 * workers:
@@ -155,7 +162,7 @@ def ingest_pose_files(
     remove_stale_temps(library.domain_data("poses"))  # e.g. a catalog index a killed writer left
     keyed = [source_key(sf, options.dataset) for sf in files]
     known: dict[str, tuple[str, float | None, float | None]] = {
-        k: (e.source_sha256, e.stored_fps, e.source_fps if e.fps_origin == "flag" else None)
+        k: (e.source_sha256, e.target_fps or e.stored_fps, e.source_fps if e.fps_origin == "flag" else None)
         for k, e in catalog.sequences.items()
     }
     known.update({k: (e.source_sha256, None, None) for k, e in catalog.libraries.items()})
@@ -170,7 +177,7 @@ def ingest_pose_files(
             progress.task("source frames", unit="frames") as frtask,
         ):
             results = _ordered_results(files, [k[0] for k in keyed], known, options)
-            for (sf, key, (sha, rec)), (_, dataset, subject, name) in zip(results, keyed):
+            for (sf, key, (sha, rec)), (_, dataset, subject, name) in zip(results, keyed, strict=True):
                 ftask.advance()
                 path = str(sf.path)
                 if isinstance(rec, AssetkitError):
@@ -212,8 +219,10 @@ def ingest_pose_files(
                     frtask.advance(rec.frames)
                     msg = (
                         f"{rec.kind}: {rec.frames} frames at {rec.fps:g} fps -> {entry.frame_count} at "
-                        f"{options.fps:g} fps; hands {'captured' if entry.hands_captured else 'constant'}"
+                        f"{entry.stored_fps:g} fps; hands {'captured' if entry.hands_captured else 'constant'}"
                     )
+                    if entry.stored_fps < options.fps:
+                        msg += f" (slower than --fps {options.fps:g}: stored at its own rate, each frame once)"
                     outcomes.append(
                         Outcome(path, "ingested", kind=rec.kind, asset_id=key, message=msg, frames=entry.frame_count)
                     )
@@ -241,6 +250,7 @@ def ingest_pose_files(
             writer.abort()
         raise
     _gc_libraries(library, catalog)
+    collect_betas_garbage(library, catalog)
     store.garbage_collect({e.store.segment for e in catalog.sequences.values()})
     return outcomes
 
@@ -284,7 +294,10 @@ def _store_motion(
     options: IngestOptions,
     shapes: _ShapeLookup,
 ) -> SequenceEntry:
-    idx, times = resample_indices(m.frames, m.fps, options.fps)
+    # A source slower than --fps keeps its own rate: resampling up would store frames twice
+    # (24 -> 30 fps repeats every fourth), giving the sequence extra sampling share.
+    stored_fps = min(float(m.fps), float(options.fps))
+    idx, times = resample_indices(m.frames, m.fps, stored_fps)
     pose = m.pose[idx]
     rng = writer.add(key, pose, m.jaw[idx], m.trans[idx], idx.astype(np.int32), times)
     gender, gender_origin = m.gender, "file"
@@ -310,18 +323,20 @@ def _store_motion(
         surface_model=m.surface_model,
         source_fps=float(m.fps),
         fps_origin=m.fps_source,
-        stored_fps=float(options.fps),
+        stored_fps=stored_fps,
         frame_count=int(idx.size),
         source_frame_count=m.frames,
         duration=float((m.frames - 1) / m.fps),
         gender=gender,
         gender_origin=gender_origin,
-        # float32, as the catalog's float[] stores them: the JSON index and the layer agree
+        # float32, as the catalog's float[] stores them: the JSON index and the layer agree.
+        # All of them: MoSh stores 300 (16 used); the layer keeps 16 and a data file the rest.
         betas=[float(b) for b in np.asarray(betas, dtype=np.float32)],
         hands_captured=left and right,
         left_hand_captured=left,
         right_hand_captured=right,
         store=rng,
+        target_fps=float(options.fps),
     )
 
 

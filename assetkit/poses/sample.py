@@ -32,7 +32,14 @@ from ..schema import TABLE_SCHEMA_VERSIONS
 from ..tables import TableWriter, format_from_path, table_metadata
 from . import layout as L
 from .catalog import read_catalog
-from .classify import DEFAULT_COMPONENTS, DEFAULT_SUBSAMPLE, ensure_classes
+from .classify import (
+    DEFAULT_COMPONENTS,
+    DEFAULT_SUBSAMPLE,
+    DEFAULT_TPOSE_THRESHOLD,
+    check_tpose_threshold,
+    describe_tpose,
+    ensure_classes,
+)
 from .expressions import expression_probabilities, load_expression_bank
 from .frames import FrameIndex
 from .hands import load_hand_banks, splice_hands
@@ -68,9 +75,11 @@ class PoseSampleParams:
     components: int = DEFAULT_COMPONENTS
     classify_seed: int = 0
     classify_subsample: int = DEFAULT_SUBSAMPLE
+    tpose_threshold: float = DEFAULT_TPOSE_THRESHOLD
 
     def validate(self) -> None:
         check_rows_and_seed(self.n, self.seed)
+        check_tpose_threshold(self.tpose_threshold)
         for name in ("mirror_prob", "hand_splice_prob"):
             v = getattr(self, name)
             if not (np.isfinite(v) and 0.0 <= v <= 1.0):
@@ -100,7 +109,7 @@ class PoseSampleResult:
     class_counts_frames: dict[str, int]
     class_counts_samples: dict[str, int]
     dataset_counts_samples: dict[str, int]
-    tpose_class: int
+    tpose_classes: list[int]
     refitted: bool
     warnings: list[str] = field(default_factory=list)
 
@@ -189,14 +198,17 @@ class PoseSampler:
             components=params.components,
             seed=params.classify_seed,
             subsample=params.classify_subsample,
+            tpose_threshold=params.tpose_threshold,
             progress=progress,
         )
+        if not self.classes.tpose_classes:
+            self.notes.append(describe_tpose(self.classes.meta))
         seqs = index.sequences
         self.datasets = sorted({e.dataset for e in seqs})
         self.dataset_of_seq = np.array([self.datasets.index(e.dataset) for e in seqs], dtype=np.int64)
         seq_of_frame = np.repeat(np.arange(len(seqs)), np.diff(index.offsets))
         self.p, self.summary = frame_weights(
-            self.classes.is_tpose,
+            self.classes.tpose_prob,
             self.classes.interest,
             self.dataset_of_seq[seq_of_frame],
             tpose_weight=params.tpose_weight,
@@ -307,7 +319,7 @@ class PoseSampler:
                 "source_frame": pa.array(d["source_frame"]),
                 "time": pa.array(d["time"]),
                 "pose_class": pa.array(klass.astype(np.int32)),
-                "is_tpose": pa.array(klass == self.classes.tpose_class),
+                "is_tpose": pa.array(self.classes.is_tpose[frames]),
                 "tpose_prob": pa.array(self.classes.tpose_prob[frames]),
                 "weight": pa.array(self.p[frames]),
                 "mirrored": pa.array(d["mirrored"]),
@@ -346,7 +358,9 @@ class PoseSampler:
             "expression_names": bank.names if bank is not None else [],
             "pose_classes": {
                 "components": self.params.components,
-                "tpose_class": classes.tpose_class,
+                "tpose_classes": classes.tpose_classes,
+                "tpose_threshold": classes.meta["tpose_threshold"],
+                "rest_distance": classes.meta["rest_distance"],
                 "fit_seed": classes.meta["seed"],
                 "fit_subsample": classes.meta["subsample"],
                 "poses_content_hash": classes.meta["poses_content_hash"],
@@ -403,8 +417,8 @@ def sample_poses(
             weight_summary=sampler.summary.to_dict(),
             class_counts_frames=sampler.classes.counts(),
             class_counts_samples={str(k): int(v) for k, v in enumerate(class_counts)},
-            dataset_counts_samples={d: int(v) for d, v in zip(sampler.datasets, ds_counts)},
-            tpose_class=sampler.classes.tpose_class,
+            dataset_counts_samples={d: int(v) for d, v in zip(sampler.datasets, ds_counts, strict=True)},
+            tpose_classes=sampler.classes.tpose_classes,
             refitted=sampler.refitted,
             warnings=sampler.notes,
         )

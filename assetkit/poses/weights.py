@@ -1,7 +1,9 @@
 """Per-frame sampling weights ``w = c * m**p``.
 
-``c`` is ``tpose_weight`` for frames in the T-pose class and 1 otherwise; ``m`` is the mean
-absolute joint angle over body joints 1..21 (radians); ``p`` is ``interest_power``. With
+``c = 1 - q * (1 - tpose_weight)`` with ``q`` the frame's T-pose probability (summed
+responsibility of the T-pose components, :mod:`.classify`): ``tpose_weight`` for a certain
+T-pose, 1 for a frame that is surely not one, in proportion between. ``m`` is the mean joint
+rotation angle over body joints 1..21 (radians, each in [0, pi]); ``p`` is ``interest_power``. With
 ``balance="dataset"`` each dataset's weights are rescaled to the same total, so one huge
 subset does not dominate.
 """
@@ -19,7 +21,8 @@ BALANCE_METHODS = ("none", "dataset")
 
 @dataclass
 class WeightSummary:
-    """Effective sample size ``(sum w)^2 / sum w^2`` and T-pose share, before and after weighting."""
+    """Effective sample size ``(sum w)^2 / sum w^2`` and T-pose share (the expected share of
+    T-pose frames, ``mean(q)`` uniformly and ``sum(p * q)`` after weighting)."""
 
     ess_before: float
     ess_after: float
@@ -38,7 +41,7 @@ def effective_sample_size(w: np.ndarray) -> float:
 
 
 def frame_weights(
-    is_tpose: np.ndarray,
+    tpose_prob: np.ndarray,
     interest: np.ndarray,
     dataset_of_frame: np.ndarray | None = None,
     *,
@@ -48,7 +51,8 @@ def frame_weights(
 ) -> tuple[np.ndarray, WeightSummary]:
     """Normalised sampling probabilities (n,) float64 summing to 1, and their summary.
 
-    ``is_tpose`` (n,) bool; ``interest`` (n,) mean joint angle in radians; ``dataset_of_frame``
+    ``tpose_prob`` (n,) T-pose probability in [0, 1] (a bool mask is 0 or 1); ``interest`` (n,)
+    mean joint angle in radians; ``dataset_of_frame``
     (n,) int dataset codes (needed for ``balance="dataset"``).
     """
     if not (np.isfinite(tpose_weight) and tpose_weight >= 0):
@@ -57,11 +61,11 @@ def frame_weights(
         raise BadArgument(f"--interest-power must be finite, got {interest_power}")
     if balance not in BALANCE_METHODS:
         raise BadArgument(f"--balance must be one of {', '.join(BALANCE_METHODS)}, got {balance!r}")
-    is_tpose = np.asarray(is_tpose, dtype=bool)
+    q = np.clip(np.asarray(tpose_prob, dtype=np.float64), 0.0, 1.0)
     m = np.asarray(interest, dtype=np.float64)
     # In log space, shifted by the maximum: m**p over- or underflows for large |p| (m**3000),
     # while the normalised weights stay well defined.
-    c = np.where(is_tpose, tpose_weight, 1.0)
+    c = 1.0 - q * (1.0 - tpose_weight)
     with np.errstate(divide="ignore"):
         logw = np.log(c)
         if interest_power != 0:  # p = 0 ignores interest; a frame exactly at rest (m = 0) has none for p != 0
@@ -84,9 +88,9 @@ def frame_weights(
         raise BadArgument("every frame has zero weight (all frames T-pose with --tpose-weight 0, or no motion)")
     p = w / total
     summary = WeightSummary(
-        ess_before=float(is_tpose.size),
+        ess_before=float(q.size),
         ess_after=effective_sample_size(p),
-        tpose_share_before=float(is_tpose.mean()),
-        tpose_share_after=float(p[is_tpose].sum()),
+        tpose_share_before=float(q.mean()),
+        tpose_share_after=float(np.sum(p * q)),  # numpy's pairwise sum: no BLAS threads
     )
     return p, summary

@@ -50,15 +50,21 @@ def monk_bar_chart(face: dict[int, int], body: dict[int, int], swatches: list[st
 
 
 def histogram_chart(
-    edges, counts, xlabel: str, ylabel: str = "count", labels: list[str] | None = None, highlight: int | None = None
+    edges,
+    counts,
+    xlabel: str,
+    ylabel: str = "count",
+    labels: list[str] | None = None,
+    highlight: int | list[int] | None = None,
 ) -> str:
-    """Bars of ``counts`` over bins ``edges`` (or categorical ``labels``); ``highlight`` one bar."""
+    """Bars of ``counts`` over bins ``edges`` (or categorical ``labels``); ``highlight`` a bar or bars."""
     fig, ax = _figure()
     n = len(counts)
     x = np.arange(n)
     colours = ["#4c78a8"] * n
-    if highlight is not None and 0 <= highlight < n:
-        colours[highlight] = "#e45756"
+    for i in [highlight] if isinstance(highlight, int) else highlight or []:
+        if 0 <= i < n:
+            colours[i] = "#e45756"
     ax.bar(x, counts, 0.85, color=colours)
     if labels is None:
         labels = [f"{edges[i]:g}–{edges[i + 1]:g}" if edges[i + 1] < 1e8 else f"≥{edges[i]:g}" for i in range(n)]

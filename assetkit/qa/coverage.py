@@ -7,7 +7,8 @@ feed both the rules below and the report's charts. Rules:
 - ``coverage.face-match``: every face has a gender-compatible body within the ΔC bound
   (redmean, the sampler's default bound) — else bake-skin has to stretch a distant body;
 - ``coverage.gender``: male and female textures are both present and neither is under 30 %;
-- ``coverage.poses``: after sampling weights, the T-pose class holds at most 20 % of the mass;
+- ``coverage.poses``: after sampling weights, T-pose frames hold at most 20 % of the mass, and
+  some pose class is T-pose-like (else nothing is down-weighted: said as a warning);
 - ``coverage.expressions``: an expression library exists.
 """
 
@@ -108,7 +109,7 @@ def texture_coverage(ctx: QAContext) -> TextureCoverage | None:
             d = distances(cov.srgb8[f], cov.srgb8[bodies], "redmean")
             d = np.where(gender_compatible(cov.gender[f], cov.gender[bodies]), d, np.inf)
             best = d.argmin(1)
-            for k, (i, j) in enumerate(zip(f, best)):
+            for k, (i, j) in enumerate(zip(f, best, strict=True)):
                 dist = float(d[k, j])
                 if not dist <= cov.max_delta:
                     cov.unmatched_faces.append(
@@ -128,7 +129,9 @@ def texture_coverage(ctx: QAContext) -> TextureCoverage | None:
 class PoseCoverage:
     frames: int
     class_counts: dict[str, int]
-    tpose_class: int
+    tpose_classes: list[int]
+    rest_distance: dict[str, float]  # component -> worst-joint distance of its mean from rest, radians
+    tpose_threshold: float
     summary: dict  # WeightSummary.to_dict()
     weight_hist_edges: list[float]
     weight_hist_counts: list[int]
@@ -139,7 +142,10 @@ class PoseCoverage:
         return {
             "frames": self.frames,
             "class_counts": self.class_counts,
-            "tpose_class": self.tpose_class,
+            "tpose_classes": self.tpose_classes,
+            "tpose_rest_distance": {str(k): self.rest_distance[str(k)] for k in self.tpose_classes},
+            "tpose_threshold": self.tpose_threshold,
+            "nearest_rest_distance": min(self.rest_distance.values(), default=None),
             "weights": {k: round(v, 6) for k, v in self.summary.items()},
             "relative_weight_histogram": {"edges": self.weight_hist_edges, "counts": self.weight_hist_counts},
             "sequences": self.sequences,
@@ -161,7 +167,7 @@ def pose_coverage(ctx: QAContext) -> PoseCoverage | None:
     classes = ctx.classes
     if classes is None:
         raise CannotCheck("pose classes are not fitted for the current catalog; run `assetkit classify-poses`")
-    p, summary = frame_weights(classes.is_tpose, classes.interest)
+    p, summary = frame_weights(classes.tpose_prob, classes.interest)
     rel = p * p.size  # 1 = the uniform weight
     edges = [0.0, 0.01, 0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0, 8.0, float("inf")]
     counts = np.histogram(rel, np.array(edges))[0].tolist()
@@ -169,7 +175,9 @@ def pose_coverage(ctx: QAContext) -> PoseCoverage | None:
     cov = PoseCoverage(
         int(p.size),
         classes.counts(),
-        classes.tpose_class,
+        classes.tpose_classes,
+        classes.meta["rest_distance"],
+        classes.meta["tpose_threshold"],
         summary.to_dict(),
         [e if np.isfinite(e) else 1e9 for e in edges],
         counts,
@@ -275,7 +283,8 @@ class GenderRule(Rule):
 class PoseBalanceRule(Rule):
     id = "coverage.poses"
     description = (
-        f"after the default sampling weights the T-pose class holds at most {MAX_TPOSE_SHARE_AFTER:.0%} of the mass"
+        f"after the default sampling weights T-pose frames hold at most {MAX_TPOSE_SHARE_AFTER:.0%} of the mass, "
+        "and some pose class is T-pose-like"
     )
     severity = "warning"
     catalog = "poses"
@@ -285,6 +294,10 @@ class PoseBalanceRule(Rule):
         if cov is None:
             return
         s = cov.summary
+        if not cov.tpose_classes:
+            from ..poses.tpose import describe_tpose
+
+            yield self.failed(describe_tpose(ctx.classes.meta), "pose-classes", "data/poses/classes")
         if s["tpose_share_after"] > MAX_TPOSE_SHARE_AFTER:
             yield self.failed(
                 f"T-pose share is {s['tpose_share_after']:.1%} after weighting ({s['tpose_share_before']:.1%} before)",

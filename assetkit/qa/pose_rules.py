@@ -171,7 +171,10 @@ class FiniteRule(Rule):
 @register
 class JointLimitsRule(Rule):
     id = "poses.joint-limits"
-    description = "joint rotation angles within plausible limits (pi for hips, knees, shoulders, elbows; 2 rad elsewhere; eyes and jaw 0.9 rad)"
+    description = (
+        "joint rotation angles within plausible limits "
+        "(pi for hips, knees, shoulders, elbows; 2 rad elsewhere; eyes and jaw 0.9 rad)"
+    )
     severity = "warning"
     catalog = "poses"
 
@@ -231,7 +234,10 @@ class DuplicatesRule(Rule):
 @register
 class FrameRateRule(Rule):
     id = "poses.frame-rate"
-    description = "source frame rates are standard mocap rates and every sequence is stored at the library's rate"
+    description = (
+        "source frame rates are standard mocap rates, none is slower than the rate asked for, "
+        "and every sequence is stored at the library's rate"
+    )
     severity = "warning"
     catalog = "poses"
 
@@ -253,7 +259,15 @@ class FrameRateRule(Rule):
                     e.sequence_id,
                     e.source_file,
                 )
-            if round(e.stored_fps, 3) != common:
+            target = e.target_fps or e.stored_fps
+            if e.stored_fps < target:
+                yield self.failed(
+                    f"source is {fps:g} fps, slower than the {target:g} fps asked for: stored at {e.stored_fps:g} "
+                    "fps with each source frame once, so it plays at its own rate and renders fewer frames per second",
+                    e.sequence_id,
+                    e.source_file,
+                )
+            elif round(e.stored_fps, 3) != common:
                 yield self.failed(
                     f"stored at {e.stored_fps:g} fps; {stored[common]} of {len(seqs)} sequences "
                     f"are stored at {common:g} fps",

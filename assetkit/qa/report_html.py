@@ -21,7 +21,8 @@ MAX_ROWS = 2000  # findings shown per catalog (the JSON report has all)
 CSS = """
 body{font:14px/1.4 system-ui,sans-serif;margin:24px;color:#222}
 h1{margin:0 0 4px}h2{border-bottom:2px solid #ddd;padding-bottom:4px;margin-top:32px}
-table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ccc;padding:3px 8px;text-align:left;vertical-align:top}
+table{border-collapse:collapse;margin:8px 0}
+td,th{border:1px solid #ccc;padding:3px 8px;text-align:left;vertical-align:top}
 th{background:#f3f3f3}td.n{text-align:right}.failed{color:#b00020;font-weight:600}
 .could-not-check{color:#8a5a00;font-weight:600}.warning{color:#555}
 .ok{color:#2e7d32;font-weight:600}.strip{display:flex;flex-wrap:wrap;margin:4px 0 12px}
@@ -105,7 +106,7 @@ def _texture_section(report: QAReport) -> str:
         sw = "".join(
             f'<div style="background:rgb({int(round(r))},{int(round(g))},{int(round(b))})" '
             f'title="{_e(tex.ids[i])}: ITA {tex.ita[i]:.1f}°, Monk {tex.monk[i]}"></div>'
-            for i, (r, g, b) in zip(order, np.clip(tex.srgb8[order], 0, 255))
+            for i, (r, g, b) in zip(order, np.clip(tex.srgb8[order], 0, 255), strict=True)
         )
         g = cov[region]["gender"]
         parts.append(
@@ -163,6 +164,14 @@ def _thumbnails(report: QAReport, order: np.ndarray) -> str:
     return f'<div class="thumbs">{figs}</div>{note}'
 
 
+def _tpose_text(cov: dict) -> str:
+    if not cov["tpose_classes"]:
+        nearest = cov.get("nearest_rest_distance")
+        near = f"; nearest class {nearest:.2f} rad" if nearest is not None else ""
+        return f"none within {cov['tpose_threshold']:g} rad{near}: no frame is down-weighted"
+    return ", ".join(f"class {k}: {d:.2f} rad" for k, d in cov["tpose_rest_distance"].items())
+
+
 def _pose_section(report: QAReport) -> str:
     cov = report.coverage.get("poses")
     parts = []
@@ -178,11 +187,13 @@ def _pose_section(report: QAReport) -> str:
             f'<tr><th>T-pose share before / after weighting</th><td class="n">{w["tpose_share_before"]:.1%} / '
             f"{w['tpose_share_after']:.2%}</td></tr>"
             f'<tr><th>effective sample size before / after</th><td class="n">{w["ess_before"]:,.0f} / '
-            f"{w['ess_after']:,.0f}</td></tr></table>"
+            f"{w['ess_after']:,.0f}</td></tr>"
+            f"<tr><th>T-pose classes (mean's worst joint from the rest pose)</th><td>{_e(_tpose_text(cov))}</td></tr>"
+            "</table>"
         )
         counts = cov["class_counts"]
         keys = sorted(counts, key=int)
-        parts.append("<h3>Pose classes (T-pose class in red)</h3>")
+        parts.append("<h3>Pose classes (T-pose classes in red)</h3>")
         parts.append(
             _img(
                 charts.histogram_chart(
@@ -191,7 +202,7 @@ def _pose_section(report: QAReport) -> str:
                     "pose class",
                     "frames",
                     labels=keys,
-                    highlight=keys.index(str(cov["tpose_class"])) if str(cov["tpose_class"]) in keys else None,
+                    highlight=[keys.index(str(k)) for k in cov["tpose_classes"] if str(k) in keys],
                 ),
                 "pose classes",
             )
