@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 
 from assetkit.cli import app
 from assetkit.errors import AssetkitWarning, BadArgument, EmptyLibrary
+from assetkit.layout import ensure_layout
 from assetkit.library import Library
 from assetkit.poses import layout as L
 from assetkit.poses.features import mean_joint_angle
@@ -227,7 +228,7 @@ def test_bad_arguments(lib, tmp_path, kwargs, text):
 def test_empty_library(tmp_path):
     lib = Library(tmp_path / "empty")
     with lib.lock():
-        lib.ensure_layout()
+        ensure_layout(lib)
     with pytest.raises(EmptyLibrary, match="no pose sequences"):
         sample_poses(lib, PoseSampleParams(n=10), tmp_path / "x.parquet")
 

@@ -46,12 +46,12 @@ def classify_poses_cmd(
 ) -> None:
     """Fit pose classes (GMM over body-joint rotations) and find the T-pose classes by their
     distance from the rest pose."""
-    from ..library import resolve_library
+    from ..default_library import resolve_library
     from ..poses.classify import fit_classes
     from ..poses.tpose import describe_tpose
 
     lib = resolve_library(library)
-    with progress_sink() as sink, lib.lock(lock_timeout):
+    with progress_sink() as sink, lib.lock(lock_timeout, derived=True):
         classes = fit_classes(
             lib, components=components, seed=seed, subsample=subsample, tpose_threshold=tpose_threshold, progress=sink
         )
@@ -94,8 +94,8 @@ def sample_poses_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Write the pose sampling table: poses, hands, eyes and expressions, final values."""
+    from ..default_library import resolve_library
     from ..errors import AssetkitWarning
-    from ..library import resolve_library
     from ..poses.sample import PoseSampleParams, sample_poses
 
     lib = resolve_library(library)

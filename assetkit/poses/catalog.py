@@ -3,7 +3,8 @@ expression library, with their provenance and where their data sits in ``data/po
 
 ::
 
-    /Poses                                   Scope, kind assembly (defaultPrim)
+    /Library                                 Scope, kind assembly (defaultPrim)
+    /Library/Poses                           Scope, kind group
       /<dataset>/<subject>/<name>            Scope, kind component: one mocap sequence
       /PoseLibraries                         Scope, kind group (renamed if a dataset takes the name)
         /Hands/<name>                        a MANO hand pose library (one side)
@@ -30,6 +31,7 @@ from .. import usd
 from ..atomic import atomic_path, atomic_write_text
 from ..errors import LibraryError
 from ..library import Library
+from . import paths
 from .store import StoredRange
 
 # Betas written into the layer: SMPL-H uses 16, and NVIDIA's UsdAsciiPerformanceChecker flags
@@ -165,8 +167,8 @@ def _seq_values(library: Library, e: SequenceEntry) -> dict:
     return d
 
 
-def _betas_rel(digest: str) -> str:
-    return f"data/poses/betas/{digest}.npy"
+def _betas_rel(betas) -> str:
+    return paths.betas_file(hashlib.sha256(np.asarray(betas, dtype="<f4").tobytes()).hexdigest()[:24])
 
 
 def _write_betas(library: Library, betas: list[float]) -> str:
@@ -175,7 +177,7 @@ def _write_betas(library: Library, betas: list[float]) -> str:
     Written before the layer that names it (a kill leaves an unreferenced file, swept by
     :func:`collect_betas_garbage`), never rewritten once present."""
     arr = np.asarray(betas, dtype="<f4")
-    rel = _betas_rel(hashlib.sha256(arr.tobytes()).hexdigest()[:24])
+    rel = _betas_rel(arr)
     path = library.root / rel
     if not path.is_file():
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -198,16 +200,12 @@ def _read_betas(library: Library, rel: str, count: int, path: Path) -> list[floa
 
 def collect_betas_garbage(library: Library, catalog: PoseCatalog) -> None:
     """Remove stored beta vectors no catalogued sequence names (after the catalog commit)."""
-    folder = library.domain_data("poses") / "betas"
+    folder = library.root / paths.BETAS
     if not folder.is_dir():
         return
-    live = {
-        _betas_rel(hashlib.sha256(np.asarray(e.betas, dtype="<f4").tobytes()).hexdigest()[:24])
-        for e in catalog.sequences.values()
-        if len(e.betas) > USD_BETAS
-    }
+    live = {_betas_rel(e.betas) for e in catalog.sequences.values() if len(e.betas) > USD_BETAS}
     for f in folder.iterdir():
-        if f"data/poses/betas/{f.name}" not in live:
+        if f"{paths.BETAS}/{f.name}" not in live:
             try:
                 f.unlink()
             except OSError:
@@ -224,7 +222,7 @@ def _unique_name(parent_children: set[str], text: str, key: str) -> str:
 
 def write_catalog(library: Library, catalog: PoseCatalog) -> None:
     """Rebuild ``poses.usda`` from ``catalog`` and replace the file atomically (the commit point)."""
-    layer, root = usd.new_layer("poses", "Poses")
+    layer, root = usd.new_domain_layer(paths.NAME, paths.PRIM)
     groups: dict[tuple[str, ...], tuple[object, set[str]]] = {(): (root, set())}
 
     def group(path: tuple[str, ...]):
