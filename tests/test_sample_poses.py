@@ -183,12 +183,16 @@ def test_schema_and_metadata(lib, tmp_path):
     assert t.column("sample_id").to_pylist() == list(range(100))
     assert set(t.column("source_file").to_pylist()) <= {e.source_file for e in FrameIndex.open(lib).sequences}
     meta = read_metadata(tmp_path / "t.parquet")
-    assert meta["table"] == "poses" and meta["schema_version"] == 1 and meta["seed"] == 3
+    assert meta["table"] == "poses" and meta["schema_version"] == 2 and meta["seed"] == 3
     assert meta["library_content_hash"] == lib.content_hash()
     assert meta["parameters"]["n"] == 100 and meta["parameters"]["mirror_prob"] == 0.5
     assert sum(meta["counts_per_class"].values()) == 100
     assert sum(meta["counts_per_dataset"].values()) == 100
     assert set(meta["counts_per_dataset"]) == {"DSA", "DSB"}
+    pc = meta["pose_classes"]
+    assert pc["tpose_classes"] and pc["tpose_threshold"] == 0.75
+    assert {c["class"] for c in pc["tpose_components"]} == set(pc["tpose_classes"])
+    assert all(c["rest_distance"] <= 0.75 for c in pc["tpose_components"])
     w = np.asarray(t.column("weight"))
     assert (w > 0).all() and (w < 1).all()
 

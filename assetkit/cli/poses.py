@@ -68,10 +68,12 @@ def classify_poses_cmd(
     typer.echo(describe_tpose(meta))
     for k, count in meta["counts"].items():
         mark = "  <- T-pose" if int(k) in classes.tpose_classes else ""
-        typer.echo(
-            f"  class {k}: {count:,} frames ({count / meta['frames']:.1%}); mean {meta['rest_distance'][k]:.2f} rad "
-            f"from rest at {meta['rest_worst_joint'][k] or '-'}{mark}"
-        )
+        typer.echo(f"  class {k}: {count:,} frames ({count / meta['frames']:.1%}){_distance(meta, k)}{mark}")
+
+
+def _distance(meta: dict, k: str) -> str:
+    d = meta["rest_distance"][k]
+    return "" if d is None else f"; mean {d:.2f} rad from rest at {meta['rest_worst_joint'][k]}"
 
 
 @command("sample-poses")

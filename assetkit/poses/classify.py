@@ -7,14 +7,12 @@ dimensions (full covariances in 126 dimensions are slow to fit and poorly condit
 frames), on a deterministic subsample.
 
 A component is a **T-pose component** by what it is, not by where the zero pose falls: its
-mean pose (the responsibility-weighted chordal mean of its frames' rotations, joint by joint)
-is compared with the rest pose, and the component is T-pose-like when its *worst* joint is
-within ``tpose_threshold`` radians (geodesic angle). The worst joint, not the average:
-standing with the arms down is ~0.1 rad from the T-pose averaged over 21 joints but 1.1 rad at
-each shoulder. Real calibration holds vary by subject, so they may split over several
-components; every T-pose-like component counts, and a frame's ``tpose_prob`` is its summed
-responsibility over them. A library without T-poses has no T-pose component and nothing is
-down-weighted.
+mean pose is compared with the rest pose joint by joint (:mod:`.tpose`), and the component is
+T-pose-like when its *worst* joint is within ``tpose_threshold`` radians. Real calibration
+holds vary by subject, so they may split over several components; every T-pose-like component
+counts, components mixing a hold with motion are split (:mod:`.mixture`), and a frame's
+``tpose_prob`` is its summed responsibility over the T-pose components. A library without
+T-poses has no T-pose component and nothing is down-weighted.
 
 Stored in ``data/poses/classes/`` (one folder, replaced atomically): ``model.npz`` (PCA and
 GMM parameters, per-component rest distances), ``class.npy`` (N,) int32, ``tpose_prob.npy``
@@ -106,6 +104,11 @@ def fit_classes(
     n = index.n_frames
     if n < 10 * components:
         raise BadArgument(f"{n} frames are too few to fit {components} pose classes")
+    # Imported before the limit: threadpoolctl limits only the libraries loaded when it is
+    # entered (scikit-learn's OpenMP runtime and scipy's BLAS load with these modules).
+    import sklearn.cluster
+    import sklearn.decomposition
+    import sklearn.mixture  # noqa: F401
     from threadpoolctl import threadpool_limits
 
     # One BLAS/OpenMP thread throughout: the same bytes on any core count (KMeans' and BLAS
@@ -202,7 +205,8 @@ def _fit(
             }
             for m in tpose_parts
         ],
-        "rest_distance": {str(k): round(float(d), 6) for k, d in enumerate(class_worst)},
+        # None for a class no frame belongs to (strict JSON has no infinity)
+        "rest_distance": {str(k): round(float(d), 6) if np.isfinite(d) else None for k, d in enumerate(class_worst)},
         "rest_worst_joint": {
             str(k): L.BODY_JOINTS[1 + int(j)] if np.isfinite(class_worst[k]) else ""
             for k, j in enumerate(class_joint.argmax(1))
@@ -305,6 +309,7 @@ def load_classes(library: Library) -> PoseClasses | None:
     if not (klass.shape == tprob.shape == interest.shape == (meta["frames"],)):
         return None
     dist = np.array([meta["rest_distance"][str(k)] for k in range(meta["components"])], dtype=np.float64)
+    dist[np.isnan(dist)] = np.inf  # None: a class no frame belongs to
     return PoseClasses(klass, tprob, interest, [int(k) for k in meta["tpose_classes"]], dist, meta)
 
 

@@ -32,18 +32,12 @@ from ..schema import TABLE_SCHEMA_VERSIONS
 from ..tables import TableWriter, format_from_path, table_metadata
 from . import layout as L
 from .catalog import read_catalog
-from .classify import (
-    DEFAULT_COMPONENTS,
-    DEFAULT_SUBSAMPLE,
-    DEFAULT_TPOSE_THRESHOLD,
-    check_tpose_threshold,
-    describe_tpose,
-    ensure_classes,
-)
+from .classify import DEFAULT_COMPONENTS, DEFAULT_SUBSAMPLE, ensure_classes
 from .expressions import expression_probabilities, load_expression_bank
 from .frames import FrameIndex
 from .hands import load_hand_banks, splice_hands
 from .mirror import mirror_rows
+from .tpose import DEFAULT_TPOSE_THRESHOLD, check_tpose_threshold, describe_tpose
 from .weights import BALANCE_METHODS, frame_weights
 
 CHUNK_ROWS = 1 << 16  # fixed: output bytes must not depend on memory or machine
@@ -360,6 +354,7 @@ class PoseSampler:
                 "components": self.params.components,
                 "tpose_classes": classes.tpose_classes,
                 "tpose_threshold": classes.meta["tpose_threshold"],
+                "tpose_components": classes.meta["tpose_components"],
                 "rest_distance": classes.meta["rest_distance"],
                 "fit_seed": classes.meta["seed"],
                 "fit_subsample": classes.meta["subsample"],

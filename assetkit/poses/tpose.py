@@ -14,11 +14,12 @@ import numpy as np
 from ..errors import BadArgument
 
 N_BODY = 21
-# Worst-joint geodesic distance (radians) of a component mean from the rest pose below which
-# the component is a T-pose. Between the two cases it must separate (README "Pose classes"):
-# calibration holds varying by 0.15 rad per axis-angle component and subject give component
-# means whose worst joint is at most ~0.45 rad on the test libraries, while standing with the
-# arms down is 1.1 rad at the shoulders, and arms-down components there are >= 0.9 rad.
+# Worst-joint distance (radians) of a component mean from the rest pose up to which the
+# component is a T-pose. Between the two cases it separates (README "classify-poses"): on the
+# test libraries (tests/tpose_fixtures.py: holds varying by subject with sigma up to 0.15 rad
+# per axis-angle component) T-pose component means reach ~0.7 rad at their worst joint, while
+# a library with no T-pose (half of it standing with the arms down, 1.1 rad at the shoulders)
+# has no class mean nearer than 0.99 rad.
 DEFAULT_TPOSE_THRESHOLD = 0.75
 
 
@@ -60,7 +61,7 @@ def describe_tpose(meta: dict) -> str:
     parts = meta["tpose_components"]
     thr = meta["tpose_threshold"]
     if not parts:
-        nearest = min(meta["rest_distance"].values(), default=float("inf"))
+        nearest = min((d for d in meta["rest_distance"].values() if d is not None), default=float("inf"))
         return (
             f"no T-pose-like component (nearest class mean {nearest:.2f} rad from the rest pose at its "
             f"worst joint; threshold {thr:g} rad): no frame is down-weighted as a T-pose"

@@ -145,7 +145,7 @@ class PoseCoverage:
             "tpose_classes": self.tpose_classes,
             "tpose_rest_distance": {str(k): self.rest_distance[str(k)] for k in self.tpose_classes},
             "tpose_threshold": self.tpose_threshold,
-            "nearest_rest_distance": min(self.rest_distance.values(), default=None),
+            "nearest_rest_distance": min((d for d in self.rest_distance.values() if d is not None), default=None),
             "weights": {k: round(v, 6) for k, v in self.summary.items()},
             "relative_weight_histogram": {"edges": self.weight_hist_edges, "counts": self.weight_hist_counts},
             "sequences": self.sequences,
