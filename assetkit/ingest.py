@@ -11,11 +11,12 @@ directory-claiming domains first, then the content-recognised ones.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from . import domains
 from .domain import Domain
-from .errors import NotAFile
+from .errors import BadArgument, NotAFile
 from .ingest_types import IngestOptions, IngestReport, Outcome, SourceFile
 from .layout import ensure_layout
 from .library import Library
@@ -140,13 +141,27 @@ def _unique(files: list[SourceFile], outcomes: list[Outcome]) -> list[SourceFile
     return unique
 
 
+def check_sources_exist(sources) -> None:
+    """Raise :class:`BadArgument` naming every given source path that does not exist."""
+    missing = [str(Path(s)) for s in sources if not os.path.lexists(s)]
+    if missing:
+        shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
+        raise BadArgument(
+            f"source {'path does' if len(missing) == 1 else 'paths do'} not exist: {shown}; nothing was ingested",
+            path=missing[0],
+        )
+
+
 def ingest(
     library: Library, sources: list[Path], options: IngestOptions | None = None, progress: ProgressSink = NULL_PROGRESS
 ) -> IngestReport:
     """Ingest ``sources`` into ``library`` (created if needed). Never raises for bad input
     files: each becomes a rejected :class:`Outcome`. Raises for an unusable library or lock
-    (:class:`~assetkit.errors.LibraryError` for the read-only embedded default library)."""
+    (:class:`~assetkit.errors.LibraryError` for the read-only embedded default library), and
+    :class:`~assetkit.errors.BadArgument` before touching anything when a source given does not
+    exist (a mistyped path must not leave an empty library behind)."""
     options = options or IngestOptions()
+    check_sources_exist(sources)
     report = IngestReport()
     files, roots, early = collect_sources([Path(s) for s in sources])
     report.outcomes.extend(early)

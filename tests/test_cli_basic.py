@@ -175,12 +175,11 @@ def test_ingest_source_fps_and_dataset_flags(tmp_path):
     assert (e.source_fps, e.fps_origin, e.frame_count, e.dataset) == (50.0, "flag", 15, "Tool")
 
 
-def test_ingest_missing_source_exits_1(tmp_path):
+def test_ingest_missing_source_exits_2_and_creates_nothing(tmp_path):
     result = run(["ingest", tmp_path / "nothing_here", "-L", tmp_path / "lib"])
-    assert result.exit_code == 1
-    assert f"rejected: {tmp_path / 'nothing_here'}: does not exist" in result.stderr
-    assert "0 ingested, 0 unchanged, 1 rejected" in result.stdout
-    assert "rejected by reason: UnreadableFile 1" in result.stdout
+    assert result.exit_code == 2
+    assert f"source path does not exist: {tmp_path / 'nothing_here'}; nothing was ingested" in result.stderr
+    assert result.stdout == "" and not (tmp_path / "lib").exists()
 
 
 def test_ingest_without_sources_needs_a_library_and_creates_it(tmp_path):

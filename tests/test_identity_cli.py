@@ -68,8 +68,10 @@ def test_transfer_betas_command(default_lib):
     assert plain.exit_code == 0 and len(plain.stdout.split()) == 16
     bad = run(["identity", "transfer-betas", "--gender", "robot", "1", "-L", default_lib.root])
     assert bad.exit_code == 2 and "expected one of male, female" in bad.stderr and bad.stdout == ""
-    many = run(["identity", "transfer-betas", "--gender", "male", *["0"] * 17, "-L", default_lib.root])
-    assert many.exit_code == 2 and "17 betas given" in many.stderr
+    many = run(["identity", "transfer-betas", "--gender", "male", *["0"] * 16, "0.2", "-L", default_lib.root])
+    assert many.exit_code == 2 and "17 betas given" in many.stderr and "not zero" in many.stderr
+    zeros = run(["identity", "transfer-betas", "--gender", "male", *["0"] * 17, "-L", default_lib.root])
+    assert zeros.exit_code == 0 and "17 betas truncated to the model's 16" in zeros.stderr
 
 
 def test_sample_identities_command(default_lib, tmp_path):
@@ -163,5 +165,5 @@ def test_transfer_betas_from_amass_file_and_neutral(default_lib, tmp_path):
     assert r.exit_code == 2 and "no betas" in r.stderr
     r = run(["identity", "transfer-betas", "1", "-L", default_lib.root])
     assert r.exit_code == 2 and "--gender is required" in r.stderr
-    r = run(["identity", "transfer-betas", "--gender", "neutral", *["0"] * 17, "-L", default_lib.root])
-    assert r.exit_code == 2 and "at most 16" in r.stderr
+    r = run(["identity", "transfer-betas", "--gender", "neutral", *["0"] * 17, "1", "-L", default_lib.root])
+    assert r.exit_code == 2 and "18 betas given but the model has 16" in r.stderr

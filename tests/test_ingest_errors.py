@@ -230,9 +230,10 @@ def test_directory_named_like_a_file_given_directly_is_rejected(tmp_path, lib):
     assert (o.status, o.error) == ("rejected", "NotAFile") and "is a directory" in o.message
 
 
-def test_missing_source_is_rejected(tmp_path, lib):
-    o = _one(lib, tmp_path / "nope_poses.npz")
-    assert (o.status, o.error, o.message) == ("rejected", "UnreadableFile", "does not exist")
+def test_missing_source_is_refused_before_anything_is_created(tmp_path, lib):
+    with pytest.raises(E.BadArgument, match="source path does not exist: .*nope_poses.npz; nothing was ingested"):
+        ingest(lib, [tmp_path / "nope_poses.npz"])
+    assert not lib.root.exists()
 
 
 def _deny_open(monkeypatch, name: str, err: int):

@@ -230,8 +230,10 @@ def test_frame_store_round_trip(frames, fps, smplx, target, seed):
         report = ingest(lib, [src], IngestOptions(fps=target, workers=2))
         assert report.counts == {"ingested": 2}
         e = read_catalog(lib).sequences["DS/S1/a_poses"]
-        idx, times = resample_indices(frames, fps, target)
-        assert (e.frame_count, e.source_frame_count, e.source_fps, e.stored_fps) == (idx.size, frames, fps, target)
+        stored = min(fps, target)  # a slower source keeps its own rate: no frame stored twice
+        idx, times = resample_indices(frames, fps, stored)
+        assert (e.frame_count, e.source_frame_count, e.source_fps, e.stored_fps) == (idx.size, frames, fps, stored)
+        assert e.target_fps == target and np.unique(idx).size == idx.size
         assert e.duration == pytest.approx((frames - 1) / fps)
         store = FrameStore(store_dir(lib))
         pose = store.read_range(e.store, "pose")

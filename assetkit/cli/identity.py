@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, app, command, emit_json, handle_errors, progress_sink
+from .app import JsonOpt, LibraryOpt, app, command, emit_json, err, handle_errors, progress_sink
 
 identity_app = typer.Typer(
     name="identity",
@@ -97,7 +97,7 @@ def transfer_betas_cmd(
     """Convert gendered betas (for example an AMASS subject's) to neutral betas and print them."""
     from ..default_library import resolve_library
     from ..errors import BadArgument
-    from ..identity.fits import betas_from_file, to_neutral_betas
+    from ..identity.fits import betas_from_file, betas_length_note, to_neutral_betas
 
     if from_file is not None:
         if betas:
@@ -108,7 +108,11 @@ def transfer_betas_cmd(
         raise BadArgument("no betas given: pass them as arguments or with --from-file")
     if gender is None:
         raise BadArgument("--gender is required (male, female or neutral)")
-    out = [float(x) for x in to_neutral_betas(resolve_library(library), gender, betas)]
+    lib = resolve_library(library)
+    note = betas_length_note(lib, gender, betas)
+    if note:
+        err(f"note: {note}")
+    out = [float(x) for x in to_neutral_betas(lib, gender, betas)]
     if json_out:
         emit_json(out)
     else:

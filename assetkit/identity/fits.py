@@ -98,11 +98,46 @@ def betas_from_file(path: str | Path) -> tuple[np.ndarray, str | None]:
     return np.asarray(betas, dtype=np.float64).reshape(-1), getattr(record, "gender", None)
 
 
+def trim_betas(betas, k: int) -> tuple[np.ndarray, str | None]:
+    """Betas (..., m) cut to a model's ``k`` shape components when the extra ones are all zero.
+
+    MoSh stores 300 betas of which the fitted model uses 16 (the rest exactly 0): those are
+    truncated, with a note saying so. Non-zero extras would be silently lost, so they are an
+    error (:class:`BadShape`) naming how many and the largest. Returns ``(betas, note | None)``.
+    """
+    from ..errors import BadShape
+
+    betas = np.asarray(betas, dtype=np.float64)
+    if betas.ndim == 0 or betas.shape[-1] <= k:
+        return betas, None
+    extra = betas[..., k:]
+    nonzero = np.flatnonzero(np.any(extra != 0, axis=tuple(range(extra.ndim - 1))))
+    m = betas.shape[-1]
+    if nonzero.size:
+        raise BadShape(
+            f"{m} betas given but the model has {k} shape components, and {nonzero.size} of betas "
+            f"{k + 1}..{m} are not zero (first: beta {k + 1 + int(nonzero[0])}, largest |value| "
+            f"{float(np.nanmax(np.abs(extra))):.3g}); refusing to drop them"
+        )
+    return betas[..., :k], f"{m} betas truncated to the model's {k}: betas {k + 1}..{m} are all zero"
+
+
+def betas_length_note(library: Library, gender: str, betas) -> str | None:
+    """What :func:`to_neutral_betas` does to a vector longer than the model takes (None: nothing)."""
+    from .store import load_body_fit
+
+    fit = load_body_fit(library).fit
+    g = str(gender).strip().lower()
+    k = fit.genders[g].matrix.shape[0] if g in fit.genders else fit.neutral_betas
+    return trim_betas(betas, k)[1]
+
+
 def to_neutral_betas(library: Library, gender: str, betas) -> np.ndarray:
     """Gendered betas (..., k) → neutral betas (..., K_n) with the library's body transfer fit.
 
     ``gender`` ``neutral`` passes the betas through (zero-padded to K_n): they are already in
-    the neutral model's space.
+    the neutral model's space. Betas beyond the model's count are dropped when zero and refused
+    otherwise (:func:`trim_betas`).
     """
     from ..errors import BadShape, NonFiniteValues, UnknownGender
     from .body_transfer import transfer_betas
@@ -114,8 +149,8 @@ def to_neutral_betas(library: Library, gender: str, betas) -> np.ndarray:
     fit = load_body_fit(library).fit
     if g != "neutral":
         t = fit.genders[g]
-        return transfer_betas(t.offset, t.matrix, betas)
-    betas = np.asarray(betas, dtype=np.float64)
+        return transfer_betas(t.offset, t.matrix, trim_betas(betas, t.matrix.shape[0])[0])
+    betas = trim_betas(betas, fit.neutral_betas)[0]
     k_n = fit.neutral_betas
     if betas.ndim == 0 or betas.shape[-1] > k_n:
         raise BadShape(f"neutral betas must be a vector of at most {k_n} values, got shape {betas.shape}")

@@ -66,8 +66,12 @@ class SequenceEntry:
     right_hand_captured: bool
     store: StoredRange
     # The --fps asked for; stored_fps is lower when the source is slower (its frames kept once).
-    target_fps: float = 0.0  # 0: a catalog written before this was recorded (then = stored_fps)
+    target_fps: float = 0.0  # 0 (a catalog written before this was recorded): taken to be stored_fps
     prim_path: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.target_fps:
+            self.target_fps = self.stored_fps
 
 
 @dataclass
@@ -163,7 +167,7 @@ def _seq_values(library: Library, e: SequenceEntry) -> dict:
     d["betas"], d["betaCount"] = e.betas[:USD_BETAS], len(e.betas)
     if len(e.betas) > USD_BETAS:
         d["betasFile"] = _write_betas(library, e.betas)
-    d["targetFps"] = e.target_fps or e.stored_fps
+    d["targetFps"] = e.target_fps
     return d
 
 

@@ -40,9 +40,10 @@ from ..errors import (
     NonFiniteValues,
     UnknownGender,
     UnreadableFile,
+    UnsafePickle,
     UnsupportedFormat,
 )
-from ..safe_pickle import safe_loads
+from ..safe_pickle import placeholder_name, safe_loads
 from . import layout as L
 from .arkit import read_arkit_csv
 from .paths import SOURCE_SUFFIXES
@@ -165,6 +166,7 @@ class _Members:
 
 
 _SMPLH_ONLY_KEYS = frozenset({"mocap_framerate", "dmpls"})  # AMASS SMPL+H spellings
+_MOTION_KEYS = frozenset({"trans", "mocap_framerate", "mocap_frame_rate", "dmpls"})  # named in the error
 
 
 def _read_npz(path: Path, data: bytes, source_fps: float | None) -> Record:
@@ -182,6 +184,16 @@ def _read_npz(path: Path, data: bytes, source_fps: float | None) -> Record:
         if is_smplx:
             return _smplx_from(m, source_fps)
         return _smplh_from(m, source_fps)
+    motion_keys = sorted(keys & _MOTION_KEYS)
+    if "trans" in keys and m.raw("trans").ndim == 2:
+        # Per-frame translation makes it a motion file, however it is named: without poses it
+        # is broken, not a subject shape file (stage-I files carry a frame rate but no trans).
+        smplx = "mocap_frame_rate" in keys
+        raise MissingKey(
+            f"missing key 'poses'{' (or root_orient and pose_body)' if smplx else ''}: the file has motion keys "
+            f"({', '.join(motion_keys)}) but no pose data",
+            path=p,
+        )
     if "betas" in keys and (path.name == "shape.npz" or path.name.endswith("_stagei.npz") or "gender" in keys):
         kind = "smplx-stagei" if path.name.endswith("_stagei.npz") else "smplh-shape"
         return SubjectShape(kind, _gender(m.get("gender"), p, optional=True), _vector(m.raw("betas"), "betas", p))
@@ -343,15 +355,19 @@ def _read_pickle(path: Path, data: bytes, source_fps: float | None) -> Motion:
     if not isinstance(obj, dict):
         raise UnsupportedFormat(f"pickle holds a {type(obj).__name__}, not a MoSh result dict", path=p)
     m = _DictMembers(p, obj)
+    # Objects of classes outside the allow-list (MoSh++ pickles its OmegaConf configuration)
+    # load as placeholders and are dropped; a field ingest reads must be real data.
+    needed = m.needed
+    gender_source = "gender"
     if "fullpose" in obj:
         kind, pose_key, trans_key, betas_key = "mosh-stageii", "fullpose", "trans", "betas"
-        debug = obj.get("stageii_debug_details")
-        fps_val = obj.get("mocap_frame_rate", obj.get("mocap_framerate"))
+        debug = needed(obj, "stageii_debug_details")
+        fps_val = needed(obj, "mocap_frame_rate", needed(obj, "mocap_framerate"))
         if fps_val is None and isinstance(debug, dict):
-            fps_val = debug.get("mocap_frame_rate", debug.get("mocap_framerate"))
+            fps_val = needed(debug, "mocap_frame_rate", needed(debug, "mocap_framerate"), "stageii_debug_details.")
     elif "pose_est_fullposes" in obj:
         kind, pose_key, trans_key, betas_key = "mosh-legacy", "pose_est_fullposes", "pose_est_trans", "shape_est_betas"
-        fps_val = obj.get("mocap_framerate", obj.get("mocap_frame_rate"))
+        fps_val = needed(obj, "mocap_framerate", needed(obj, "mocap_frame_rate"))
     else:
         raise UnsupportedFormat(
             "pickle is not a MoSh stage-II result (no fullpose or pose_est_fullposes; keys: "
@@ -375,8 +391,12 @@ def _read_pickle(path: Path, data: bytes, source_fps: float | None) -> Motion:
         raise BadShape(f"{pose_key} has width {width}; {_width_hint(width)} expected 156 or 165", path=p)
     trans = _frames(m.raw(trans_key), trans_key, 3, n, p)
     fps, fps_src = _rate_value(fps_val, source_fps, "mocap_frame_rate", p)
-    betas = _vector(obj.get(betas_key), betas_key, p)
-    gender = obj.get("gender")
+    betas = _vector(needed(obj, betas_key), betas_key, p)
+    gender = needed(obj, "gender")
+    if gender is None and kind == "mosh-legacy" and needed(obj, "shape_est_templatemodel") is not None:
+        # Old MoSh records the gender only in the body model it fitted: .../male/model.pkl
+        gender_source = "shape_est_templatemodel"
+        gender = gender_from_model_path(_text(obj["shape_est_templatemodel"], gender_source, p), p)
     motion = Motion(
         kind,
         model,
@@ -385,19 +405,55 @@ def _read_pickle(path: Path, data: bytes, source_fps: float | None) -> Motion:
         jaw,
         trans,
         betas,
-        _gender(None if gender is None else np.asarray(gender), p, optional=True),
+        _gender(None if gender is None else np.asarray(gender), p, optional=True, key=gender_source),
         fps_src,
     )
     return _check_motion(motion, p)
+
+
+_MODEL_GENDERS = {"male": "male", "female": "female", "neutral": "neutral", "m": "male", "f": "female"}
+
+
+def gender_from_model_path(text: str, path: str) -> str:
+    """The gender of a body-model path as old MoSh records it in ``shape_est_templatemodel``:
+    a folder named for it (``.../smplh/male/model.pkl``) or SMPL's file names
+    (``basicModel_f_lbs_10_207_0_v1.0.0.pkl``, ``SMPLH_female.pkl``). Raises
+    :class:`UnknownGender` naming the path when it says none."""
+    parts = [q for q in text.replace("\\", "/").lower().split("/") if q]
+    for folder in reversed(parts[:-1]):
+        if folder in ("male", "female", "neutral"):
+            return folder
+    stem = parts[-1].rsplit(".", 1)[0] if parts else ""
+    tokens = [t for t in stem.replace("-", "_").split("_") if t]
+    found = {_MODEL_GENDERS[t] for t in tokens if t in _MODEL_GENDERS}
+    found |= {g for g in ("female", "male", "neutral") if g in stem and not (g == "male" and "female" in stem)}
+    if len(found) == 1:
+        return found.pop()
+    raise UnknownGender(f"shape_est_templatemodel {text!r} names no gender (male, female or neutral)", path=path)
 
 
 class _DictMembers:
     def __init__(self, path: str, obj: dict):
         self.path, self.obj = path, obj
 
+    def needed(self, container: dict, key: str, default=None, prefix: str = ""):
+        """``container[key]`` (or ``default`` when absent), refusing a placeholder object."""
+        if key not in container:
+            return default
+        value = container[key]
+        name = placeholder_name(value)
+        if name is not None:
+            raise UnsafePickle(
+                f"{prefix}{key} is a {name} object, not numpy data; assetkit builds only numpy arrays and "
+                "plain containers from a pickle",
+                path=self.path,
+            )
+        return value
+
     def raw(self, key: str) -> np.ndarray:
         if key not in self.obj:
             raise MissingKey(f"missing key {key!r}", path=self.path)
+        self.needed(self.obj, key)
         try:
             return np.asarray(self.obj[key])
         except (ValueError, TypeError) as exc:  # ragged nested lists, odd objects
@@ -467,14 +523,14 @@ def _text(arr, key: str, path: str) -> str:
     return item.strip()
 
 
-def _gender(arr, path: str, optional: bool) -> str | None:
+def _gender(arr, path: str, optional: bool, key: str = "gender") -> str | None:
     if arr is None:
         if optional:
             return None
         raise MissingKey("missing key 'gender'", path=path)
-    g = _text(arr, "gender", path).lower()
+    g = _text(arr, key, path).lower()
     if g not in L.GENDERS:
-        raise UnknownGender(f"gender {g!r} is not one of {', '.join(L.GENDERS)}", path=path)
+        raise UnknownGender(f"{key} {g!r} is not one of {', '.join(L.GENDERS)}", path=path)
     return g
 
 

@@ -249,7 +249,9 @@ class FrameRateRule(Rule):
         std = np.asarray(STANDARD_FPS)
         stored = defaultdict(int)
         for e in seqs:
-            stored[round(e.stored_fps, 3)] += 1
+            stored[round(e.target_fps or e.stored_fps, 3)] += (
+                1  # the rate asked for: slower sources are told apart below
+            )
         common = max(sorted(stored), key=lambda k: stored[k])
         for e in seqs:
             fps = e.source_fps
@@ -263,11 +265,11 @@ class FrameRateRule(Rule):
             if e.stored_fps < target:
                 yield self.failed(
                     f"source is {fps:g} fps, slower than the {target:g} fps asked for: stored at {e.stored_fps:g} "
-                    "fps with each source frame once, so it plays at its own rate and renders fewer frames per second",
+                    "fps with each source frame once (resampling up would store frames twice)",
                     e.sequence_id,
                     e.source_file,
                 )
-            elif round(e.stored_fps, 3) != common:
+            elif round(target, 3) != common:
                 yield self.failed(
                     f"stored at {e.stored_fps:g} fps; {stored[common]} of {len(seqs)} sequences "
                     f"are stored at {common:g} fps",

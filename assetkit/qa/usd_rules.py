@@ -38,6 +38,7 @@ from .findings import CannotCheck, Finding
 from .rule import Rule, register
 
 VALIDATORS = ("usd", "nvidia")
+FINDINGS_FORMAT = "2"  # 2: messages name the attributes the ASCII checker counts (cached results keyed by it)
 
 
 def _catalog_domains() -> list[str]:
@@ -56,13 +57,67 @@ def _validate(path: str, validator: str) -> list[tuple]:
         found = usd.validate_usd(path, nvidia=False)
     else:
         found = usd._validate_nvidia(path)
-    return [(f.validator, f.rule, f.severity, f.message, _short_site(f.at)) for f in found]
+    out = []
+    for f in found:
+        message = f.message
+        if f.rule == "UsdAsciiPerformanceChecker":
+            message += _ascii_offenders(path)
+        out.append((f.validator, f.rule, f.severity, message, _short_site(f.at)))
+    return out
 
 
 def _short_site(at: str) -> str:
     # NVIDIA's sites print as "PrimId(stage_id=..., path=/Poses)": keep the prim path.
     m = re.search(r"path=(/[^)\s,]*)", at or "")
     return m.group(1) if m else (at or "")
+
+
+def site_text(at: str) -> str:
+    """Where a validator finding is, naming the prim and, for a property path, the attribute."""
+    if not at or not at.startswith("/"):
+        return f" (at {at})" if at else " (the layer as a whole: no prim or attribute)"
+    head, _, last = at.rpartition("/")
+    if "." in last:
+        prim, _, attr = last.partition(".")
+        return f" (attribute {attr} of prim {head}/{prim})"
+    return f" (prim {at})"
+
+
+# NVIDIA's UsdAsciiPerformanceChecker names only the layer: list the attributes it counts.
+_ASCII_ARRAY_LIMIT, _ASCII_SAMPLE_LIMIT, _ASCII_SHOWN = 64, 4, 5
+
+
+def _ascii_offenders(path: str) -> str:
+    """``": attribute a of prim /P (300 values), ..."`` for the arrays over 64 values and time
+    sample sets over 4 in a layer, by the checker's own thresholds."""
+    from pxr import Sdf
+
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    if layer is None:
+        return ""
+    found: list[str] = []
+
+    def visit(spec) -> None:
+        for attr in spec.attributes:
+            samples = layer.GetNumTimeSamplesForPath(attr.path)
+            if samples > _ASCII_SAMPLE_LIMIT:
+                found.append(f"attribute {attr.name} of prim {spec.path} ({samples} time samples)")
+            elif attr.typeName.isArray and attr.HasDefaultValue() and attr.default is not None:
+                try:
+                    n = len(attr.default)
+                except TypeError:
+                    continue
+                if n > _ASCII_ARRAY_LIMIT:
+                    found.append(f"attribute {attr.name} of prim {spec.path} ({n} values)")
+        for child in spec.nameChildren:
+            visit(child)
+
+    for prim in layer.rootPrims:
+        visit(prim)
+    if not found:
+        return ""
+    more = f" and {len(found) - _ASCII_SHOWN} more" if len(found) > _ASCII_SHOWN else ""
+    return ": " + "; ".join(found[:_ASCII_SHOWN]) + more
 
 
 def _skeleton_library(root_layer: Path, folder: Path) -> Path:
@@ -106,6 +161,7 @@ def _cache_key(ctx: QAContext, rel: str, validator: str) -> str:
         rel,
         validator,
         __version__,
+        FINDINGS_FORMAT,
         ".".join(map(str, Usd.GetVersion())),
         _nvidia_version() if validator == "nvidia" and usd.nvidia_available() else "",
     ]
@@ -249,8 +305,7 @@ class _ValidatorRule(Rule):
                 yield self.could_not_check(f"validator failed on this layer: {found}", catalog, rel, catalog=catalog)
                 continue
             for _, rule, severity, message, at in found:
-                where = f" (at {at})" if at and self.validator == "usd" else ""
-                text = message + where
+                text = message + site_text(at)
                 if severity == "error":
                     yield self.failed(text, catalog, rel, check=rule, catalog=catalog)
                 elif severity == "warning":
