@@ -8,6 +8,7 @@ from . import identity as _identity  # noqa: F401
 from . import info as _info  # noqa: F401
 from . import ingest as _ingest  # noqa: F401  (registers commands)
 from . import poses as _poses  # noqa: F401
+from . import preview as _preview  # noqa: F401
 from . import qa as _qa  # noqa: F401
 from . import recipes as _recipes  # noqa: F401
 from . import textures as _textures  # noqa: F401

@@ -329,3 +329,145 @@ def _to_pose_row(record: dict, meta: dict, path: Path, row: int, local: int) -> 
         expression_names=names,
         frame_rate=_frame_rate(meta),
     )
+
+
+LABEL_COLUMNS = ("sample_id", "dataset", "sequence_id", "frame", "pose_class", "is_tpose", "tpose_prob", "mirrored")
+"""Columns :func:`read_pose_rows` returns beside each row when the table has them (pose tables do)."""
+
+
+def read_pose_rows(table: str | Path, start: int, stop: int) -> list[tuple[PoseRow, dict]]:
+    """Rows ``start:stop`` (0-based, ``stop`` clipped to the table) of a pose/recipe table file or
+    shard folder, each with its :data:`LABEL_COLUMNS` values present in the table (a dict).
+
+    Parquet reads only the row groups that overlap the range; CSV and JSONL stream up to ``stop``.
+    Raises :class:`BadArgument` for an empty or inverted range or a ``start`` past the end.
+    """
+    path = Path(table)
+    if start < 0 or stop <= start:
+        raise BadArgument(f"rows {start}:{stop} is not a range of rows (need 0 <= start < stop)", path=path)
+    if not path.exists():
+        raise UnreadableFile("table does not exist", path=path)
+    if path.is_dir() or path.name == MANIFEST_NAME:
+        out: list[tuple[PoseRow, dict]] = []
+        row = start
+        while row < stop:
+            manifest = path / MANIFEST_NAME if path.is_dir() else path
+            try:
+                shard, first = _shard_of(manifest, row)
+            except BadArgument:
+                if out:
+                    break  # the range runs past the last shard: clip, as for one file
+                raise
+            part = _read_file_range(shard, row - first, stop - first, row)
+            out.extend(part)
+            row += len(part)
+            if not part:
+                break
+        return out
+    return _read_file_range(path, start, stop, start)
+
+
+_LABEL_TYPES = {"sample_id": int, "frame": int, "pose_class": int, "tpose_prob": float}
+
+
+def _label(key: str, value):
+    """A label cell typed as Parquet stores it (CSV cells are text, JSON ones may be too)."""
+    if not isinstance(value, str):
+        return value
+    if key in ("is_tpose", "mirrored"):
+        return value.strip().lower() in ("true", "1")
+    kind = _LABEL_TYPES.get(key)
+    try:
+        return kind(value) if kind is not None and value != "" else value
+    except ValueError:
+        return value
+
+
+def _labels(record: dict) -> dict:
+    return {k: _label(k, record[k]) for k in LABEL_COLUMNS if k in record}
+
+
+def _read_file_range(path: Path, start: int, stop: int, first_global: int) -> list[tuple[PoseRow, dict]]:
+    if not path.is_file():
+        raise UnreadableFile("table is not a regular file", path=path)
+    suffix = path.suffix.lower()
+    records: list[dict]
+    if suffix in (".csv", ".jsonl", ".ndjson"):
+        records, meta = _read_text_range(path, start, stop, suffix)
+    else:
+        records, meta = _read_parquet_range(path, start, stop)
+    return [(_to_pose_row(rec, meta, path, first_global + i, start + i), _labels(rec)) for i, rec in enumerate(records)]
+
+
+def _read_parquet_range(path: Path, start: int, stop: int) -> tuple[list[dict], dict]:
+    import pyarrow.parquet as pq
+
+    try:
+        pf = pq.ParquetFile(str(path))
+    except Exception as exc:  # pyarrow raises ArrowInvalid / OSError variants for non-Parquet bytes
+        raise UnreadableFile(f"not a readable Parquet table ({exc})", path=path) from None
+    meta = _parquet_meta(pf)
+    names = pf.schema_arrow.names
+    _, columns = _columns_wanted(names, path)
+    columns += [c for c in LABEL_COLUMNS if c in names and c not in columns]
+    n = pf.metadata.num_rows
+    if start >= n:
+        raise BadArgument(f"row {start} is out of range: the table has {n} rows (0..{n - 1})", path=path)
+    stop = min(stop, n)
+    groups, first, offset = [], None, 0
+    for group in range(pf.metadata.num_row_groups):
+        size = pf.metadata.row_group(group).num_rows
+        if offset < stop and offset + size > start:
+            groups.append(group)
+            first = offset if first is None else first
+        offset += size
+    try:
+        part = pf.read_row_groups(groups, columns=columns)
+    except Exception as exc:
+        raise UnreadableFile(f"row groups {groups} do not decode ({exc})", path=path) from None
+    part = part.slice(start - (first or 0), stop - start)
+    return part.to_pylist(), meta
+
+
+def _read_text_range(path: Path, start: int, stop: int, suffix: str) -> tuple[list[dict], dict]:
+    import csv
+
+    from ..tables import meta_sidecar
+
+    meta: dict = {}
+    side = meta_sidecar(path)
+    if side.is_file():
+        try:
+            meta = json.loads(side.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            meta = {}
+    out: list[dict] = []
+    count = 0
+    try:
+        with open(path, encoding="utf-8", newline="") as fh:
+            if suffix == ".csv":
+                reader = csv.DictReader(fh)
+                _columns_wanted(list(reader.fieldnames or []), path)
+                for count, rec in enumerate(reader, start=1):
+                    if count > start:
+                        out.append({k: _csv_value(v) for k, v in rec.items()})
+                    if count >= stop:
+                        break
+            else:
+                for count, line in enumerate(fh, start=1):
+                    if count > start:
+                        rec = json.loads(line)
+                        if not isinstance(rec, dict):
+                            raise UnreadableFile(f"line {count} is not a JSON object", path=path)
+                        _columns_wanted(list(rec), path)
+                        out.append(rec)
+                    if count >= stop:
+                        break
+    except (UnicodeDecodeError, json.JSONDecodeError, csv.Error) as exc:
+        raise UnreadableFile(f"table does not parse ({exc})", path=path) from None
+    if not out:
+        raise BadArgument(
+            f"row {start} is out of range: the table has {count} rows" + (f" (0..{count - 1})" if count else ""),
+            path=path,
+        )
+    return out, meta
