@@ -8,14 +8,18 @@ import numpy as np
 import pytest
 
 import assetkit
+from assetkit import domains as registry
 from assetkit import usd
 from assetkit.errors import LibraryError, SchemaVersionError
 from assetkit.ingest import ingest
-from assetkit.library import DOMAINS, ROOT_PRIMS, Library
+from assetkit.library import Library
 from assetkit.poses.catalog import read_catalog
 from assetkit.schema import CATALOG_SCHEMA_VERSION
 from tests.conftest import make_tree, smplh_npz, smplx_npz
 from tests.pose_fixtures import livelink_csv, npy_bytes
+
+DOMAINS = tuple(d.name for d in registry.with_catalog())
+ROOT_PRIMS = {d.name: d.prim for d in registry.with_catalog()}
 
 AWKWARD = {
     "BML-movi/01/01_01_poses.npz": smplh_npz(seed=1),
