@@ -79,7 +79,7 @@ def sequence_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Animate one stored sequence as stick figures (front and side), as an animated GIF."""
-    from ..library import resolve_library
+    from ..default_library import resolve_library
     from ..preview.clip import sequence_clip
 
     lib = resolve_library(library)
