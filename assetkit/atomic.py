@@ -102,9 +102,12 @@ def remove_stale_temps(folder: str | Path) -> list[Path]:
 
 
 @contextlib.contextmanager
-def atomic_dir(target: str | Path) -> Iterator[Path]:
+def atomic_dir(target: str | Path, sync: bool = True) -> Iterator[Path]:
     """Yield a temp folder beside ``target``; on clean exit its files are fsynced and it is
-    renamed to ``target`` (which must not exist), so a killed writer never leaves a half folder."""
+    renamed to ``target`` (which must not exist), so a killed writer never leaves a half folder.
+
+    ``sync=False`` skips the fsyncs: the caller must call :func:`fsync_tree` on ``target``
+    before it commits anything that refers to the folder (batching many folders' flushes)."""
     import shutil
 
     target = Path(target)
@@ -112,16 +115,27 @@ def atomic_dir(target: str | Path) -> Iterator[Path]:
     tmp = Path(tempfile.mkdtemp(prefix=TEMP_PREFIX, dir=target.parent))
     try:
         yield tmp
-        for dirpath, _, filenames in os.walk(tmp):
-            for name in filenames:
-                with open(Path(dirpath) / name, "rb+") as fh:
-                    os.fsync(fh.fileno())
+        if sync:
+            fsync_tree(tmp)
         os.chmod(tmp, 0o777 & ~_current_umask())  # mkdtemp makes 0700 folders; readers need more
         os.replace(tmp, target)
-        _fsync_dir(target.parent)
+        if sync:
+            _fsync_dir(target.parent)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def fsync_tree(folder: str | Path) -> None:
+    """fsync every file under ``folder``, the folder itself and its parent (durable before a
+    catalog names it)."""
+    folder = Path(folder)
+    for dirpath, _, filenames in os.walk(folder):
+        for name in filenames:
+            with open(Path(dirpath) / name, "rb+") as fh:
+                os.fsync(fh.fileno())
+        _fsync_dir(Path(dirpath))
+    _fsync_dir(folder.parent)
 
 
 def prune_versions(root: str | Path, base: str, live: set[str], depth: int) -> list[Path]:

@@ -5,29 +5,28 @@ unchanged. Otherwise validate the sidecar, decode the map once (header checks fi
 data, RGB, 2:1, size), check every texel (no NaN/Inf/negative), compute the statistics and a
 tone-mapped thumbnail, and store the map in a new never-modified version folder (see
 :mod:`.paths`). A map with any problem is rejected with its reason and keeps its previously
-catalogued version. Maps are processed on ``options.workers`` threads (OpenImageIO and numpy
-release the GIL); the catalog is rewritten once at the end (the commit point) and version
-folders no entry points to are removed.
+catalogued version. Maps are processed on ``options.workers`` threads; the catalog is
+rewritten once at the end (the commit point) and version folders no entry points to are removed.
 """
 
 from __future__ import annotations
 
-import os
-import shutil
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..atomic import atomic_dir, prune_versions
-from ..hashing import combine_hashes, sha256_file
+from ..atomic import atomic_dir, fsync_tree, prune_versions
+from ..hashing import combine_hashes, sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
-from ..safe_io import rejection, require_regular
+from ..safe_io import read_regular_bytes, rejection
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
 from .paths import DATA, SIDECAR_SUFFIX, SOURCE_FOLDER, THUMBNAIL, is_map_file, version_dir
 from .sidecar import read_sidecar
+
+MAX_MAP_BYTES = 4 << 30  # a 16K x 8K float RGBA map is 2 GiB uncompressed
 
 
 def claims_directory(path: str | Path) -> bool:
@@ -64,29 +63,36 @@ def _discover(root: Path, outcomes: list[Outcome]) -> list[_Source]:
     return [_Source(p, p.stem, p.with_suffix(SIDECAR_SUFFIX)) for p in maps]
 
 
-def _source_hash(src: _Source) -> tuple[str, dict[str, str]]:
-    shas = {src.path.name: sha256_file(src.path)}
+def _source_hash(src: _Source) -> tuple[str, bytes]:
+    """(source hash over the map and its sidecar, the map's bytes as hashed)."""
+    data = read_regular_bytes(src.path, MAX_MAP_BYTES, "environment map")
+    shas = {src.path.name: sha256_bytes(data)}
     if src.sidecar.exists():
         shas[src.sidecar.name] = sha256_file(src.sidecar)
-    return combine_hashes(shas.items()), shas
+    return combine_hashes(shas.items()), data
 
 
-def process_map(library: Library, src: _Source, rel_source: str, source_sha: str) -> EnvEntry:
-    """Validate, measure and store one map; raises an :class:`AssetkitError` if rejected."""
+def process_map(
+    library: Library, src: _Source, rel_source: str, source_sha: str, data: bytes, sync: bool = True
+) -> EnvEntry:
+    """Validate, measure and store one map (``data``: its bytes, as hashed); raises an
+    :class:`AssetkitError` if rejected.
+
+    The bytes are written into the version folder first and the map is decoded from that copy,
+    so what is checked, measured and catalogued is exactly what was hashed and stored, even if
+    the source changes meanwhile (and the file is read from disk once)."""
     sidecar = read_sidecar(src.sidecar)
-    header, rgb = latlong.read_map(src.path)
-    latlong.check_texels(rgb, src.path)
-    stats = latlong.compute_stats(rgb)
-    latlong.check_not_black(stats, src.path)
     rel = version_dir(src.name, source_sha)
     final = library.root / rel
-    if not final.is_dir():  # version folders are never modified
-        thumb = latlong.tone_map(rgb)
-        with atomic_dir(final) as tmp:
-            shutil.copyfile(src.path, tmp / src.path.name)
-            latlong.write_png(tmp / THUMBNAIL, thumb)
     map_file, thumb_file = f"{rel}/{src.path.name}", f"{rel}/{THUMBNAIL}"
-    stored = {f: sha256_file(library.root / f) for f in (map_file, thumb_file)}
+    if final.is_dir():  # stored before (version folders are never modified): measure the copy
+        header, rgb, stats = _measure(final / src.path.name)
+    else:
+        with atomic_dir(final, sync=sync) as tmp:
+            (tmp / src.path.name).write_bytes(data)
+            header, rgb, stats = _measure(tmp / src.path.name, src.path)
+            latlong.write_png(tmp / THUMBNAIL, latlong.tone_map(rgb))
+    stored = {map_file: sha256_bytes(data), thumb_file: sha256_file(library.root / thumb_file)}
     return EnvEntry(
         env_id=src.name,
         sidecar=sidecar,
@@ -100,6 +106,16 @@ def process_map(library: Library, src: _Source, rel_source: str, source_sha: str
         pixel_format=header.pixel_format,
         files=stored,
     )
+
+
+def _measure(path: Path, named: Path | None = None):
+    """Decode, check and measure a map; errors name ``named`` (the source) when given."""
+    header, rgb = latlong.read_map(path)
+    lum = latlong.luminance(rgb)
+    latlong.check_texels(rgb, named or path, lum)
+    stats = latlong.compute_stats(rgb, lum)
+    latlong.check_not_black(stats, named or path)
+    return header, rgb, stats
 
 
 def _ingested_message(e: EnvEntry) -> str:
@@ -130,62 +146,61 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                 )
             )
     seen: dict[str, str] = {}
-    todo: list[tuple[_Source, str, str, EnvEntry | None]] = []
+    todo: list[_Source] = []
     for src in sources:
-        path = str(src.path)
         if src.name in seen:
             outcomes.append(
                 Outcome(
-                    path,
+                    str(src.path),
                     "rejected",
                     asset_id=src.name,
                     error="DuplicateAsset",
                     message=f"same environment id {src.name!r} as {seen[src.name]}",
                 )
             )
-            continue
-        seen[src.name] = path
-        try:
-            require_regular(src.path, "environment map")
-            sha, _ = _source_hash(src)
-        except Exception as exc:
-            error, message = rejection(exc)
-            outcomes.append(Outcome(path, "rejected", asset_id=src.name, error=error, message=message))
-            continue
-        prev = catalog.entries.get(src.name)
-        if prev is not None and prev.source_sha256 == sha:
-            outcomes.append(
-                Outcome(path, "unchanged", kind="environment", asset_id=src.name, message="same content as catalogued")
-            )
-            continue
-        todo.append((src, f"{SOURCE_FOLDER}/{src.path.name}", sha, prev))
+        else:
+            seen[src.name] = str(src.path)
+            todo.append(src)
 
-    def run(item):
-        src, rel_source, sha, _ = item
+    def handle(src: _Source) -> tuple[Outcome, EnvEntry | None]:
+        """One map, start to end (read once, hash, compare, store, decode, measure)."""
+        path, prev = str(src.path), catalog.entries.get(src.name)
         try:
-            return process_map(library, src, rel_source, sha), None
+            sha, data = _source_hash(src)
+            if prev is not None and prev.source_sha256 == sha:
+                return Outcome(
+                    path, "unchanged", kind="environment", asset_id=src.name, message="same content as catalogued"
+                ), None
+            fresh = not (library.root / version_dir(src.name, sha)).is_dir()
+            entry = process_map(library, src, f"{SOURCE_FOLDER}/{src.path.name}", sha, data, sync=False)
+            del data
+            if fresh:  # flushed on the flusher thread; all flushes finish before the catalog is written
+                flushes.append(flusher.submit(fsync_tree, library.root / entry.data_dir))
         except Exception as exc:  # any failure reading one map is that map's rejection
-            return None, rejection(exc)
+            error, message = rejection(exc)
+            kept = "; the catalogued version is kept" if prev is not None else ""
+            return Outcome(path, "rejected", asset_id=src.name, error=error, message=message + kept), None
+        return Outcome(path, "ingested", kind="environment", asset_id=src.name, message=_ingested_message(entry)), entry
 
+    # Maps on ``options.workers`` threads: OpenImageIO decodes an EXR on one core and releases
+    # the GIL, as do hashing and most numpy work, so two maps in flight use both cores. Only
+    # the per-map arrays of the maps in flight are in memory. New version folders are flushed
+    # to disk on a background thread, all of them before the catalog that names them is written.
     changed = False
+    flushes: list = []
     with (
         progress.task("environment maps", total=len(todo), unit="maps") as task,
-        ThreadPoolExecutor(max(1, min(options.workers, os.cpu_count() or 1))) as pool,
+        ThreadPoolExecutor(1) as flusher,
+        ThreadPoolExecutor(max(1, options.workers)) as pool,
     ):
-        for (src, _, _, prev), (entry, problem) in zip(todo, pool.map(run, todo), strict=True):
+        for outcome, entry in pool.map(handle, todo):
             task.advance()
-            path = str(src.path)
-            if entry is None:
-                kept = "; the catalogued version is kept" if prev is not None else ""
-                outcomes.append(
-                    Outcome(path, "rejected", asset_id=src.name, error=problem[0], message=problem[1] + kept)
-                )
-                continue
-            catalog.entries[src.name] = entry
-            changed = True
-            outcomes.append(
-                Outcome(path, "ingested", kind="environment", asset_id=src.name, message=_ingested_message(entry))
-            )
+            outcomes.append(outcome)
+            if entry is not None:
+                catalog.entries[entry.env_id] = entry
+                changed = True
+        for f in flushes:
+            f.result()
     if changed:
         write_catalog(library, catalog)
     prune_versions(library.root, DATA, {e.data_dir for e in catalog.entries.values()}, depth=1)

@@ -1,0 +1,111 @@
+"""Benchmark of environment ingest against plain OpenImageIO decoding of the same files.
+
+::
+
+    python bench/bench_environments.py [OUT_DIR] [--maps 100] [--width 2048]
+
+Writes ``--maps`` synthetic latlong maps (2048 x 1024 half-float OpenEXR, zip, a sky gradient
+with a sun and texel noise so they compress like captures) once, then in the same process and
+run: (a) plain decoding — ``ImageInput.open`` + ``read_image`` of the RGB channels in the
+file's own type (half), the least any ingest must do — and (b) ``assetkit.ingest`` of the
+folder into a fresh library (hashing, checks of every texel, statistics, thumbnail, copy into
+the library, catalog). Decoding runs before and after ingest and the mean is used, so a
+warming page cache favours neither.
+Target (issue 13): decode time / ingest time >= 0.7. Ingest runs with its default two
+workers; the stricter comparison, two threads decoding at once, is printed too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+
+def make_maps(folder: Path, count: int, width: int) -> list[Path]:
+    from assetkit.environments.latlong import directions, write_map
+
+    folder.mkdir(parents=True, exist_ok=True)
+    h = width // 2
+    v, u = np.mgrid[0:h, 0:width]
+    d = directions(v, u, h, width).astype(np.float32)
+    base = np.where((d[..., 1] > 0)[..., None], np.array([0.6, 0.8, 1.4], np.float32), np.float32(0.3))
+    paths = []
+    for k in range(count):
+        path = folder / f"sky_{k:03d}.exr"
+        paths.append(path)
+        if path.exists():
+            continue
+        rng = np.random.default_rng(k)
+        sun = rng.normal(size=3)
+        sun[1] = abs(sun[1])
+        sun /= np.linalg.norm(sun)
+        rgb = base * (1 + 0.05 * rng.standard_normal((h, width, 1), dtype=np.float32))
+        rgb[d @ sun.astype(np.float32) > np.float32(np.cos(np.radians(1.0)))] = 20000.0
+        write_map(path, rgb, "half")
+    return paths
+
+
+def _decode(p: Path) -> None:
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(p))
+    px = inp.read_image(0, 0, 0, 3)  # the file's own pixel type: OpenImageIO's fastest decode
+    inp.close()
+    assert px is not None
+
+
+def decode_all(paths: list[Path], threads: int = 1) -> float:
+    """Seconds to decode every map: a plain loop, or ``threads`` decoding at once."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    t = time.perf_counter()
+    if threads == 1:
+        for p in paths:
+            _decode(p)
+    else:
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(_decode, paths))
+    return time.perf_counter() - t
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("out_dir", nargs="?", type=Path, default=Path("/tmp/akbench-env"))
+    ap.add_argument("--maps", type=int, default=100)
+    ap.add_argument("--width", type=int, default=2048)
+    args = ap.parse_args()
+    from assetkit.ingest import ingest
+    from assetkit.ingest_types import IngestOptions
+    from assetkit.library import Library
+
+    src = args.out_dir / "src" / "environments"
+    paths = make_maps(src, args.maps, args.width)
+    size = sum(p.stat().st_size for p in paths) / 2**20
+    lib_dir = args.out_dir / "lib"
+    decode_before = decode_all(paths)
+    if lib_dir.exists():
+        shutil.rmtree(lib_dir)
+    t = time.perf_counter()
+    report = ingest(Library(lib_dir), [src.parent], IngestOptions())
+    ingest_s = time.perf_counter() - t
+    assert report.counts == {"ingested": args.maps}, report.counts
+    decode_after = decode_all(paths)
+    decode = (decode_before + decode_after) / 2
+    decode2 = decode_all(paths, threads=2)
+    print(f"{args.maps} maps {args.width}x{args.width // 2} half EXR, {size:.0f} MiB")
+    print(f"plain OpenImageIO decode: {decode:.2f} s (before {decode_before:.2f} s, after {decode_after:.2f} s)")
+    print(f"assetkit ingest:          {ingest_s:.2f} s ({args.maps / ingest_s:.1f} maps/s)")
+    print(f"ratio decode/ingest:      {decode / ingest_s:.2f} (target >= 0.7; ingest uses --workers 2)")
+    print(f"2-thread decode:          {decode2:.2f} s; ratio {decode2 / ingest_s:.2f} (same parallelism as ingest)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
