@@ -11,6 +11,7 @@ from .errors import SchemaVersionError
 # Catalog layers (catalogs/*.usda): customLayerData["assetkit"]["schemaVersion"].
 # 2: every domain root under the one default prim, /Library/<Domain> (1: /<Domain> beside /Library;
 # refused by readers, migrated in place by the next ingest: assetkit.usd.migrate_catalog_layer).
+# environments.usda (DomeLights) and hair.usda (payloads) were introduced at version 2.
 CATALOG_SCHEMA_VERSION = 2
 CATALOG_READABLE = frozenset({2})
 
@@ -32,9 +33,12 @@ TABLE_SCHEMA_VERSIONS: dict[str, int] = {
     "poses": 2,  # 2: is_tpose = tpose_prob >= 0.5 over all T-pose components; metadata tpose_classes
     "clothing": 1,  # outfit samples (assetkit sample-clothing)
     "identities": 1,
-    "recipes": 1,  # render-recipe shards and manifest.json (assetkit sample)
+    # render-recipe shards and manifest.json (assetkit sample). 2: environment, camera and hair
+    # columns (env_*, camera_*, image_*, ground_plane, hair_*) and parameters.scene
+    "recipes": 2,
     "textures": 1,  # texture_stats (data/textures/stats-*.parquet) and texture_samples tables
 }
+RECIPES_READABLE = frozenset({1, 2})  # 1 lacks the scene columns; everything else is unchanged
 
 
 def check_version(found: object, readable: frozenset[int], what: str, path: str | None = None) -> int:

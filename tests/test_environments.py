@@ -286,3 +286,28 @@ def test_blender_imports_the_catalog_as_world_lighting(tmp_path):
     assert line, out.stdout + out.stderr
     images = eval(line[0][4:])  # a printed list of strings
     assert [Path(p).resolve() for p in images] == [(lib.root / read_catalog(lib).entries["sky"].map_file).resolve()]
+
+
+def test_coverage_balance_and_report_thumbnails(tmp_path):
+    from assetkit.qa import run_qa
+    from assetkit.qa.report_html import report_to_html
+
+    flat = np.full((128, 256, 3), 0.5, np.float32)
+    lib, _ = _lib_with(
+        tmp_path,
+        {
+            "a": (sky(256), ".exr", {"setting": "outdoor", "licence": "CC0"}),
+            "b": (sky(256, seed=2), ".exr", {"setting": "outdoor", "licence": "CC0"}),
+            "c": (flat, ".exr", {"setting": "outdoor", "licence": "CC0", "exposure_ev": 3.0}),
+        },
+    )
+    report = run_qa(lib, rules=["coverage.environments"])
+    msgs = {f.asset: f.message for f in report.findings}
+    assert "indoor maps are 0%" in msgs["settings"]
+    cov = report.coverage["environments"]
+    assert cov["lighting"] == {"directional": 2, "diffuse": 1}
+    # mean luminance times 2^exposure: the flat map (0.5 * 8 = 4) against the dimmest sky
+    dimmest = min(read_catalog(lib).entries[k].stats.mean_luminance for k in "ab")
+    assert cov["luminance_spread_stops"] == pytest.approx(math.log2(4.0 / dimmest))
+    html = report_to_html(report)
+    assert html.count('alt="a"') == 1 and "data:image/png;base64," in html

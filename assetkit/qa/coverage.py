@@ -9,7 +9,11 @@ feed both the rules below and the report's charts. Rules:
 - ``coverage.gender``: male and female textures are both present and neither is under 30 %;
 - ``coverage.poses``: after sampling weights, T-pose frames hold at most 20 % of the mass, and
   some pose class is T-pose-like (else nothing is down-weighted: said as a warning);
-- ``coverage.expressions``: an expression library exists.
+- ``coverage.expressions``: an expression library exists;
+- ``coverage.environments``: both indoor and outdoor maps, neither under 20 % of those with a
+  stated setting, and both directional (sun, lamp) and diffuse lighting;
+- ``coverage.hair``: a scalp hair fits male and one fits female identities (and the authored
+  hair colours, reported with the statistics).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from .rule import Rule, register
 MONK_BUCKETS = tuple(range(1, 11))
 MIN_GENDER_SHARE = 0.3
 MAX_TPOSE_SHARE_AFTER = 0.2
+MIN_SETTING_SHARE = 0.2
 ITA_BINS = np.arange(-90, 91, 10)
 
 
@@ -318,3 +323,98 @@ class ExpressionsRule(Rule):
             return
         if expression_coverage(ctx) is None:
             yield self.failed("no expression library; every sampled face will be neutral", "expressions")
+
+
+def environment_coverage(ctx: QAContext) -> dict | None:
+    """Settings, lighting kinds and the spread of brightness of the environment maps (None
+    without maps). ``luminance_spread_stops``: log2 of the brightest over the dimmest mean
+    luminance (after each map's calibrated exposure)."""
+    catalog = ctx.catalog("environments")
+    if catalog is None or not catalog.entries:
+        return None
+    entries = catalog.sorted_entries()
+    settings = {
+        s: sum((e.setting or "unspecified") == s for e in entries) for s in ("indoor", "outdoor", "unspecified")
+    }
+    lum = np.array([e.stats.mean_luminance * 2.0**e.sidecar.exposure_ev for e in entries])
+    stated = settings["indoor"] + settings["outdoor"]
+    return {
+        "maps": len(entries),
+        "settings": settings,
+        "indoor_share": settings["indoor"] / stated if stated else None,
+        "lighting": {k: sum(e.stats.lighting == k for e in entries) for k in ("directional", "diffuse")},
+        "luminance_spread_stops": float(np.log2(lum.max() / lum.min())) if lum.min() > 0 else None,
+        "maps_detail": [
+            {
+                "env_id": e.env_id,
+                "setting": e.setting or "unspecified",
+                "lighting": e.stats.lighting,
+                "mean_luminance": e.stats.mean_luminance,
+                "thumbnail": e.thumbnail,
+            }
+            for e in entries
+        ],
+    }
+
+
+def hair_coverage(ctx: QAContext) -> dict | None:
+    """Hair assets per kind and gender fit and their authored colours (None without hair)."""
+    catalog = ctx.catalog("hair")
+    if catalog is None or not catalog.entries:
+        return None
+    entries = catalog.sorted_entries()
+    return {
+        "assets": {k: len(catalog.sorted_entries(k)) for k in ("scalp", "eyebrows", "eyelashes", "beard")},
+        "scalp_fits": sorted({e.sidecar.gender_fit for e in catalog.sorted_entries("scalp")}),
+        "colours": [{"asset": e.asset_id, "melanin": e.sidecar.melanin, "redness": e.sidecar.redness} for e in entries],
+    }
+
+
+@register
+class EnvironmentBalanceRule(Rule):
+    id = "coverage.environments"
+    description = (
+        f"environments include indoor and outdoor maps, neither under {MIN_SETTING_SHARE:.0%} of those with a "
+        "stated setting, and both directional and diffuse lighting"
+    )
+    severity = "warning"
+    catalog = "environments"
+
+    def check(self, ctx: QAContext) -> Iterator[Finding]:
+        cov = environment_coverage(ctx)
+        if cov is None:
+            return
+        share = cov["indoor_share"]
+        if share is not None and not MIN_SETTING_SHARE <= share <= 1 - MIN_SETTING_SHARE:
+            yield self.failed(f"indoor maps are {share:.0%} of the maps with a stated setting", "settings")
+        for kind, count in cov["lighting"].items():
+            if not count:
+                yield self.failed(f"no {kind} map; every frame will be lit the same way", f"lighting/{kind}")
+
+
+@register
+class HairCoverageRule(Rule):
+    id = "coverage.hair"
+    description = "a scalp hair fits male identities and one fits female identities"
+    severity = "warning"
+    catalog = "hair"
+
+    def check(self, ctx: QAContext) -> Iterator[Finding]:
+        cov = hair_coverage(ctx)
+        if cov is None:
+            return
+        for gender in ("male", "female"):
+            if not set(cov["scalp_fits"]) & {gender, "unisex"}:
+                yield self.failed(f"no scalp hair fits {gender} identities", f"scalp/{gender}")
+
+
+def hair_colour_css(melanin: float, redness: float) -> str:
+    """An sRGB swatch for a principled-hair melanin/redness pair, for the report only: eumelanin
+    and pheomelanin absorption (d'Eon et al. 2011 coefficients, as Blender's Principled Hair
+    BSDF uses) seen through a strand of unit thickness."""
+    eu, pheo = melanin * (1 - redness) * 8.0, melanin * redness * 8.0  # amounts; 8 ≈ black hair
+    sigma = eu * np.array([0.419, 0.697, 1.37]) + pheo * np.array([0.187, 0.4, 1.05])
+    lin = np.exp(-sigma)
+    srgb = np.where(lin <= 0.0031308, 12.92 * lin, 1.055 * lin ** (1 / 2.4) - 0.055)
+    r, g, b = np.clip(np.rint(srgb * 255), 0, 255).astype(int)
+    return f"rgb({r},{g},{b})"

@@ -54,7 +54,7 @@ class HairCurvesRule(Rule):
 @register
 class HairKindsRule(Rule):
     id = "hair.kinds"
-    description = "the library holds eyebrows and eyelashes (every identity gets both) and a scalp hair for each gender"
+    description = "the library holds eyebrows and eyelashes (every identity gets both)"
     severity = "warning"
     catalog = "hair"
 
@@ -65,7 +65,3 @@ class HairKindsRule(Rule):
         for kind in ("eyebrows", "eyelashes"):
             if not catalog.sorted_entries(kind):
                 yield self.failed(f"no {kind} asset; identities will be sampled without {kind}", kind)
-        fits = {e.sidecar.gender_fit for e in catalog.sorted_entries("scalp")}
-        for gender in ("male", "female"):
-            if not fits & {gender, "unisex"}:
-                yield self.failed(f"no scalp hair fits {gender} identities", f"scalp/{gender}")

@@ -165,6 +165,48 @@ def _thumbnails(report: QAReport, order: np.ndarray) -> str:
     return f'<div class="thumbs">{figs}</div>{note}'
 
 
+def _environment_section(report: QAReport) -> str:
+    """Tone-mapped thumbnails (stored at ingest, so no map is decoded here) and the balance."""
+    import base64
+
+    cov = report.coverage.get("environments")
+    if not isinstance(cov, dict) or "maps" not in cov:
+        return ""
+    root = Path(report.library)
+    figs = []
+    for m in cov["maps_detail"][:THUMBS_PER_REGION]:
+        try:
+            uri = "data:image/png;base64," + base64.b64encode((root / m["thumbnail"]).read_bytes()).decode("ascii")
+        except OSError:  # a missing thumbnail is an integrity finding already
+            continue
+        caption = f"{m['env_id']}<br>{m['setting']}, {m['lighting']}"
+        figs.append(f"<figure>{_img(uri, m['env_id'])}<figcaption>{caption}</figcaption></figure>")
+    s, li = cov["settings"], cov["lighting"]
+    spread = cov["luminance_spread_stops"]
+    text = (
+        f"<p>{cov['maps']} maps: indoor {s['indoor']}, outdoor {s['outdoor']}, unspecified {s['unspecified']}; "
+        f"directional {li['directional']}, diffuse {li['diffuse']}"
+        + (f"; brightness spread {spread:.1f} stops" if spread is not None else "")
+        + "</p>"
+    )
+    return f'<h3>Environment maps</h3>{text}<div class="thumbs">{"".join(figs)}</div>'
+
+
+def _hair_section(report: QAReport) -> str:
+    cov = report.coverage.get("hair")
+    if not isinstance(cov, dict) or "assets" not in cov:
+        return ""
+    from .coverage import hair_colour_css
+
+    sw = "".join(
+        f'<div style="background:{hair_colour_css(c["melanin"], c["redness"])}" '
+        f'title="{_e(c["asset"])}: melanin {c["melanin"]:.2f}, redness {c["redness"]:.2f}"></div>'
+        for c in sorted(cov["colours"], key=lambda c: c["melanin"])
+    )
+    counts = ", ".join(f"{k} {v}" for k, v in cov["assets"].items())
+    return f'<h3>Hair: {_e(counts)}; authored colours by melanin</h3><div class="strip">{sw}</div>'
+
+
 def _tpose_text(cov: dict) -> str:
     if not cov["tpose_classes"]:
         nearest = cov.get("nearest_rest_distance")
@@ -248,7 +290,12 @@ def report_to_html(report: QAReport) -> str:
         f"content <code>{_e(report.content_hash)}</code></p>",
         _summary(report),
     ]
-    extra = {"textures": _texture_section(report), "poses": _pose_section(report)}
+    extra = {
+        "textures": _texture_section(report),
+        "poses": _pose_section(report),
+        "environments": _environment_section(report),
+        "hair": _hair_section(report),
+    }
     for cat in catalogs():
         body.append(
             f'<section id="cat-{cat}"><h2>{cat.capitalize()}</h2>{_findings_table(by_cat[cat])}'

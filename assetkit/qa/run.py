@@ -51,6 +51,8 @@ COVERAGE_SECTIONS = {
     "textures": ("coverage.monk", "coverage.face-match", "coverage.gender"),
     "poses": ("coverage.poses",),
     "expressions": ("coverage.expressions",),
+    "environments": ("coverage.environments",),
+    "hair": ("coverage.hair",),
 }
 
 
@@ -58,11 +60,18 @@ def _coverage(ctx: QAContext, selected: set[str]) -> tuple[dict, object]:
     """The coverage statistics of the selected coverage rules; a section that cannot be
     computed says why."""
     from ..errors import AssetkitError
-    from .coverage import expression_coverage, pose_coverage, texture_coverage
+    from .coverage import environment_coverage, expression_coverage, hair_coverage, pose_coverage, texture_coverage
 
     out: dict = {}
     tex = None
-    for name, fn in (("textures", texture_coverage), ("poses", pose_coverage), ("expressions", expression_coverage)):
+    sections = (
+        ("textures", texture_coverage),
+        ("poses", pose_coverage),
+        ("expressions", expression_coverage),
+        ("environments", environment_coverage),
+        ("hair", hair_coverage),
+    )
+    for name, fn in sections:
         if not selected.intersection(COVERAGE_SECTIONS[name]):
             continue
         try:
