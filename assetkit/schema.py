@@ -22,12 +22,18 @@ STORE_READABLE = frozenset({1})
 IDENTITY_FIT_SCHEMA_VERSION = 1
 IDENTITY_FIT_READABLE = frozenset({1})
 
+# Render bundles (assetkit bundle): bundle.json "schema_version" (layout in docs/bundles.md).
+BUNDLE_SCHEMA_VERSION = 1
+BUNDLE_READABLE = frozenset({1})
+
 # Sampling tables: Parquet key-value metadata "assetkit" -> JSON with "schema_version".
 TABLE_SCHEMA_VERSIONS: dict[str, int] = {
     "poses": 1,
     "clothing": 1,  # outfit samples (assetkit sample-clothing)
     "identities": 1,
-    "recipes": 1,  # render-recipe shards and manifest.json (assetkit sample)
+    # render-recipe shards and manifest.json (assetkit sample); 2: path columns (tables.path_field)
+    # for every file a renderer needs, relative to the manifest's asset_root
+    "recipes": 2,
     "textures": 1,  # texture_stats (data/textures/stats-*.parquet) and texture_samples tables
 }
 

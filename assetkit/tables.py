@@ -21,6 +21,22 @@ from .errors import BadArgument, SchemaVersionError, UnreadableFile
 
 METADATA_KEY = b"assetkit"
 FORMATS = ("parquet", "csv", "jsonl")
+PATH_TAG = {b"assetkit": b"path"}  # Arrow field metadata of a column holding a library file path
+
+
+def path_field(name: str):
+    """A string column holding, per row, the path of a library file a renderer needs: POSIX,
+    relative to the library root (the ``asset_root`` a recipe manifest records), null or ``""``
+    where the row has none. ``assetkit bundle`` gathers every file such columns name, so a
+    domain that adds a file to recipes only declares its column with this."""
+    import pyarrow as pa
+
+    return pa.field(name, pa.string(), metadata=PATH_TAG)
+
+
+def path_columns(schema) -> list[str]:
+    """Names of the :func:`path_field` columns of an Arrow schema, in schema order."""
+    return [f.name for f in schema if f.metadata and f.metadata.get(b"assetkit") == PATH_TAG[b"assetkit"]]
 
 
 def table_metadata(

@@ -133,6 +133,12 @@ _TYPE_NAMES = {
 }
 
 
+def value_type(type_name: str):
+    """The ``Sdf.ValueTypeName`` of one of :func:`set_attr`'s type names."""
+    Sdf, *_ = _pxr()
+    return getattr(Sdf.ValueTypeNames, _TYPE_NAMES[type_name])
+
+
 def set_attr(prim_spec, name: str, type_name: str, value, namespaced: bool = True):
     """Author a uniform custom attribute ``assetkit:<name>`` of USD type ``type_name``.
 
@@ -180,6 +186,13 @@ def make_prim_name(text: str) -> str:
     if text[:1].isdigit():
         text = "_" + text
     return Tf.MakeValidIdentifier(text) or "_"
+
+
+def asset_prim_name(prefix: str, name: str) -> str:
+    """The prim name that shows an asset in importers that name objects by prim (Blender):
+    ``prefix`` (a region, slot or category, ``watch_right`` -> ``WatchRight``) then the asset's
+    name: ``("face", "f01_0")`` -> ``Face_f01_0``, ``("top", "longsleeve")`` -> ``Top_longsleeve``."""
+    return make_prim_name("".join(p.capitalize() for p in prefix.split("_")) + "_" + name)
 
 
 def save_layer(layer, path: str | Path) -> None:

@@ -147,7 +147,7 @@ def test_catalog_wiring(built):
     m = UsdGeom.Xformable(cap).GetLocalTransformation()
     assert m.ExtractTranslation() == Gf.Vec3d(0, 0.17, 0.01)
     cap.Load()
-    geom = stage.GetPrimAtPath("/Library/Clothing/Accessories/headwear/cap/Geom")
+    geom = stage.GetPrimAtPath("/Library/Clothing/Accessories/headwear/cap/Headwear_cap")  # named for Blender
     assert geom.IsA(UsdGeom.Mesh) and len(UsdGeom.Mesh(geom).GetPointsAttr().Get()) == 8
     shirt = stage.GetPrimAtPath("/Library/Clothing/Garments/top/shirt")
     assert shirt.GetAttribute("assetkit:sidecar:layer").Get() == 1

@@ -64,8 +64,10 @@ def test_delta_c_bound_honoured(run):
 
 
 def test_outfit_rules(run):
+    from assetkit.clothing.outfits import SLOTS
+
     t = run[4]
-    col = {c: np.array(t.column(c).to_pylist(), dtype=object) for c in t.column_names if c.startswith("outfit_")}
+    col = {f"outfit_{s}": np.array(t.column(f"outfit_{s}").to_pylist(), dtype=object) for s in SLOTS}
     present = {k: np.array([v is not None for v in arr]) for k, arr in col.items()}
     one_piece = present["outfit_one_piece"]
     assert (present["outfit_top"] == ~one_piece).all() and (present["outfit_bottom"] == ~one_piece).all()
@@ -155,8 +157,21 @@ def test_usd_shards_validate_and_reference_catalogs(default_lib, tmp_path):
         stage = Usd.Stage.Open(str(path))
         rows = stage.GetPrimAtPath("/Recipes").GetChildren()
         assert len(rows) == s["rows"][1] - s["rows"][0]
-        body = rows[0].GetChild("Skin").GetChild("Body")
-        assert body.GetTypeName() == "Material"  # the catalog's Material, composed through the reference
+        t = pq.read_table(tmp_path / "u" / s["file"])
+        for row, face, body, top in zip(
+            rows,
+            t.column("skin_face_texture").to_pylist(),
+            t.column("skin_body_texture").to_pylist(),
+            t.column("outfit_top").to_pylist(),
+            strict=True,
+        ):
+            # prims named from the asset ids (face/f01_0 -> Face_f01_0), so importers show them
+            skin = {c.GetName(): c for c in row.GetChild("Skin").GetChildren()}
+            assert set(skin) == {"Face_" + face.split("/")[1], "Body_" + body.split("/")[1]}
+            assert all(c.GetTypeName() == "Material" for c in skin.values())  # composed through the reference
+            outfit = {c.GetName(): c for c in row.GetChild("Outfit").GetChildren()}
+            if top:
+                assert outfit["Top_" + top.split("/")[1]].GetTypeName() == "Material"  # the garment's Material
         assert len(rows[0].GetAttribute("assetkit:pose:bodyPose").Get()) == 63
 
 
@@ -294,3 +309,32 @@ def test_interrupted_rerun_leaves_no_stale_manifest(default_lib, tmp_path, monke
     write_recipes(default_lib, RecipeParams(n=40, seed=2, shards=2), out)
     assert read_manifest(out)["seed"] == 2
     assert (out / "shard-notes.txt").read_text() == "mine"  # not a shard: left alone
+
+
+def test_path_columns_name_the_worn_assets_files(run):
+    """Every file a renderer needs is a path column relative to the manifest's asset_root: the
+    skin maps, and per outfit slot the garment's maps or the accessory's payload and textures."""
+    from assetkit.clothing.catalog import read_catalog, render_files
+    from assetkit.clothing.outfits import SLOTS
+    from assetkit.recipes.shards import resolve_path
+    from assetkit.tables import path_columns
+
+    lib, _, out, manifest, t, _ = run
+    assert manifest["asset_root"] == str(lib.root)
+    cols = path_columns(t.schema)
+    assert manifest["path_columns"] == cols
+    entries = read_catalog(lib).entries
+    for slot in SLOTS:
+        worn = t.column(f"outfit_{slot}").to_pylist()
+        slot_cols = [c for c in cols if c.startswith(f"outfit_{slot}_") and c[len(f"outfit_{slot}_") :].isalpha()]
+        assert slot_cols, slot
+        for c in slot_cols:
+            role = c[len(f"outfit_{slot}_") :]
+            for asset, path in zip(worn, t.column(c).to_pylist(), strict=True):
+                assert path == (render_files(entries[asset]).get(role) if asset else None), (c, asset)
+    albedo = t.column("outfit_top_albedo").to_pylist()
+    assert any(albedo) and all(resolve_path(out, manifest, p).is_file() for p in set(albedo) if p)
+    hats = [p for p in t.column("outfit_headwear_payload").to_pylist() if p]
+    assert hats and all(p.endswith("payload.usdc") for p in hats)
+    for side in ("face", "body"):
+        assert all(resolve_path(out, manifest, p).is_file() for p in set(t.column(f"skin_{side}_albedo").to_pylist()))

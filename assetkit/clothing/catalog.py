@@ -31,7 +31,8 @@ from pathlib import Path
 from .. import usd
 from ..library import ROOT_PRIMS, Library
 from .categories import ACCESSORY, GARMENT, category
-from .materials import author_preview_material
+from .maps import IMAGE_SUFFIXES
+from .materials import MATERIAL_ROLES, author_preview_material
 from .sidecar import Sidecar
 
 DOMAIN = "clothing"
@@ -223,3 +224,27 @@ def read_catalog(library: Library) -> ClothingCatalog:
 def entry_path(library: Library, rel: str) -> Path:
     """Absolute path of a catalogued file (``rel`` relative to the library root)."""
     return library.root / rel
+
+
+# The files a renderer needs per asset, by role: a garment's maps (the material's textures); an
+# accessory's mesh payload and the textures its material binds (images named for a role beside
+# the mesh; displacement is never bound on a mesh).
+ACCESSORY_TEXTURE_ROLES = tuple(r for r in MATERIAL_ROLES if r != "displacement")
+RENDER_ROLES = {GARMENT: MATERIAL_ROLES, ACCESSORY: ("payload", *ACCESSORY_TEXTURE_ROLES)}
+
+
+def render_files(entry: ClothingEntry) -> dict[str, str]:
+    """``{role: stored path}`` (relative to the library root) of the files a renderer needs for
+    ``entry``; roles from :data:`RENDER_ROLES` of its kind. The payload's own texture paths are
+    relative to it, so the payload and these textures keep working when copied together."""
+    if entry.sidecar.kind == GARMENT:
+        return dict(sorted(entry.maps.items()))
+    out = {"payload": entry.payload}
+    folder = entry.payload.rpartition("/")[0] + "/files/"
+    for path in sorted(entry.files):  # the name order ingest's material_textures binds in
+        name = path[len(folder) :] if path.startswith(folder) else ""
+        stem, dot, suffix = name.rpartition(".")
+        if name and "/" not in name and dot and f".{suffix.lower()}" in IMAGE_SUFFIXES:
+            if stem.lower() in ACCESSORY_TEXTURE_ROLES:
+                out.setdefault(stem.lower(), path)
+    return out

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import usd
 from ..atomic import TEMP_PREFIX
 from ..errors import AssetkitError, BadImage, BadMesh, BadSidecar, UnreadableFile
 from ..hashing import combine_hashes, sha256_file
@@ -198,8 +199,15 @@ def process_asset(
         if mesh is None or errors(findings):
             raise BadMesh(_reject_message(findings), path=folder, asset_id=asset_id)
         rel_tex = {role: f"./files/{fname}" for role, fname in textures.items()}
+        cat, _, name = asset_id.partition("/")
+        mesh_name = usd.asset_prim_name(cat, name)
         rel, final = _store(
-            library, folder, asset_id, source_sha, files, lambda tmp: write_payload(mesh, tmp / "payload.usdc", rel_tex)
+            library,
+            folder,
+            asset_id,
+            source_sha,
+            files,
+            lambda tmp: write_payload(mesh, tmp / "payload.usdc", rel_tex, mesh_name),
         )
         t = mesh.topology
         stats = {

@@ -60,6 +60,16 @@ SLOTS = (
     "glasses",
 )
 GENDERS = ("male", "female", "neutral")
+
+
+def slot_category(slot: str) -> str:
+    """The category whose assets fill ``slot`` (``one_piece`` -> ``top``, ``ring_left`` -> ``ring``)."""
+    if slot == "one_piece":
+        return "top"
+    base, _, side = slot.rpartition("_")
+    return base if base in SIDED and side in ("left", "right") else slot
+
+
 _UNKNOWN = 3  # gender code of a row whose identity's gender is not given
 _FITS = {"male": ("male", "unisex"), "female": ("female", "unisex"), "neutral": ("unisex",)}
 _SIDE_CODE = {"": 0, "left": 1, "right": 2, "both": 3}
@@ -151,6 +161,7 @@ class OutfitSampler:
     def __init__(self, catalog: ClothingCatalog, coverages: dict[str, np.ndarray], config: OutfitConfig | None = None):
         self.config = config or OutfitConfig()
         entries = catalog.sorted_entries()
+        self.entries = entries
         self.ids = np.array([e.asset_id for e in entries], dtype=object)  # (N,) asset ids, sorted
         n = len(entries)
         self.category = np.array([e.category for e in entries], dtype=object)

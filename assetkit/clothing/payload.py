@@ -1,9 +1,13 @@
 """A mesh accessory as a USD payload layer (binary crate ``.usdc``: NVIDIA's validator rejects
 large arrays in ASCII ``.usda``): ``/Accessory`` (Xform, kind component, the
-default prim) holding ``/Accessory/Geom`` (``UsdGeom.Mesh``: points, faceVertexCounts,
+default prim) holding ``/Accessory/<Name>`` (``UsdGeom.Mesh``: points, faceVertexCounts,
 faceVertexIndices, vertex normals, extent, and face-varying ``primvars:st`` when the mesh has
-UVs), metres, Y up, in the parent joint's frame. With UVs and textures, ``/Accessory/Material``
-(UsdPreviewSurface) is bound to the mesh; texture paths are relative to the payload file."""
+UVs), metres, Y up, in the parent joint's frame. With UVs and textures, ``/Accessory/<Name>_Material``
+(UsdPreviewSurface) is bound to the mesh; texture paths are relative to the payload file.
+
+``<Name>`` is the asset's :func:`assetkit.usd.asset_prim_name` (``Headwear_baseball_cap``):
+Blender merges an Xform with its one mesh and names the object after the mesh, so the mesh and
+material carry the asset's name rather than ``Geom`` and ``Material``."""
 
 from __future__ import annotations
 
@@ -20,14 +24,15 @@ from .meshes import MeshData
 PAYLOAD_ROOT = "Accessory"
 
 
-def write_payload(mesh: MeshData, path: str | Path, textures: dict[str, str] | None = None) -> None:
+def write_payload(mesh: MeshData, path: str | Path, textures: dict[str, str] | None = None, name: str = "Geom") -> None:
     """Write ``mesh`` to the ``.usdc`` file ``path`` atomically; ``textures``: material role
-    (albedo, normal, roughness, metallic, opacity) -> path relative to ``path``'s folder."""
+    (albedo, normal, roughness, metallic, opacity) -> path relative to ``path``'s folder;
+    ``name``: the mesh prim's name (the material is ``<name>_Material``)."""
     from pxr import Sdf, Usd, UsdGeom, UsdShade, Vt
 
     layer, _ = usd.new_layer("clothing-payload", PAYLOAD_ROOT, root_type="Xform", root_kind="component")
     stage = Usd.Stage.Open(layer)
-    geom = UsdGeom.Mesh.Define(stage, f"/{PAYLOAD_ROOT}/Geom")
+    geom = UsdGeom.Mesh.Define(stage, f"/{PAYLOAD_ROOT}/{name}")
     points = mesh.points.astype(np.float32)
     geom.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(points))
     geom.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(mesh.faces), 3, dtype=np.int32)))
@@ -46,7 +51,7 @@ def write_payload(mesh: MeshData, path: str | Path, textures: dict[str, str] | N
         st.Set(Vt.Vec2fArray.FromNumpy(np.ascontiguousarray(values)))
         st.SetIndices(Vt.IntArray.FromNumpy(index.reshape(-1).astype(np.int32)))
         if textures:
-            mat = author_preview_material(stage, f"/{PAYLOAD_ROOT}/Material", textures)
+            mat = author_preview_material(stage, f"/{PAYLOAD_ROOT}/{name}_Material", textures)
             UsdShade.MaterialBindingAPI.Apply(geom.GetPrim()).Bind(mat)
     path = Path(path)
     with atomic_path(path, suffix=".usdc") as tmp:

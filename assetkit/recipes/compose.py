@@ -71,6 +71,7 @@ class RecipeSampler:
         self.outfits = OutfitSampler.from_library(library, config)
         self.genders = identity_genders(params)
         self._skin_schema = samples_schema()
+        self._outfit_files = _outfit_file_tables(self.outfits)
 
     # --- schema -------------------------------------------------------------------------
     def schema(self):
@@ -90,8 +91,11 @@ class RecipeSampler:
             pa.field("body_fit", pa.string()),
             pa.field("face_fit", pa.string()),
         ]
-        skin = [pa.field("skin_" + f.name, f.type) for f in self._skin_schema if f.name != "sample_id"]
+        from ..tables import path_field
+
+        skin = [f.with_name("skin_" + f.name) for f in self._skin_schema if f.name != "sample_id"]
         outfit = [pa.field("outfit_" + s, pa.string()) for s in SLOTS]
+        outfit += [path_field(name) for name in self._outfit_files]
         pose = [f for f in self.pose.schema("pose_") if f.name != "pose_sample_id"]
         return pa.schema(id_fields + skin + outfit + pose)
 
@@ -176,6 +180,10 @@ class RecipeSampler:
         names = np.append(self.outfits.ids, None).astype(object)
         for s in SLOTS:
             cols["outfit_" + s] = pa.array(names[idx[s][sel]], pa.string())
+        empty = len(self.outfits.ids)  # the None at the end of each file table
+        for name, (slot, files) in self._outfit_files.items():
+            i = idx[slot][sel]
+            cols[name] = files.take(pa.array(np.where(i < 0, empty, i)))
         pose_cols = self.pose.columns(draw, r, prefix="pose_")
         del pose_cols["pose_sample_id"]
         cols.update(pose_cols)
@@ -193,6 +201,28 @@ class RecipeSampler:
             },
             "outfit_probabilities": dict(self.outfits.config.probabilities),
         }
+
+
+def _outfit_file_tables(outfits) -> dict[str, tuple[str, np.ndarray]]:
+    """``{column: (slot, paths)}``: per slot and render role of the slot's kind, the column
+    ``outfit_<slot>_<role>`` and a string array (N+1,) of each asset's file for that role (null
+    where it has none, and at index N: the empty slot), indexed like the sampler's asset ids."""
+    import pyarrow as pa
+
+    from ..clothing.catalog import RENDER_ROLES, render_files
+    from ..clothing.categories import category
+    from ..clothing.outfits import SLOTS, slot_category
+
+    files = [render_files(e) for e in outfits.entries]
+    out = {}
+    for slot in SLOTS:
+        cat = category(slot_category(slot))
+        for role in RENDER_ROLES[cat.kind] if cat else ():
+            paths = [
+                f.get(role) if e.category == cat.name else None for e, f in zip(outfits.entries, files, strict=True)
+            ]
+            out[f"outfit_{slot}_{role}"] = (slot, pa.array([*paths, None], pa.string()))
+    return out
 
 
 def _fixed(values: np.ndarray):

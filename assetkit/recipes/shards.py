@@ -7,8 +7,18 @@ Shards of an earlier run that the new manifest does not list are removed after i
 
 ``manifest.json`` (keys sorted): ``table``, ``schema_version``, ``assetkit_version``,
 ``library_content_hash``, ``parameters``, ``seed``, ``rows``, ``identities``,
-``frames_per_identity``, ``columns``, ``metadata`` (the samplers' provenance) and ``shards``:
-``[{file, rows: [start, stop), identities: [start, stop), sha256, bytes, usd?: {file, sha256}}]``.
+``frames_per_identity``, ``columns``, ``metadata`` (the samplers' provenance), ``asset_root``
+and ``path_columns`` (below) and ``shards``:
+``[{file, rows: [start, stop), identities: [start, stop), sha256, bytes, usd?: {file, sha256}}]``;
+with USD shards, ``assets.usda`` beside them is the layer their references go through
+(:func:`assetkit.recipes.usd_shard.write_assets_layer`).
+
+**Path columns** (``path_columns``: the columns declared with :func:`assetkit.tables.path_field`:
+``skin_{face,body}_{albedo,normal,displacement,bump,mask}``, ``outfit_<slot>_<role>``) hold, per
+row, a file a renderer needs, as a POSIX path relative to ``asset_root`` (null or ``""``: none).
+``asset_root`` is the library's absolute root for ``assetkit sample``'s output; a relative
+``asset_root`` (a bundle's ``".."``) is relative to the folder holding the manifest. So a path
+resolves as ``(manifest folder / asset_root / value)``; :func:`resolve_path` does exactly that.
 """
 
 from __future__ import annotations
@@ -28,7 +38,7 @@ from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..schema import TABLE_SCHEMA_VERSIONS
-from ..tables import TableWriter, table_metadata
+from ..tables import TableWriter, path_columns, table_metadata
 from .compose import RecipeSampler
 from .params import RecipeParams
 
@@ -82,6 +92,12 @@ def write_recipes(
     plan = plan_shards(params.identities, params.frames_per_identity, params.n, params.shards)
     width = max(5, len(str(params.shards)))
     entries = []
+    prims = None
+    if usd:
+        from .usd_shard import AssetPrims, write_assets_layer, write_usd_shard
+
+        prims = AssetPrims(library)
+        write_assets_layer(library, out_dir)
     counts = {"gender": {g: 0 for g in ("male", "female", "neutral")}, "within_bound": 0}
     with progress.task("recipe rows", total=params.n, unit="rows") as task:
         for k, (i0, i1, r0, r1) in enumerate(plan):
@@ -113,11 +129,9 @@ def write_recipes(
                 "sha256": sha256_file(path),
                 "bytes": path.stat().st_size,
             }
-            if usd:
-                from .usd_shard import write_usd_shard
-
+            if prims is not None:
                 upath = out_dir / f"{name}.usdc"
-                write_usd_shard(library, path, upath)
+                write_usd_shard(library, path, upath, prims)
                 entry["usd"] = {"file": upath.name, "sha256": sha256_file(upath)}
             entries.append(entry)
     manifest = {
@@ -131,6 +145,8 @@ def write_recipes(
         "identities": params.identities,
         "frames_per_identity": params.frames_per_identity,
         "columns": schema.names,
+        "asset_root": str(library.root.absolute()),
+        "path_columns": path_columns(schema),
         "metadata": extra,
         "counts": counts,
         "shards": entries,
@@ -171,3 +187,14 @@ def read_manifest(out_dir: str | Path) -> dict:
         manifest.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS[TABLE]}), "recipe manifest", str(path)
     )
     return manifest
+
+
+def asset_root(out_dir: str | Path, manifest: dict) -> Path:
+    """The folder a recipe folder's path columns are relative to (see the module docstring)."""
+    root = Path(manifest["asset_root"])
+    return root if root.is_absolute() else Path(out_dir) / root
+
+
+def resolve_path(out_dir: str | Path, manifest: dict, value: str) -> Path:
+    """The file a path-column ``value`` of the recipes in ``out_dir`` names."""
+    return asset_root(out_dir, manifest) / value

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import BadArgument, EmptyLibrary
 from ..library import Library
+from ..tables import path_field
 from .delta import delta, metric_column, validate_metric
 from .index import TextureIndex, load_index
 from .match import (
@@ -201,7 +202,7 @@ def samples_schema():
         pa.field("adjust_scale", v3),
         pa.field("adjust_offset", v3),
     ]
-    fields += [pa.field(f"{side}_{role}", pa.string()) for side in ("face", "body") for role in FILE_ROLES]
+    fields += [path_field(f"{side}_{role}") for side in ("face", "body") for role in FILE_ROLES]
     return pa.schema(fields)
 
 
