@@ -13,6 +13,7 @@ from assetkit.default_library import DEFAULT_SEED
 from assetkit.default_library.identity import planted
 from assetkit.identity.body_transfer import transfer_betas
 from assetkit.identity.store import load_body_fit, load_face_fit
+from assetkit.layout import ensure_layout
 from assetkit.library import Library
 from tests.conftest import make_tree
 from tests.identity_fixtures import planted_models, write_models
@@ -26,7 +27,7 @@ def run(args):
 def empty_lib(tmp_path):
     lib = Library(tmp_path / "lib")
     with lib.lock():
-        lib.ensure_layout()
+        ensure_layout(lib)
     return lib
 
 
