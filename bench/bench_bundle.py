@@ -5,7 +5,8 @@
     python bench/bench_bundle.py [OUT_DIR] [--n 100000]     # default /tmp/akbench-bundle
 
 Recipes: ``assetkit sample --n N --usd`` (not timed). Each figure is one ``assetkit`` process
-(interpreter start included) with its peak RSS: ``bundle`` hard-linking (the bundle on the
+(interpreter start included): wall seconds, CPU seconds (user + system: on a shared, loaded
+machine wall time overstates what the command costs) and peak RSS: ``bundle`` hard-linking (the bundle on the
 library's filesystem), ``bundle --copy``, ``verify``, and, for scale, ``bundle`` of recipes
 sampled without ``--usd`` (the bundle then authors the shards' USD itself). Baseline from the
 same run: ``cp -a`` of the recipe folder (what copying the recipes alone costs). Target
@@ -15,13 +16,23 @@ same run: ``cp -a`` of the recipe folder (what copying the recipes alone costs).
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
-from timing import timed  # noqa: E402
+
+def timed(cmd: list[str]) -> tuple[float, float, float]:
+    """(wall s, CPU s, peak RSS MiB) of ``cmd`` as a child process."""
+    t = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise RuntimeError(f"{' '.join(cmd)} exited {os.waitstatus_to_exitcode(status)}")
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
 
 
 def main() -> int:
@@ -43,8 +54,8 @@ def main() -> int:
     print(f"recipes: {args.n:,} rows, {size:.0f} MiB with USD")
     base = out / "cp-baseline"
     shutil.rmtree(base, ignore_errors=True)
-    wall, _ = timed(["cp", "-a", str(rec), str(base)])
-    print(f"baseline cp -a of the recipe folder        {wall:6.2f} s")
+    wall, cpu, _ = timed(["cp", "-a", str(rec), str(base)])
+    print(f"{'baseline: cp -a of the recipe folder':<42} {wall:6.2f} s  CPU {cpu:6.2f} s")
     shutil.rmtree(base, ignore_errors=True)
     cases = [("bundle (hard links)", rec, []), ("bundle --copy", rec, ["--copy"])]
     if not args.skip_usd_authoring:
@@ -52,11 +63,11 @@ def main() -> int:
     for label, src, extra in cases:
         b = out / "bundle"
         shutil.rmtree(b, ignore_errors=True)
-        wall, rss = timed([*exe, "bundle", str(src), "--out", str(b), *extra])
-        print(f"{label:<42} {wall:6.2f} s  peak RSS {rss:6.0f} MiB  (target <= 30 s)")
+        wall, cpu, rss = timed([*exe, "bundle", str(src), "--out", str(b), *extra])
+        print(f"{label:<42} {wall:6.2f} s  CPU {cpu:6.2f} s  peak RSS {rss:6.0f} MiB  (target <= 30 s)")
         if label == "bundle --copy":
-            wall, rss = timed([*exe, "verify", str(b)])
-            print(f"{'verify':<42} {wall:6.2f} s  peak RSS {rss:6.0f} MiB")
+            wall, cpu, rss = timed([*exe, "verify", str(b)])
+            print(f"{'verify':<42} {wall:6.2f} s  CPU {cpu:6.2f} s  peak RSS {rss:6.0f} MiB")
     shutil.rmtree(out / "bundle", ignore_errors=True)
     return 0
 

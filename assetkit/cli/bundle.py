@@ -24,7 +24,7 @@ def bundle_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Gather recipes and exactly the library files they reference into a folder that opens anywhere."""
-    from ..library import resolve_library
+    from ..default_library import resolve_library
     from ..recipes.bundle import make_bundle
 
     lib = resolve_library(library) if library else None

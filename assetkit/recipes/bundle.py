@@ -28,11 +28,11 @@ import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .. import __version__, usd
+from .. import __version__, domains, usd
 from ..atomic import TEMP_PREFIX, atomic_write_text
 from ..errors import BadArgument, LibraryError, UnreadableFile
 from ..hashing import sha256_file
-from ..library import DOMAINS, ROOT_PRIMS, Library
+from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..schema import BUNDLE_READABLE, BUNDLE_SCHEMA_VERSION, check_version
 from ..tables import path_columns
@@ -154,9 +154,12 @@ def _build(recipes_dir: Path, manifest: dict, lib: Library, tmp: Path, link: boo
     # (a material's textures, a payload and its textures), so a domain's USD resolves whether or
     # not the domain listed the file in a path column.
     (tmp / "catalogs").mkdir()
-    for domain in DOMAINS:
-        path = lib.catalog(domain)
-        layer = _pruned(usd.open_layer(path), ROOT_PRIMS[domain], referenced)
+    for domain in domains.with_catalog():
+        assert domain.prim is not None
+        path = lib.catalog(domain.name)
+        if not path.is_file():
+            continue
+        layer = _pruned(usd.open_layer(path), domain.prim, referenced)
         usd.save_layer(layer, tmp / "catalogs" / path.name)
         wanted |= _asset_files(tmp / "catalogs" / path.name, lib)
     root = usd.open_layer(lib.root_layer)
