@@ -197,13 +197,13 @@ def test_textured_payload_binds_a_material(tmp_path):
     mesh = load_mesh(make_accessory(tmp_path) / "mesh.obj")
     (tmp_path / "files").mkdir()
     (tmp_path / "files" / "albedo.png").write_bytes((tmp_path / "headwear/cap/albedo.png").read_bytes())
-    write_payload(mesh, tmp_path / "payload.usdc", {"albedo": "./files/albedo.png"})
+    write_payload(mesh, tmp_path / "payload.usdc", {"albedo": "./files/albedo.png"}, "Headwear_cap")
     assert validate_usd(tmp_path / "payload.usdc") == []
     stage = Usd.Stage.Open(str(tmp_path / "payload.usdc"))
-    geom = stage.GetPrimAtPath("/Accessory/Geom")
+    geom = stage.GetPrimAtPath("/Accessory/Headwear_cap")  # the asset's name, for importers (Blender)
     mat, _ = UsdShade.MaterialBindingAPI(geom).ComputeBoundMaterial()
-    assert mat.GetPath() == "/Accessory/Material"
-    tex = UsdShade.Shader(stage.GetPrimAtPath("/Accessory/Material/AlbedoTexture"))
+    assert mat.GetPath() == "/Accessory/Headwear_cap_Material"
+    tex = UsdShade.Shader(stage.GetPrimAtPath("/Accessory/Headwear_cap_Material/AlbedoTexture"))
     assert tex.GetInput("file").Get().path == "./files/albedo.png"
     assert tex.GetInput("sourceColorSpace").Get() == "sRGB"
 
