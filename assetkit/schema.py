@@ -36,6 +36,9 @@ TABLE_SCHEMA_VERSIONS: dict[str, int] = {
     "recipes": 2,
     "textures": 1,  # texture_stats (data/textures/stats-*.parquet) and texture_samples tables
 }
+# Recipe folders readers accept: 1 (no path columns) still gives its rows (export-pose); bundles
+# need the path columns of 2 (assetkit.recipes.bundle refuses 1, saying to sample again).
+RECIPES_READABLE = frozenset({1, 2})
 
 
 def check_version(found: object, readable: frozenset[int], what: str, path: str | None = None) -> int:

@@ -183,7 +183,7 @@ def test_bundle_errors(default_lib, tmp_path):
     old = tmp_path / "old"
     shutil.copytree(tmp_path / "r", old)
     (old / "manifest.json").write_text(json.dumps({**m, "schema_version": 1}))
-    with pytest.raises(SchemaVersionError, match="schema version 1"):
+    with pytest.raises(SchemaVersionError, match="schema version 1 have no path columns.*sample them again"):
         make_bundle(old, tmp_path / "b")
     # the library changed after sampling: refused, nothing left behind
     lib.catalog("clothing").write_bytes(lib.catalog("clothing").read_bytes() + b"\n")

@@ -30,11 +30,11 @@ from pathlib import Path
 
 from .. import __version__, domains, usd
 from ..atomic import TEMP_PREFIX, atomic_write_text
-from ..errors import BadArgument, LibraryError, UnreadableFile
+from ..errors import BadArgument, LibraryError, SchemaVersionError, UnreadableFile
 from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
-from ..schema import BUNDLE_READABLE, BUNDLE_SCHEMA_VERSION, check_version
+from ..schema import BUNDLE_READABLE, BUNDLE_SCHEMA_VERSION, TABLE_SCHEMA_VERSIONS, check_version
 from ..tables import path_columns
 from .shards import MANIFEST, asset_root, read_manifest
 from .usd_shard import ASSETS_LAYER, AssetPrims, write_assets_layer, write_usd_shard
@@ -84,6 +84,12 @@ def make_bundle(
     """
     recipes_dir, out = Path(recipes_dir), Path(out)
     manifest = read_manifest(recipes_dir)
+    if manifest["schema_version"] != TABLE_SCHEMA_VERSIONS["recipes"]:
+        raise SchemaVersionError(
+            f"recipes of schema version {manifest['schema_version']} have no path columns; bundling needs "
+            f"{TABLE_SCHEMA_VERSIONS['recipes']}: sample them again with this assetkit (same seed and arguments)",
+            path=recipes_dir / MANIFEST,
+        )
     lib = library or Library(asset_root(recipes_dir, manifest))
     lib.require()
     if lib.content_hash() != manifest["library_content_hash"]:

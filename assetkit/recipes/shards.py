@@ -38,7 +38,7 @@ from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..safe_io import check_output_dir
-from ..schema import TABLE_SCHEMA_VERSIONS
+from ..schema import RECIPES_READABLE, TABLE_SCHEMA_VERSIONS
 from ..tables import TableWriter, path_columns, table_metadata
 from .compose import RecipeSampler
 from .params import RecipeParams
@@ -183,9 +183,7 @@ def read_manifest(out_dir: str | Path) -> dict:
         raise UnreadableFile(f"manifest holds a JSON {type(manifest).__name__}, not an object", path=path)
     if manifest.get("table") != TABLE:
         raise UnreadableFile(f"manifest is of table {manifest.get('table')!r}, not {TABLE!r}", path=path)
-    check_version(
-        manifest.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS[TABLE]}), "recipe manifest", str(path)
-    )
+    check_version(manifest.get("schema_version"), RECIPES_READABLE, "recipe manifest", str(path))
     return manifest
 
 
