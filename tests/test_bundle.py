@@ -227,7 +227,7 @@ def _bpy_missing() -> str | None:
     return None if r.returncode == 0 else f"bpy is not importable in this environment ({r.stderr.strip()[-120:]})"
 
 
-@pytest.mark.slow
+@pytest.mark.blender
 def test_blender_import_shows_asset_names(moved, tmp_path):
     reason = _bpy_missing()
     if reason:

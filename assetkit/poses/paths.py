@@ -21,6 +21,7 @@ DATA = f"data/{NAME}"
 STORE = f"{DATA}/store"  # frame-store segments: <STORE>/seg-*/segment.json + column .npy
 HANDS = f"{DATA}/hands"  # MANO hand-pose libraries, <key>-<sha12>.npy
 EXPRESSIONS = f"{DATA}/expressions"  # expression libraries, <key>-<sha12>.npz
+BETAS = f"{DATA}/betas"  # beta vectors longer than the layer's 16, <sha256 of float32 bytes, 24 hex>.npy
 CLASSES = f"{DATA}/classes"  # fitted T-pose/GMM classes
 CATALOG_INDEX = f"{DATA}/catalog-index.json"  # JSON index of poses.usda, keyed by its sha256
 
@@ -28,6 +29,11 @@ CATALOG_INDEX = f"{DATA}/catalog-index.json"  # JSON index of poses.usda, keyed 
 def store_dir(library: Library) -> Path:
     """The frame store's folder."""
     return library.root / STORE
+
+
+def betas_file(digest: str) -> str:
+    """Relative path of a stored beta vector (named by its digest)."""
+    return f"{BETAS}/{digest}.npy"
 
 
 def classes_dir(library: Library) -> Path:
