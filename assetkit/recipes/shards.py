@@ -170,7 +170,7 @@ def _count(table, counts: dict) -> None:
 def read_manifest(out_dir: str | Path) -> dict:
     """The manifest of a recipe folder (checks its table kind and schema version)."""
     from ..errors import UnreadableFile
-    from ..schema import RECIPES_READABLE, check_version
+    from ..schema import check_version
 
     path = Path(out_dir) / MANIFEST
     try:
