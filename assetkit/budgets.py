@@ -1,4 +1,4 @@
-"""Every input limit in one place: sizes, counts and plausibility bounds checked at ingest.
+"""Every input limit in one place (no numpy at import: leaf modules and the CLI read it): sizes, counts and plausibility bounds checked at ingest.
 
 The rule behind the sizes: compare what a file *claims* (an npy header's shape, a zip
 member's uncompressed size, a pickle's arrays, a PLY's element count, the frames a resample
@@ -12,7 +12,11 @@ takes over the interest weights) with a message naming the array and the bound.
 
 from __future__ import annotations
 
-import numpy as np
+import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
 
 from .errors import BadShape, NonFiniteValues, UnreadableFile
 
@@ -32,11 +36,10 @@ PICKLE_ARRAY_SLACK = 1 << 16  # array bytes a pickle may hold beyond its own siz
 # --- plausibility ------------------------------------------------------------------------
 MIN_FPS = 1.0
 MAX_FPS = 1000.0
-MAX_AXIS_ANGLE_RAD = 4 * np.pi  # |axis-angle| beyond two turns is not a rotation anyone stores
+MAX_AXIS_ANGLE_RAD = 4 * math.pi  # |axis-angle| beyond two turns is not a rotation anyone stores
 MAX_TRANSLATION_M = 1.0e4  # 10 km from the origin: a unit mistake (mm) or garbage
 MAX_BETA = 100.0  # shape coefficients are in standard deviations (|b| < 5 in practice)
 MAX_EXPRESSION_WEIGHT = 10.0  # blendshape activations live in [0, 1] (some rigs overshoot to 2)
-FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def decompressed_budget(file_bytes: int) -> int:
@@ -60,6 +63,8 @@ def npy_claim(shape: tuple[int, ...], dtype: np.dtype) -> int:
 
 def array_bytes(obj: object, depth: int = 0) -> int:
     """Total ``nbytes`` of the numpy arrays in ``obj`` (dicts, lists, tuples; 8 levels deep)."""
+    import numpy as np
+
     if isinstance(obj, np.ndarray):
         return int(obj.nbytes) if obj.dtype != object else sum(array_bytes(v, depth + 1) for v in obj.flat)
     if depth > 8:
@@ -92,9 +97,11 @@ def check_frames_budget(frames: int, max_frames: int, what: str, path: str | Non
         )
 
 
-def check_stored_finite(arr: np.ndarray, key: str, path: str | None, dtype: type = np.float32) -> np.ndarray:
+def check_stored_finite(arr: np.ndarray, key: str, path: str | None, dtype: str = "float32") -> np.ndarray:
     """``arr`` converted to the stored ``dtype``, refused if any value is NaN/Inf **after** the
     conversion (1e300 is finite in float64 and Inf in float32). Returns the converted array."""
+    import numpy as np
+
     with np.errstate(over="ignore", invalid="ignore"):
         stored = np.asarray(arr).astype(dtype, copy=False)
     if stored.size and not np.isfinite(stored).all():
@@ -111,17 +118,23 @@ def check_stored_finite(arr: np.ndarray, key: str, path: str | None, dtype: type
 def check_bound(arr: np.ndarray, bound: float, key: str, unit: str, path: str | None, per: int = 0) -> None:
     """Refuse ``arr`` if any value (``per=0``) or any ``per``-vector's norm exceeds ``bound``.
 
-    ``per=3``: rows of axis-angle triples, the bound applies to each rotation's angle."""
+    ``arr`` (F, ...) rows of frames; ``per=3``: each row holds axis-angle triples and the bound
+    applies to each rotation's angle. The message names the first offending row."""
+    import numpy as np
+
     if arr.size == 0:
         return
     a = np.asarray(arr, dtype=np.float64)
+    rows = a.reshape(a.shape[0], -1) if a.ndim > 1 else a.reshape(-1, 1)
     with np.errstate(over="ignore", invalid="ignore"):
-        mag = np.linalg.norm(a.reshape(-1, per), axis=1) if per else np.abs(a.reshape(-1))
-    worst = int(np.argmax(mag))
-    if not mag[worst] <= bound:
-        row = worst * (per or 1) // max(1, a.shape[-1]) if a.ndim > 1 else worst * (per or 1)
+        mag = np.linalg.norm(rows.reshape(rows.shape[0], -1, per), axis=2) if per else np.abs(rows)
+    flat = int(np.argmax(np.where(np.isnan(mag), np.inf, mag)))
+    row = flat // mag.shape[1]
+    worst = float(mag.reshape(-1)[flat])
+    if not worst <= bound:
         what = "rotation angle" if per == 3 else "value"
+        units = f" {unit}" if unit else ""
         raise BadShape(
-            f"{key}: {what} {float(mag[worst]):.4g} {unit} at row {row} is beyond the plausible {bound:g} {unit}",
+            f"{key}: {what} {worst:.4g}{units} at row {row} is beyond the plausible {bound:.4g}{units}",
             path=path,
         )

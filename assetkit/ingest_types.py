@@ -10,6 +10,8 @@ from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from .budgets import DEFAULT_MAX_FRAMES
+
 
 @dataclass
 class IngestOptions:
@@ -22,6 +24,7 @@ class IngestOptions:
     workers: int = 2
     face_mask: Path | None = None
     body_mask: Path | None = None
+    max_frames: int = DEFAULT_MAX_FRAMES  # stored frames per sequence after resampling
 
 
 @dataclass

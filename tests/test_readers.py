@@ -314,9 +314,16 @@ def test_poses_165_with_smplh_keys_is_a_mismatch():
 
 
 def test_huge_finite_values_are_not_mistaken_for_inf():
+    from assetkit.poses.readers import _check_finite
+
+    _check_finite(np.full((4, 3), 1e308), "trans", "x")  # the sum overflows; every value is finite
     src = smplh_npz(frames=4)
-    src["trans"] = np.full((4, 3), 1e308)  # the sum overflows; every value is finite
-    assert read("big_poses.npz", npz_bytes(src)).trans[0, 0] == 1e308
+    src["trans"] = np.full((4, 3), 1e308)
+    from assetkit.errors import NonFiniteValues as NF
+
+    # finite in float64 but Inf in the float32 store: refused after the conversion
+    with pytest.raises(NF, match="trans holds NaN, Inf or values beyond float32 range in 4 row.s., first at row 0"):
+        read("big_poses.npz", npz_bytes(src))
     src["trans"][2, 1] = -np.inf
     from assetkit.errors import NonFiniteValues
 

@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from ..budgets import DEFAULT_MAX_FRAMES
 from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
 
 
@@ -27,6 +28,9 @@ def ingest_cmd(
         typer.Option(help="Dataset name for all pose files (default: the first folder under each ingested path)."),
     ] = None,
     source_fps: Annotated[float | None, typer.Option(help="Frame rate of files that do not carry one.")] = None,
+    max_frames: Annotated[
+        int, typer.Option(help="Most frames one sequence may store after resampling; longer files are rejected.")
+    ] = DEFAULT_MAX_FRAMES,
     face_mask: Annotated[Path | None, typer.Option(help="Skin mask image for face textures without their own.")] = None,
     body_mask: Annotated[Path | None, typer.Option(help="Skin mask image for body textures without their own.")] = None,
     lock_timeout: Annotated[float, typer.Option(help="Seconds to wait for another writer of the library.")] = 60.0,
@@ -54,6 +58,7 @@ def ingest_cmd(
         fps=fps,
         dataset=dataset,
         source_fps=source_fps,
+        max_frames=max_frames,
         lock_timeout=lock_timeout,
         workers=workers,
         face_mask=face_mask,

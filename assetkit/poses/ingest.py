@@ -19,7 +19,7 @@ from pathlib import Path, PurePosixPath
 import numpy as np
 
 from ..atomic import atomic_path, remove_stale_temps
-from ..budgets import MAX_SOURCE_BYTES
+from ..budgets import MAX_SOURCE_BYTES, check_frames_budget
 from ..errors import AssetkitError, BadArgument, UnreadableFile
 from ..hashing import sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome, SourceFile
@@ -30,7 +30,7 @@ from . import layout as L
 from .catalog import PoseCatalog, PoseLibraryEntry, SequenceEntry, read_catalog, write_catalog
 from .readers import read_source
 from .records import ExpressionLibrary, HandLibrary, Motion, SubjectShape
-from .resample import resample_indices
+from .resample import resample_indices, resampled_frames
 from .store import FrameStore, SegmentWriter
 
 HAND_CONSTANT_TOL = 1e-6  # radians; float64 peak-to-peak below this = hand pose constant over time
@@ -77,7 +77,11 @@ def _work(sf: SourceFile, key: str, known: dict[str, tuple[str, float | None, fl
             and (prev[2] is None or options.source_fps in (None, prev[2]))
         ):
             return sha, None
-        return sha, read_source(sf.path, data, source_fps=options.source_fps)
+        rec = read_source(sf.path, data, source_fps=options.source_fps)
+        if isinstance(rec, Motion):  # the resample's size, before anything is allocated for it
+            frames = resampled_frames(rec.frames, rec.fps, options.fps)
+            check_frames_budget(frames, options.max_frames, f"{rec.frames:,} frames at {rec.fps:g} fps", str(sf.path))
+        return sha, rec
     except AssetkitError as exc:
         return None, exc
     except MemoryError:

@@ -31,6 +31,21 @@ from pathlib import Path
 
 import numpy as np
 
+from ..budgets import (
+    MAX_AXIS_ANGLE_RAD,
+    MAX_BETA,
+    MAX_EXPRESSION_WEIGHT,
+    MAX_FPS,
+    MAX_NPY_HEADER_BYTES,
+    MAX_TRANSLATION_M,
+    MIN_FPS,
+    check_bound,
+    check_claim,
+    check_pickle_arrays,
+    check_stored_finite,
+    decompressed_budget,
+    npy_claim,
+)
 from ..errors import (
     BadFrameRate,
     BadShape,
@@ -48,9 +63,7 @@ from .arkit import read_arkit_csv
 from .paths import SOURCE_SUFFIXES
 from .records import ExpressionLibrary, HandLibrary, Motion, Record, SubjectShape
 
-MAX_FPS = 1000.0  # above this a "frame rate" is a unit mistake (e.g. a timestamp), not a capture
 _MAGICS = (b"PK\x03\x04", b"\x93NUMPY", b"\x80")  # zip (npz), npy, pickle protocol >= 2
-
 
 def looks_like_pose_file(path: Path) -> bool:
     """Whether ingest should hand ``path`` to :func:`read_source`: a pose suffix, or bytes that
@@ -98,6 +111,10 @@ class _Members:
             raise UnreadableFile(f"truncated or corrupt npz ({exc})", path=self.path) from None
         self.keys = set(self.npz.files)
         self.data = data
+        # A zip bomb (1.9 MB inflating to 1.9 GB) is refused from the central directory,
+        # before any member is inflated.
+        claimed = sum(int(i.file_size) for i in self.npz.zip.infolist())
+        check_claim(claimed, decompressed_budget(len(data)), "the npz's members, uncompressed,", self.path)
 
     def __contains__(self, key: str) -> bool:
         return key in self.keys
@@ -107,8 +124,12 @@ class _Members:
             raise MissingKey(f"missing key {key!r} (has: {', '.join(sorted(self.keys)) or 'nothing'})", path=self.path)
         try:
             arr = self._stored_view(key)
+            if arr is None:
+                self._check_member_header(key)
             return self.npz[key] if arr is None else arr
         except ValueError as exc:
+            if "max_header_size" in str(exc):
+                raise UnreadableFile(f"member {key!r}: {_HEADER_TOO_LARGE}", path=self.path) from None
             if "allow_pickle" in str(exc):
                 raise UnreadableFile(
                     f"member {key!r} is an object array (pickled Python objects); refused", path=self.path
@@ -121,6 +142,22 @@ class _Members:
 
     def get(self, key: str) -> np.ndarray | None:
         return self.raw(key) if key in self.keys else None
+
+    def _member_info(self, key: str):
+        zf = self.npz.zip
+        name = key + ".npy" if key + ".npy" in zf.NameToInfo else key
+        return zf.NameToInfo.get(name)
+
+    def _check_member_header(self, key: str) -> None:
+        """For a compressed member: its npy header's shape must fit the member's recorded
+        uncompressed size, since numpy allocates the whole array before inflating into it."""
+        info = self._member_info(key)
+        if info is None:
+            return
+        with self.npz.zip.open(info) as fh:
+            shape, dtype, header_len = npy_header(fh.read(16 + MAX_NPY_HEADER_BYTES), self.path, f"member {key!r}")
+        if not dtype.hasobject:  # object members are refused by the loader in its own words
+            check_claim(npy_claim(shape, dtype), max(0, info.file_size - header_len), f"member {key!r}", self.path)
 
     def _stored_view(self, key: str) -> np.ndarray | None:
         """A read-only array over the file's bytes for an uncompressed (``np.savez``) member,
@@ -154,7 +191,7 @@ class _Members:
             return None
         if dtype.hasobject:
             raise ValueError("Object arrays cannot be loaded when allow_pickle=False")
-        count = int(np.prod(shape, dtype=np.int64))
+        count = npy_claim(shape, np.dtype(np.uint8))  # Python ints: a huge shape cannot overflow
         if fp.tell() + count * dtype.itemsize != len(member):
             raise UnreadableFile(
                 f"member {key!r} holds {len(member) - fp.tell()} data bytes, its header says {count * dtype.itemsize}",
@@ -162,6 +199,33 @@ class _Members:
             )
         arr = np.frombuffer(member, dtype=dtype, count=count, offset=fp.tell())
         return arr.reshape(shape[::-1]).T if fortran else arr.reshape(shape)
+
+
+_HEADER_TOO_LARGE = f"npy header is longer than the {MAX_NPY_HEADER_BYTES:,} bytes numpy parses safely; refused"
+
+
+def npy_header(head: bytes, path: str, what: str) -> tuple[tuple[int, ...], np.dtype, int]:
+    """``(shape, dtype, header length)`` parsed from the first bytes of an npy stream, without
+    reading its data. Raises :class:`UnreadableFile` for a bad magic, an oversized header or a
+    malformed one; object dtypes are left for the loader to refuse in its own words."""
+    fp = io.BytesIO(head)
+    if head[:6] == b"\x93NUMPY" and len(head) >= 12:
+        size_field = head[8:10] if head[6] == 1 else head[8:12]
+        if int.from_bytes(size_field, "little") > MAX_NPY_HEADER_BYTES:
+            raise UnreadableFile(f"{what}: {_HEADER_TOO_LARGE}", path=path)
+    try:
+        version = np.lib.format.read_magic(fp)
+        if version == (1, 0):
+            shape, _, dtype = np.lib.format.read_array_header_1_0(fp, max_header_size=MAX_NPY_HEADER_BYTES)
+        else:
+            shape, _, dtype = np.lib.format.read_array_header_2_0(fp, max_header_size=MAX_NPY_HEADER_BYTES)
+    except ValueError as exc:
+        if "max_header_size" in str(exc) or "Header info length" in str(exc):
+            raise UnreadableFile(f"{what}: {_HEADER_TOO_LARGE}", path=path) from None
+        raise UnreadableFile(f"{what} has no valid npy header ({exc})", path=path) from None
+    except (EOFError, OSError) as exc:
+        raise UnreadableFile(f"{what} has a truncated npy header ({exc})", path=path) from None
+    return tuple(int(d) for d in shape), np.dtype(dtype), fp.tell()
 
 
 _SMPLH_ONLY_KEYS = frozenset({"mocap_framerate", "dmpls"})  # AMASS SMPL+H spellings
@@ -305,15 +369,28 @@ def _expressions_from(m: _Members) -> ExpressionLibrary:
     for key, arr in (("weights", weights), ("eye_pose", eye), ("jaw", jaw)):
         if arr is not None:
             _check_finite(arr, key, p)
+            check_stored_finite(arr, key, p)
+    check_bound(weights, MAX_EXPRESSION_WEIGHT, "weights", "", p)
+    for key, arr in (("eye_pose", eye), ("jaw", jaw)):
+        if arr is not None:
+            check_bound(arr, MAX_AXIS_ANGLE_RAD, key, "rad", p, per=3)
     return ExpressionLibrary(weights, names, eye, jaw)
 
 
 # --- npy ---------------------------------------------------------------------------------
 def _read_npy(path: Path, data: bytes) -> HandLibrary:
     p = str(path)
+    shape, dtype, header_len = npy_header(data[: 16 + MAX_NPY_HEADER_BYTES], p, ".npy")
+    claimed, held = npy_claim(shape, dtype), len(data) - header_len
+    if claimed > held and not dtype.hasobject:  # before numpy allocates the claimed array; objects: refused below
+        raise UnreadableFile(
+            f"truncated or corrupt .npy: its header claims {claimed:,} data bytes, the file holds {held:,}", path=p
+        )
     try:
         arr = np.load(io.BytesIO(data), allow_pickle=False)
     except ValueError as exc:
+        if "max_header_size" in str(exc):
+            raise UnreadableFile(_HEADER_TOO_LARGE, path=p) from None
         if "allow_pickle" in str(exc):
             raise UnreadableFile("object array (pickled Python objects); refused", path=p) from None
         raise UnreadableFile(f"truncated or corrupt .npy ({exc})", path=p) from None
@@ -333,6 +410,7 @@ def _read_npy(path: Path, data: bytes) -> HandLibrary:
     if arr.shape[0] == 0:
         raise EmptySequence("hand pose library has no poses", path=p)
     _check_finite(arr, "hand poses", p)
+    _check_rotations(arr, "hand poses", p)
     return HandLibrary(side, arr)
 
 
@@ -340,6 +418,7 @@ def _read_npy(path: Path, data: bytes) -> HandLibrary:
 def _read_pickle(path: Path, data: bytes, source_fps: float | None) -> Motion:
     p = str(path)
     obj = safe_loads(data, p)
+    check_pickle_arrays(obj, len(data), p)  # numpy.ndarray((1000000, 165)) in 133 bytes: refused
     if not isinstance(obj, dict):
         raise UnsupportedFormat(f"pickle holds a {type(obj).__name__}, not a MoSh result dict", path=p)
     m = _DictMembers(p, obj)
@@ -500,6 +579,8 @@ def _rate_value(value, source_fps: float | None, key: str, path: str) -> tuple[f
         raise BadFrameRate(f"frame rate {fps:g} is not a positive number", path=path)
     if fps > MAX_FPS:
         raise BadFrameRate(f"frame rate {fps:g} fps is implausible (more than {MAX_FPS:g})", path=path)
+    if fps < MIN_FPS:  # 0.005 fps would resample 30 frames to 174,001
+        raise BadFrameRate(f"frame rate {fps:g} fps is implausible (less than {MIN_FPS:g})", path=path)
     return fps, origin
 
 
@@ -516,9 +597,23 @@ def _check_finite(arr: np.ndarray, key: str, path: str) -> None:
         raise NonFiniteValues(f"{key} holds NaN or Inf in {rows.size} row(s), first at row {int(rows[0])}", path=path)
 
 
+def _check_rotations(arr: np.ndarray, key: str, path: str) -> None:
+    """Finite in float32 (what the store keeps) and every axis-angle within the plausible angle."""
+    check_stored_finite(arr, key, path)
+    check_bound(arr, MAX_AXIS_ANGLE_RAD, key, "rad", path, per=3)
+
+
 def _check_motion(motion: Motion, path: str) -> Motion:
     for key in ("pose", "jaw", "trans"):
         _check_finite(getattr(motion, key), key, path)
     if motion.frames == 0:
         raise EmptySequence("sequence has zero frames", path=path)
+    # Values the float32 store turns into Inf (1e300), and finite values no capture holds
+    # (2**63 from a uint64 array): refused here, not found later by QA or sampling.
+    _check_rotations(motion.pose, "pose", path)
+    _check_rotations(motion.jaw, "jaw", path)
+    check_stored_finite(motion.trans, "trans", path)
+    check_bound(motion.trans, MAX_TRANSLATION_M, "trans", "m", path)
+    check_stored_finite(motion.betas, "betas", path)
+    check_bound(motion.betas, MAX_BETA, "betas", "sd", path)
     return motion

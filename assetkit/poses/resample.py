@@ -26,8 +26,14 @@ def resample_indices(n_source: int, source_fps: float, target_fps: float) -> tup
         raise EmptySequence("sequence has no frames")
     if not (np.isfinite(source_fps) and source_fps > 0 and np.isfinite(target_fps) and target_fps > 0):
         raise BadFrameRate(f"frame rates must be positive and finite (source {source_fps}, target {target_fps})")
-    m = int(np.floor((n_source - 1) * target_fps / source_fps + _EPS)) + 1
+    m = resampled_frames(n_source, source_fps, target_fps)
     k = np.arange(m, dtype=np.float64)
     idx = np.floor(k * source_fps / target_fps + 0.5 + _EPS).astype(np.int64)
     np.minimum(idx, n_source - 1, out=idx)
     return idx, k / target_fps
+
+
+def resampled_frames(n_source: int, source_fps: float, target_fps: float) -> int:
+    """How many frames :func:`resample_indices` returns, computed without allocating (ingest
+    compares it with ``--max-frames`` first)."""
+    return int(np.floor((n_source - 1) * target_fps / source_fps + _EPS)) + 1
