@@ -39,6 +39,7 @@ from .lock import LibraryLock
 
 ENV_LIBRARY = "ASSETKIT_LIBRARY"
 ROOT_LAYER = "catalogs/library.usda"
+_EMPTY_LIBRARY_ENTRIES = frozenset({"catalogs", "data", ".assetkit.lock"})  # what a new library holds
 # Domains whose content lives outside a catalog layer: their data/<name>/*.npz files are part
 # of the content hash (tests/test_domains.py checks this is every registered domain without a layer).
 UNCATALOGUED_CONTENT = ("identity",)
@@ -103,7 +104,28 @@ class Library:
                 "(or set $ASSETKIT_LIBRARY) to write a library of your own",
                 path=self.root,
             )
+        self.refuse_foreign_folder()
         return LibraryLock(self.root, timeout=timeout)
+
+    def refuse_foreign_folder(self) -> None:
+        """Raise :class:`LibraryError` if the folder exists, is not empty and is not an assetkit
+        library: ``--library /`` or ``/etc`` must not get ``catalogs/``, ``data/`` and a lock
+        file written into it. A folder holding only what an empty (or half-created) library
+        would — ``catalogs/``, ``data/``, the lock file, temp files — is accepted."""
+        if self.exists() or not self.root.is_dir():
+            return
+        try:
+            names = {p.name for p in self.root.iterdir()}
+        except OSError as exc:
+            raise LibraryError(f"library folder cannot be listed ({exc.strerror or exc})", path=self.root) from None
+        foreign = sorted(n for n in names if n not in _EMPTY_LIBRARY_ENTRIES and not n.startswith(".tmp-"))
+        if foreign:
+            shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
+            raise LibraryError(
+                f"exists, is not empty ({shown}) and is not an assetkit library (no {ROOT_LAYER}); "
+                "give a new or empty folder",
+                path=self.root,
+            )
 
     def require(self) -> Library:
         """Raise :class:`LibraryError` unless this folder holds a library."""

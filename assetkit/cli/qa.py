@@ -86,6 +86,14 @@ def qa_cmd(
             "--no-fit-classes", help="Do not fit pose classes when missing (coverage.poses then could not check)."
         ),
     ] = False,
+    rehash: Annotated[
+        bool,
+        typer.Option(
+            "--rehash",
+            help="Hash every file again, ignoring the size+mtime cache (finds bit rot; schedule it, see "
+            "docs/robustness.md).",
+        ),
+    ] = False,
 ) -> None:
     """Check every catalog of the library: files present and intact, USD valid, maps and poses
     sane, coverage of skin tones, genders and poses. Exit 0 clean, 1 findings at or above
@@ -105,7 +113,7 @@ def qa_cmd(
     select_rules(_split(rules), _split(skip))  # unknown names fail before any work
     lib = resolve_library(library)
     with progress_sink() as sink:
-        report = run_qa(lib, _split(rules), _split(skip), progress=sink, fit_classes=not no_fit_classes)
+        report = run_qa(lib, _split(rules), _split(skip), progress=sink, fit_classes=not no_fit_classes, rehash=rehash)
     if out is not None:
         write_html_report(report, out)
     if json_path is not None:
@@ -115,6 +123,10 @@ def qa_cmd(
             write_json_report(report, json_path)
     if json_path is None or str(json_path) != "-":
         _print_summary(report)
+        typer.echo(
+            f"file hashes: {report.hashed_files} computed, {report.cached_hashes} from the size+mtime cache"
+            + ("" if rehash or not report.cached_hashes else " (--rehash recomputes them)")
+        )
         for label, path in (("HTML", out), ("JSON", json_path)):
             if path is not None:
                 typer.echo(f"{label} report: {path}")

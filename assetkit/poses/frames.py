@@ -17,7 +17,7 @@ from ..errors import EmptyLibrary
 from ..library import Library
 from .catalog import PoseCatalog, SequenceEntry, read_catalog
 from .ingest import store_dir
-from .store import COLUMNS, FrameStore
+from .store import COLUMNS, FrameStore, check_holds
 
 GATHER_BLOCK = 1 << 14
 
@@ -57,6 +57,8 @@ class FrameIndex:
             segment = store.segment(name)
             for column in COLUMNS:
                 segment.column(column)
+        for e in seqs:  # sampling refuses a catalog whose rows another sequence wrote
+            check_holds(store.segment(e.store.segment), e.sequence_id, e.store)
         return cls(
             library,
             seqs,

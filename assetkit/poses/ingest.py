@@ -20,7 +20,7 @@ import numpy as np
 
 from ..atomic import atomic_path, remove_stale_temps
 from ..budgets import MAX_SOURCE_BYTES, check_frames_budget
-from ..errors import AssetkitError, BadArgument, UnreadableFile
+from ..errors import AssetkitError, BadArgument, LibraryError, UnreadableFile
 from ..hashing import sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome, SourceFile
 from ..library import Library
@@ -202,7 +202,7 @@ def ingest_pose_files(
                     continue
                 if isinstance(rec, Motion):
                     if writer is None:
-                        writer = SegmentWriter(store_dir(library))
+                        writer = SegmentWriter(store_dir(library), _catalog_segments(catalog))
                     entry = _store_motion(writer, rec, sf, key, dataset, subject, name, sha, options, shapes)
                     catalog.sequences[key] = entry
                     frtask.advance(rec.frames)
@@ -241,6 +241,10 @@ def ingest_pose_files(
     return outcomes
 
 
+def _catalog_segments(catalog: PoseCatalog) -> set[str]:
+    return {e.store.segment for e in catalog.sequences.values()}
+
+
 def _compact_if_needed(library: Library, catalog: PoseCatalog, store: FrameStore) -> int:
     """Rewrite the live sequences into one new segment when dead rows outnumber live ones.
 
@@ -251,10 +255,13 @@ def _compact_if_needed(library: Library, catalog: PoseCatalog, store: FrameStore
     """
     seqs = catalog.sorted_sequences()
     live = sum(e.store.count for e in seqs)
-    total = sum(store.segment(name).rows for name in {e.store.segment for e in seqs})
+    try:
+        total = sum(store.segment(name).rows for name in {e.store.segment for e in seqs})
+    except LibraryError:
+        return 0  # a lost or unreadable segment: QA reports it, and compaction waits for a repair
     if total - live <= live:
         return 0
-    writer = SegmentWriter(store_dir(library))
+    writer = SegmentWriter(store_dir(library), _catalog_segments(catalog))
     try:
         for e in seqs:
             cols = {c: store.read_range(e.store, c) for c in ("pose", "jaw", "trans", "source_frame", "time")}

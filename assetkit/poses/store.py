@@ -95,10 +95,12 @@ class StoredRange:
 class SegmentWriter:
     """Writes one new segment. ``add`` a sequence's frames, then ``commit`` (or ``abort``)."""
 
-    def __init__(self, store_dir: Path):
+    def __init__(self, store_dir: Path, taken: set[str] | frozenset[str] = frozenset()):
+        """``taken``: segment names the catalog refers to, present on disk or not, so a lost
+        segment's name is never given to new frames (old entries would read them)."""
         self.store_dir = store_dir
         store_dir.mkdir(parents=True, exist_ok=True)
-        self.name = _next_segment_name(store_dir)
+        self.name = _next_segment_name(store_dir, taken)
         self.tmp = store_dir / f"{TEMP_PREFIX}{self.name}"
         if self.tmp.exists():
             shutil.rmtree(self.tmp)
@@ -152,10 +154,31 @@ class SegmentWriter:
         shutil.rmtree(self.tmp, ignore_errors=True)
 
 
-def _next_segment_name(store_dir: Path) -> str:
-    # Sequential names keep catalogs deterministic for a given ingest history.
-    numbers = [int(p.name[4:]) for p in store_dir.glob("seg-*") if p.name[4:].isdigit()]
+def _next_segment_name(store_dir: Path, taken: set[str] | frozenset[str] = frozenset()) -> str:
+    """One past the highest segment number on disk (temp folders of killed writers included)
+    or named by the catalog. Sequential names keep catalogs deterministic for a given ingest
+    history; counting the catalog's names too means a deleted segment's number is never
+    reused while anything still refers to it (it would silently alias the new frames)."""
+    names = [p.name.removeprefix(TEMP_PREFIX) for p in store_dir.glob("*seg-*")] + list(taken)
+    numbers = [int(n[4:]) for n in names if n.startswith("seg-") and n[4:].isdigit()]
     return f"seg-{max(numbers, default=0) + 1:06d}"
+
+
+def check_holds(segment: Segment, sequence_id: str, rng: StoredRange) -> None:
+    """Raise :class:`LibraryError` unless ``segment`` records ``sequence_id`` at ``rng``'s rows.
+
+    A catalog entry must never read rows that another sequence wrote (a segment lost and its
+    name reused, a store copied from another library)."""
+    for s in segment.meta.get("sequences", []):
+        if s.get("id") == sequence_id:
+            if (int(s["start"]), int(s["count"])) == (rng.start, rng.count):
+                return
+            break
+    raise LibraryError(
+        f"frame-store segment {rng.segment} does not hold sequence {sequence_id!r} at rows "
+        f"{rng.start}..{rng.start + rng.count} as the catalog says; run `assetkit qa` and re-ingest its source",
+        path=segment.path,
+    )
 
 
 class Segment:

@@ -31,15 +31,19 @@ def cache_path(library: Library) -> Path:
 class HashCache:
     """``hashes(rels)`` -> ``{rel: "sha256:..." | "missing"}`` for paths relative to the library root."""
 
-    def __init__(self, library: Library, workers: int | None = None, use_cache: bool = True):
+    def __init__(self, library: Library, workers: int | None = None, use_cache: bool = True, rehash: bool = False):
+        """``use_cache=False``: neither read nor write the cache. ``rehash=True``: hash every
+        file again (bit rot keeps size and mtime, so the cache cannot see it) and write the
+        fresh digests as the new cache."""
         self.library = library
         self.workers = workers or min(8, os.cpu_count() or 1)
         self.use_cache = use_cache
-        self._entries: dict[str, list] = self._load() if use_cache else {}
+        self._entries: dict[str, list] = self._load() if use_cache and not rehash else {}
         self._known: dict[str, str] = {}
         self._dirty = False
         self.hashed_files = 0  # files actually read this run (for benchmarks)
         self.hashed_bytes = 0
+        self.cached_files = 0  # digests taken from the size+mtime cache this run
 
     def _load(self) -> dict[str, list]:
         try:
@@ -69,6 +73,7 @@ class HashCache:
             cached = self._entries.get(rel)
             if cached and len(cached) == 3 and cached[0] == st.st_size and cached[1] == st.st_mtime_ns:
                 out[rel] = self._known[rel] = cached[2]
+                self.cached_files += 1
             else:
                 todo.append((rel, st.st_size, st.st_mtime_ns))
         if todo:

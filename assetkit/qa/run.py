@@ -33,6 +33,7 @@ class QAReport:
     timings: dict[str, float] = field(default_factory=dict)
     hashed_files: int = 0
     hashed_bytes: int = 0
+    cached_hashes: int = 0  # file digests taken from the size+mtime cache (not in the stable JSON)
 
     @property
     def summary(self) -> dict[str, dict[str, int]]:
@@ -91,11 +92,13 @@ def run_qa(
     fit_classes: bool = True,
     use_hash_cache: bool = True,
     workers: int | None = None,
+    rehash: bool = False,
 ) -> QAReport:
     """Run QA over ``library``. ``rules``/``skip``: rule ids or group prefixes (``poses``).
 
     Pose classes are fitted (and stored, as ``classify-poses`` does) when missing and
-    ``fit_classes``; file hashes are cached in ``data/qa/`` unless ``use_hash_cache`` is False.
+    ``fit_classes``; file hashes are cached in ``data/qa/`` (keyed by size and mtime) unless ``use_hash_cache``
+    is False; ``rehash`` ignores the cache and hashes every file (see docs/robustness.md).
     Raises :class:`~assetkit.errors.LibraryError` when the folder is not a library and
     :class:`~assetkit.errors.BadArgument` for unknown rule names.
     """
@@ -103,7 +106,7 @@ def run_qa(
     selected: list[Rule] = select_rules(rules, skip)
     ctx = QAContext(
         library,
-        HashCache(library, workers=workers, use_cache=use_hash_cache),
+        HashCache(library, workers=workers, use_cache=use_hash_cache, rehash=rehash),
         progress,
         fit_classes,
         readers={d.name: d.read_catalog for d in domains.DOMAINS if d.read_catalog is not None},
@@ -129,4 +132,5 @@ def run_qa(
         timings,
         ctx.hashes.hashed_files,
         ctx.hashes.hashed_bytes,
+        ctx.hashes.cached_files,
     )

@@ -1,0 +1,115 @@
+"""Library faults: a lost frame-store segment never has its name reused (old entries would
+read new frames); QA reports it and sampling refuses. Bit rot that keeps size and mtime is
+found by ``qa --rehash``, and the summary says how many digests came from the cache."""
+
+from __future__ import annotations
+
+import os
+import shutil
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from assetkit.cli import app
+from assetkit.errors import LibraryError
+from assetkit.ingest import IngestOptions, ingest
+from assetkit.library import Library
+from assetkit.poses.catalog import read_catalog
+from assetkit.poses.frames import FrameIndex
+from assetkit.poses.ingest import store_dir
+from assetkit.qa.run import run_qa
+from tests.conftest import make_tree, smplh_npz
+
+
+def run(args):
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture
+def lib(tmp_path) -> Library:
+    lib = Library(tmp_path / "lib")
+    src = make_tree(tmp_path / "old", {"OLD/S1/a_poses.npz": smplh_npz(60, seed=1)})
+    assert ingest(lib, [src], IngestOptions(workers=1)).ok
+    return lib
+
+
+def test_lost_segment_name_is_not_reused(lib, tmp_path):
+    old = read_catalog(lib).sequences["OLD/S1/a_poses"].store
+    shutil.rmtree(store_dir(lib) / old.segment)
+    new_src = make_tree(tmp_path / "new", {"NEW/S1/b_poses.npz": smplh_npz(20, seed=2)})
+    assert ingest(lib, [new_src], IngestOptions(workers=1)).ok
+    cat = read_catalog(lib)
+    assert cat.sequences["OLD/S1/a_poses"].store.segment == old.segment  # still points at the lost one
+    assert cat.sequences["NEW/S1/b_poses"].store.segment != old.segment
+    assert not (store_dir(lib) / old.segment).exists()
+    # sampling refuses instead of reading someone else's frames
+    with pytest.raises(LibraryError, match="missing"):
+        FrameIndex.open(lib)
+    result = run(["sample-poses", "-L", lib.root, "--n", "5", "--out", tmp_path / "p.parquet"])
+    assert result.exit_code == 2 and "missing" in result.stderr and "Traceback" not in result.output
+    report = run_qa(lib, ["integrity.store"])
+    assert [f.message for f in report.findings if f.outcome == "failed"] == [
+        "frame-store segment is missing (1 sequences use it)"
+    ]
+
+
+def test_segment_holding_other_rows_is_refused(lib, tmp_path):
+    """A segment folder swapped for another's (a store copied between libraries): the
+    catalog's sequence is not recorded there, so the frame index refuses it."""
+    seg = read_catalog(lib).sequences["OLD/S1/a_poses"].store.segment
+    other = Library(tmp_path / "other")
+    src = make_tree(tmp_path / "o", {"X/S1/c_poses.npz": smplh_npz(60, seed=3)})
+    assert ingest(other, [src], IngestOptions(workers=1)).ok
+    shutil.rmtree(store_dir(lib) / seg)
+    shutil.copytree(
+        store_dir(other) / read_catalog(other).sequences["X/S1/c_poses"].store.segment, store_dir(lib) / seg
+    )
+    with pytest.raises(LibraryError, match="does not hold sequence 'OLD/S1/a_poses'"):
+        FrameIndex.open(lib)
+    failed = [f.message for f in run_qa(lib, ["integrity.store"]).findings if f.outcome == "failed"]
+    assert failed == ["the catalog's store range differs from the segment's record of it"]
+
+
+def test_rehash_finds_bit_rot_the_cache_misses(lib):
+    first = run_qa(lib, ["integrity"])
+    assert first.cached_hashes == 0 and first.hashed_files > 0
+    seg = read_catalog(lib).sequences["OLD/S1/a_poses"].store.segment
+    col = store_dir(lib) / seg / "pose.npy"
+    st = os.stat(col)
+    data = bytearray(col.read_bytes())
+    data[-5] ^= 0xFF  # one flipped byte in the last frame, same size
+    col.write_bytes(bytes(data))
+    os.utime(col, ns=(st.st_atime_ns, st.st_mtime_ns))  # bit rot keeps the mtime
+    cached = run_qa(lib, ["integrity"])
+    assert cached.cached_hashes > 0 and not [f for f in cached.findings if f.outcome == "failed"]
+    fresh = run_qa(lib, ["integrity"], rehash=True)
+    assert fresh.cached_hashes == 0 and fresh.hashed_files >= first.hashed_files
+    assert any("pose.npy" in (f.file or "") and f.outcome == "failed" for f in fresh.findings), fresh.findings
+    result = run(["qa", "-L", lib.root, "--rules", "integrity", "--rehash"])
+    assert result.exit_code == 1 and "0 from the size+mtime cache" in result.output
+    assert np.isfinite(first.hashed_bytes)
+
+
+@pytest.mark.parametrize("content", [{"etc/passwd": "root:x:0:0"}, {"notes.txt": "mine"}])
+def test_non_empty_foreign_folder_is_refused_as_library(tmp_path, content):
+    folder = make_tree(tmp_path / "mine", content)
+    before = sorted(p.name for p in folder.iterdir())
+    src = make_tree(tmp_path / "src", {"DS/S1/a_poses.npz": smplh_npz(20)})
+    result = run(["ingest", "-L", folder, src])
+    assert result.exit_code == 2, result.output
+    assert "is not an assetkit library" in result.stderr and "Traceback" not in result.output
+    assert sorted(p.name for p in folder.iterdir()) == before  # no catalogs/, data/ or lock written
+
+
+def test_empty_or_half_created_library_folder_is_accepted(tmp_path):
+    src = make_tree(tmp_path / "src", {"DS/S1/a_poses.npz": smplh_npz(20)})
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    half = tmp_path / "half"
+    (half / "catalogs").mkdir(parents=True)
+    (half / "data").mkdir()
+    (half / ".assetkit.lock").write_text("")
+    for folder in (empty, half):
+        assert run(["ingest", "-L", folder, src]).exit_code == 0
+        assert Library(folder).exists()
