@@ -173,3 +173,30 @@ def test_npy_header_over_10kb_is_reported_as_such(lib, tmp_path):
     o = run_one(lib, tmp_path, "big___L.npy", data)
     assert (o.status, o.error) == ("rejected", "UnreadableFile"), o
     assert "npy header is longer than the 10,000 bytes" in o.message and "object array" not in o.message
+
+
+def test_qa_checks_stored_hand_and_expression_libraries(lib, tmp_path):
+    from assetkit.poses.catalog import read_catalog
+    from assetkit.qa.run import run_qa
+
+    w = np.random.default_rng(1).uniform(0, 1, (6, 2))
+    src = make_tree(
+        tmp_path / "src",
+        {
+            "DS/S1/h___L.npy": hands(0.5),
+            "DS/S1/faces.npz": {"weights": w, "names": np.array(["jawOpen", "eyeBlinkLeft"])},
+        },
+    )
+    assert ingest(lib, [src]).ok
+    assert not [f for f in run_qa(lib, ["poses.library-values"]).findings if f.outcome == "failed"]
+    libs = read_catalog(lib).libraries
+    hand = next(e for e in libs.values() if e.kind == "hands")
+    expr = next(e for e in libs.values() if e.kind == "expressions")
+    arr = np.load(lib.root / hand.data_path)
+    arr[1, 4] = np.inf  # bit rot or a foreign writer after ingest
+    np.save(lib.root / hand.data_path, arr)
+    np.savez(lib.root / expr.data_path, weights=(w * 100).astype(np.float32))
+    failed = {f.asset: f.message for f in run_qa(lib, ["poses.library-values"]).findings if f.outcome == "failed"}
+    assert len(failed) == 2, failed
+    assert any("hand poses holds NaN, Inf" in m for m in failed.values())
+    assert any("weights: value" in m and "beyond the plausible 10" in m for m in failed.values())

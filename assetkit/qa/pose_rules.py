@@ -289,3 +289,45 @@ class HandsRule(Rule):
                 f"({len(without)} sequences need hands)",
                 "hands",
             )
+
+
+@register
+class LibraryValuesRule(Rule):
+    id = "poses.library-values"
+    description = (
+        "MANO hand and expression libraries hold finite float32 values within ingest's bounds "
+        "(axis-angle 4 pi rad, blendshape weights 10)"
+    )
+    catalog = "poses"
+
+    def check(self, ctx: QAContext) -> Iterator[Finding]:
+        from ..budgets import MAX_AXIS_ANGLE_RAD, MAX_EXPRESSION_WEIGHT, check_bound, check_stored_finite
+        from ..errors import AssetkitError
+
+        poses = ctx.poses
+        if poses is None:
+            return
+        for key in sorted(poses.libraries):
+            e = poses.libraries[key]
+            path = ctx.library.root / e.data_path
+            try:
+                arrays = _library_arrays(path, e.kind)
+                for name, arr in arrays.items():
+                    check_stored_finite(arr, name, None)
+                    if name == "weights":
+                        check_bound(arr, MAX_EXPRESSION_WEIGHT, name, "", None)
+                    else:
+                        check_bound(arr, MAX_AXIS_ANGLE_RAD, name, "rad", None, per=3)
+            except AssetkitError as exc:
+                yield self.failed(exc.message, key, e.data_path)
+            except (OSError, ValueError) as exc:
+                yield self.failed(f"stored {e.kind} library is unreadable ({exc})", key, e.data_path)
+
+
+def _library_arrays(path, kind: str) -> dict[str, np.ndarray]:
+    """The value arrays of a stored hand (``poses`` (N,45)) or expression library (``weights``
+    (F,K), optional ``eye_pose`` (F,6), ``jaw`` (F,3))."""
+    if kind == "hands":
+        return {"hand poses": np.load(path, allow_pickle=False)}
+    with np.load(path, allow_pickle=False) as npz:
+        return {k: npz[k] for k in ("weights", "eye_pose", "jaw") if k in npz.files}
