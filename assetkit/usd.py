@@ -18,6 +18,7 @@ follows from those two.
 from __future__ import annotations
 
 import functools
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -157,8 +158,36 @@ def set_attr(prim_spec, name: str, type_name: str, value, namespaced: bool = Tru
     return attr
 
 
+class PrimAttrs(dict):
+    """``{short name: value}`` of one catalog prim; a missing key raises :class:`LibraryError`
+    naming the prim, the attribute and the layer file (a hand-edited or truncated catalog),
+    never a bare ``KeyError``."""
+
+    def __init__(self, values: dict, prim_path: str, layer_path: str):
+        super().__init__(values)
+        self.prim_path, self.layer_path = prim_path, layer_path
+
+    def __missing__(self, key: str):
+        raise LibraryError(
+            f"catalog prim <{self.prim_path}> lacks the attribute {NAMESPACE}:{key}; re-ingest its source "
+            "or restore the catalog from a backup",
+            path=self.layer_path or None,
+        )
+
+
+def tf_error_text(exc: BaseException) -> str:
+    """The useful part of a ``pxr.Tf.ErrorException``'s multi-line text (its last line is often
+    a lone quote): the parser's own message, without the C++ namespaces, at most 300 chars."""
+    text = " ".join(str(exc).split())
+    if " : '" in text:
+        text = text.rsplit(" : '", 1)[1].rstrip("' ")
+    text = re.sub(r"pxrInternal_v\w+?__pxrReserved__(::|_)", "", text)
+    return (text[:297] + "...") if len(text) > 300 else (text or type(exc).__name__)
+
+
 def get_attrs(prim_spec) -> dict:
-    """All ``assetkit:`` attributes of a prim spec as ``{short name: python value}``."""
+    """All ``assetkit:`` attributes of a prim spec as ``{short name: python value}`` (a
+    :class:`PrimAttrs`: a missing one is a :class:`LibraryError` naming prim and attribute)."""
     out = {}
     prefix = NAMESPACE + ":"
     for attr in prim_spec.attributes:
@@ -169,7 +198,9 @@ def get_attrs(prim_spec) -> dict:
             elif type(value).__name__.endswith("Array"):
                 value = list(value)
             out[attr.name[len(prefix) :]] = value
-    return out
+    layer = getattr(prim_spec, "layer", None)
+    where = (getattr(layer, "realPath", "") or getattr(layer, "identifier", "")) if layer is not None else ""
+    return PrimAttrs(out, str(prim_spec.path), where)
 
 
 def make_prim_name(text: str) -> str:
@@ -215,8 +246,7 @@ def open_layer(path: str | Path, data: bytes | None = None):
             if not layer.ImportFromString(data.decode("utf-8")):
                 layer = None
     except (UnicodeDecodeError, Exception) as exc:  # pxr raises Tf.ErrorException with a multi-line text
-        first = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
-        raise LibraryError(f"catalog layer does not parse as USD: {first}", path=path) from None
+        raise LibraryError(f"catalog layer does not parse as USD: {tf_error_text(exc)}", path=path) from None
     if layer is None:
         raise LibraryError("catalog layer does not open as USD", path=path)
     meta = dict(layer.customLayerData).get(NAMESPACE, {})
