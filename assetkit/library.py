@@ -104,14 +104,14 @@ class Library:
                 "(or set $ASSETKIT_LIBRARY) to write a library of your own",
                 path=self.root,
             )
-        self.refuse_foreign_folder()
         return LibraryLock(self.root, timeout=timeout)
 
     def refuse_foreign_folder(self) -> None:
         """Raise :class:`LibraryError` if the folder exists, is not empty and is not an assetkit
         library: ``--library /`` or ``/etc`` must not get ``catalogs/``, ``data/`` and a lock
         file written into it. A folder holding only what an empty (or half-created) library
-        would — ``catalogs/``, ``data/``, the lock file, temp files — is accepted."""
+        would — ``catalogs/``, ``data/``, the lock file, temp files — is accepted. Called
+        where a user names a folder to create a library in (``resolve_library(create=True)``)."""
         if self.exists() or not self.root.is_dir():
             return
         try:

@@ -95,7 +95,8 @@ def resolve_library(path: str | os.PathLike | None = None, *, create: bool = Fal
 
     The embedded default library is built on first use and is read-only (``embedded=True``).
     With ``create=True`` a named folder that does not hold a library yet is accepted (ingest
-    creates it); otherwise it must exist.
+    creates it) if it is new, empty or holds only what an empty library would
+    (:meth:`Library.refuse_foreign_folder`); otherwise it must exist.
     """
     if path is None:
         env = os.environ.get(ENV_LIBRARY)
@@ -105,4 +106,6 @@ def resolve_library(path: str | os.PathLike | None = None, *, create: bool = Fal
     lib = Library(Path(path).expanduser().absolute())
     if not create:
         lib.require()
+    else:
+        lib.refuse_foreign_folder()  # `--library /etc` must not get catalogs/, data/ and a lock
     return lib
