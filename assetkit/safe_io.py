@@ -113,11 +113,13 @@ def read_regular_bytes(path: str | Path, max_bytes: int, what: str = "file", all
                 f"{what} is {size:,} bytes, more than the {max_bytes:,} bytes assetkit reads for it", path=path
             )
         try:
-            data = fh.read(max_bytes + 1)
+            # read(n) allocates n bytes up front: ask for the size fstat gave (+1 to see growth),
+            # never the cap (8 GiB of address space for a 2 KB file).
+            data = fh.read(min(size, max_bytes) + 1)
         except OSError as exc:
             raise _os_error(exc, path, what) from None
-    if len(data) > max_bytes:  # the file grew while being read
-        raise UnreadableFile(f"{what} is larger than the {max_bytes:,} bytes assetkit reads for it", path=path)
+    if len(data) > size:  # the file grew while being read
+        raise UnreadableFile(f"{what} grew while being read; read it again once it is complete", path=path)
     if not data and not allow_empty:
         raise EmptyFile(f"{what} is empty (0 bytes)", path=path)
     return data

@@ -257,3 +257,22 @@ def test_any_exception_in_one_asset_is_its_rejection(tmp_path, lib, monkeypatch)
     assert ids["headwear/cap"].status == "ingested"
     assert (ids["headwear/usdcap"].status, ids["headwear/usdcap"].error) == ("rejected", "RuntimeError")
     assert "something inside pxr went wrong" in ids["headwear/usdcap"].message
+
+
+def test_obj_face_past_the_vertex_list_never_reaches_pymeshlab(tmp_path, monkeypatch):
+    """pymeshlab writes out of bounds for such a face (the fuzz test saw the heap corrupted
+    and the process abort later), so the OBJ text check must run before it parses the file."""
+    import pymeshlab
+
+    from assetkit.clothing.meshes import load_mesh
+    from assetkit.errors import BadMesh
+
+    mesh = tmp_path / "mesh.obj"
+    mesh.write_text("w 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\n")  # a mistyped 'v': 2 vertices, face wants 3
+
+    def never(self, *args, **kwargs):
+        raise AssertionError("pymeshlab was handed an OBJ whose faces point past its vertices")
+
+    monkeypatch.setattr(pymeshlab.MeshSet, "load_new_mesh", never)
+    with pytest.raises(BadMesh, match="face references vertex 3, but only 2 vertices"):
+        load_mesh(mesh)

@@ -221,6 +221,7 @@ def load_mesh(path: str | Path) -> MeshData:
 
         check_source_layers(path, "mesh file")
     ms = pymeshlab.MeshSet()
+    declared: tuple[int, int] | None = None
     had_normals = False
     uv = None
     try:
@@ -233,6 +234,10 @@ def load_mesh(path: str | Path) -> MeshData:
             ms.add_mesh(pymeshlab.Mesh(vertex_matrix=pts, face_matrix=faces, **kwargs))
         else:
             had_normals = _file_has_normals(path)
+            # The OBJ text is checked *before* pymeshlab parses it: pymeshlab writes out of
+            # bounds for a face that references a vertex past the list (heap corruption that
+            # crashes the process later), so such a file must never reach it.
+            declared = _declared_counts(path)
             ms.load_new_mesh(str(path))
     except pymeshlab.PyMeshLabException as exc:
         detail = [ln for ln in str(exc).strip().splitlines() if ln.strip()]
@@ -240,7 +245,6 @@ def load_mesh(path: str | Path) -> MeshData:
     m = ms.current_mesh()
     if m.vertex_number() == 0 or m.face_number() == 0:
         raise BadMesh(f"mesh is empty ({m.vertex_number()} vertices, {m.face_number()} faces)", path=path)
-    declared = _declared_counts(path)
     if declared is not None:
         dv, df = declared
         if m.vertex_number() < dv:

@@ -310,6 +310,8 @@ class LibraryValuesRule(Rule):
         for key in sorted(poses.libraries):
             e = poses.libraries[key]
             path = ctx.library.root / e.data_path
+            if not path.is_file():
+                continue  # integrity.present reports a missing file
             try:
                 arrays = _library_arrays(path, e.kind)
                 for name, arr in arrays.items():
