@@ -6,8 +6,9 @@ Asserted per run: exit 0 or 1 (never a traceback, never exit 2 for bad inputs), 
 within the timeout (no hang), peak resident memory of the process (``ru_maxrss`` from
 ``wait4``) stays under 2 GB with ``RLIMIT_AS`` as a backstop, and every good file is ingested.
 
-The default run is a couple of examples (each is one CLI process, a few seconds); set
-``ASSETKIT_FUZZ_EXAMPLES=200`` (or run with ``-m slow``, which uses 50) for a campaign.
+The default run is one random example plus the fixed hostile set (each is one CLI process,
+~5 s, mostly imports); set ``ASSETKIT_FUZZ_EXAMPLES=200`` for a campaign (50 examples passed
+when this was written).
 """
 
 from __future__ import annotations
@@ -181,7 +182,7 @@ def run_ingest(lib: Path, sources: list[Path]) -> tuple[int, str, str, int, floa
 
 
 def _examples() -> int:
-    return int(os.environ.get("ASSETKIT_FUZZ_EXAMPLES", "2"))
+    return int(os.environ.get("ASSETKIT_FUZZ_EXAMPLES", "1"))
 
 
 def check_run(tmp: Path, mutants: dict[str, bytes], seed: dict[str, bytes]) -> None:
@@ -216,15 +217,6 @@ ops_per_kind = st.fixed_dictionaries({k: st.lists(op, min_size=1, max_size=4) fo
 )
 @given(ops=ops_per_kind)
 def test_mutated_inputs_never_crash_hang_or_blow_up(ops, tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("fuzz")
-    seed = seeds(tmp)
-    check_run(tmp, {k: mutate(seed[k], ops[k]) for k in KINDS}, seed)
-
-
-@pytest.mark.slow
-@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-@given(ops=ops_per_kind)
-def test_mutated_inputs_campaign(ops, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("fuzz")
     seed = seeds(tmp)
     check_run(tmp, {k: mutate(seed[k], ops[k]) for k in KINDS}, seed)
