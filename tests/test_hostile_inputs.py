@@ -276,3 +276,29 @@ def test_obj_face_past_the_vertex_list_never_reaches_pymeshlab(tmp_path, monkeyp
     monkeypatch.setattr(pymeshlab.MeshSet, "load_new_mesh", never)
     with pytest.raises(BadMesh, match="face references vertex 3, but only 2 vertices"):
         load_mesh(mesh)
+
+
+def test_truncated_normal_and_nan_displacement_maps_are_rejected(tmp_path, lib):
+    """Headers alone say nothing about the pixels: data maps are decoded in full at ingest."""
+    import numpy as np
+
+    root = make_root(
+        tmp_path / "tex",
+        {"good": ((200, 150, 120), "female"), "trunc": ((190, 140, 110), None), "nan": ((180, 130, 100), None)},
+        {},
+    )
+    normal = np.full((32, 32, 3), (128, 128, 255), np.uint8)
+    normal[::3] = (120, 136, 250)  # some texture, so the PNG does not compress to nothing
+    write_image(root / "face" / "good_normal.png", normal)
+    full = write_image(root / "face" / "trunc_normal.png", normal).read_bytes()
+    (root / "face" / "trunc_normal.png").write_bytes(full[: len(full) * 2 // 3])
+    disp = np.full((32, 32, 1), 0.5, np.float32)
+    disp[20, 7] = np.nan
+    write_image(root / "face" / "nan_displacement.tif", disp)
+    report = within(lambda: ingest(lib, [root]), fifos_under=tmp_path)
+    ids = {o.asset_id: o for o in report.outcomes}
+    assert ids["face/good"].status == "ingested", ids["face/good"]
+    assert (ids["face/trunc"].status, ids["face/trunc"].error) == ("rejected", "UnreadableFile"), ids["face/trunc"]
+    assert "normal" in ids["face/trunc"].message
+    assert (ids["face/nan"].status, ids["face/nan"].error) == ("rejected", "BadImage"), ids["face/nan"]
+    assert "displacement map holds 1 NaN or Inf values" in ids["face/nan"].message

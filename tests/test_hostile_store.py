@@ -4,6 +4,7 @@ found by ``qa --rehash``, and the summary says how many digests came from the ca
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 
@@ -113,3 +114,36 @@ def test_empty_or_half_created_library_folder_is_accepted(tmp_path):
     for folder in (empty, half):
         assert run(["ingest", "-L", folder, src]).exit_code == 0
         assert Library(folder).exists()
+
+
+def _enospc(*args, **kwargs):
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+@pytest.mark.parametrize("where", ["segment", "catalog", "texture-copy"])
+def test_disk_full_during_commit_exits_2_naming_the_library(lib, tmp_path, monkeypatch, where):
+    from pxr import Sdf
+
+    import assetkit.poses.store as store
+    import assetkit.textures.ingest as tex_ingest
+    from tests.texture_fixtures import make_root
+
+    before = {p.name: p.read_bytes() for p in lib.catalogs_dir.iterdir()}
+    src = make_tree(tmp_path / "more", {"DS/S2/c_poses.npz": smplh_npz(30, seed=5)})
+    if where == "segment":
+        monkeypatch.setattr(store._ColumnAppender, "append", _enospc)
+    elif where == "catalog":
+
+        def export(self, *args, **kwargs):
+            raise RuntimeError("Error in 'SdfLayer::Export': failed to write: No space left on device")
+
+        monkeypatch.setattr(Sdf.Layer, "Export", export)
+    else:
+        src = make_root(tmp_path / "tex", {"f1": ((200, 150, 120), "female")}, {})
+        monkeypatch.setattr(tex_ingest.shutil, "copyfile", _enospc)
+    result = run(["ingest", "-L", lib.root, src])
+    assert result.exit_code == 2, result.output
+    message = " ".join(result.stderr.split())
+    assert str(lib.root) in message and "no space left on device" in message, message
+    assert "Traceback" not in result.output
+    assert {p.name: p.read_bytes() for p in lib.catalogs_dir.iterdir()} == before  # previous catalogs intact

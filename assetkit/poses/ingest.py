@@ -25,7 +25,7 @@ from ..hashing import sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome, SourceFile
 from ..library import Library
 from ..progress import ProgressSink
-from ..safe_io import read_regular_bytes
+from ..safe_io import library_write_error, read_regular_bytes
 from . import layout as L
 from .catalog import PoseCatalog, PoseLibraryEntry, SequenceEntry, read_catalog, write_catalog
 from .readers import read_source
@@ -232,6 +232,10 @@ def ingest_pose_files(
         if changed:
             _compact_if_needed(library, catalog, store)
             write_catalog(library, catalog)
+    except OSError as exc:  # writing the store or a catalog failed: the library's problem, named as such
+        if writer is not None:
+            writer.abort()
+        raise library_write_error(exc, library.root) from None
     except BaseException:
         if writer is not None:
             writer.abort()

@@ -99,6 +99,18 @@ def check_headers(maps: dict[str, Path], asset_id: str = "") -> tuple[dict[str, 
     return infos, findings
 
 
+def check_map_pixels(path: Path, role: str) -> None:
+    """Decode every row of a data map (normal, displacement, roughness, ...), not only its
+    header: a truncated file raises :class:`UnreadableFile`, NaN/Inf in a float map raises
+    :class:`BadImage` with the count. Memory: one read chunk."""
+    bad = 0
+    for info, _, chunk in imageio.iter_rows(path, role):
+        if info.is_float:
+            bad += int(chunk.size - np.count_nonzero(np.isfinite(chunk)))
+    if bad:
+        raise BadImage(f"{role} map holds {bad:,} NaN or Inf values", path=path)
+
+
 def measure_set(
     maps: dict[str, Path],
     infos: dict[str, imageio.ImageInfo] | None = None,

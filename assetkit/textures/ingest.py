@@ -30,7 +30,7 @@ from ..progress import ProgressSink
 from ..safe_io import library_write_error, rejection, require_regular
 from . import imageio
 from .catalog import MapRecord, TextureCatalog, TextureEntry, read_catalog, write_catalog
-from .checks import SetMeasurement, check_headers, measure_set
+from .checks import SetMeasurement, check_headers, check_map_pixels, measure_set
 from .index import remove_unreferenced, write_stats_table
 from .layout import MAP_ROLES, REGIONS, TextureSetSource, discover, is_texture_root, read_sidecar
 from .mask import mask_from_map
@@ -172,6 +172,9 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
             more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
             cls = getattr(errors_mod, errors[0].code, BadImage)  # keep the finding's error class
             raise cls(errors[0].message + more, path=errors[0].file or None)
+        for role in sorted(s.maps):
+            if role != "albedo":  # the albedo is decoded whole below; data maps were only header-read
+                check_map_pixels(s.maps[role], role)
         region_mask = masks[s.region].mask if ("mask" not in s.maps and s.region in masks) else None
         prep.measurement = measure_set(s.maps, infos, region_mask)
     except AssetkitError as exc:
