@@ -302,3 +302,11 @@ def test_truncated_normal_and_nan_displacement_maps_are_rejected(tmp_path, lib):
     assert "normal" in ids["face/trunc"].message
     assert (ids["face/nan"].status, ids["face/nan"].error) == ("rejected", "BadImage"), ids["face/nan"]
     assert "displacement map holds 1 NaN or Inf values" in ids["face/nan"].message
+
+
+def test_texture_id_from_another_root_says_it_replaces_the_entry(tmp_path, lib):
+    a = make_root(tmp_path / "a", {"f1": ((200, 150, 120), "female")}, {})
+    b = make_root(tmp_path / "b", {"f1": ((120, 80, 60), "female")}, {})
+    assert ingest(lib, [a]).outcomes[0].status == "ingested"
+    o = next(o for o in ingest(lib, [b]).outcomes if o.asset_id == "face/f1")
+    assert o.status == "ingested" and "replaces the catalogued version (was face/f1_albedo.png, sha256 " in o.message

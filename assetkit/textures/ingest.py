@@ -217,6 +217,16 @@ def _entry(library: Library, prep: _Prepared) -> TextureEntry:
     )
 
 
+def _replaced_note(previous: TextureEntry | None, entry: TextureEntry) -> str:
+    """Say so when a new version replaces a catalogued set (never silently): ids are the
+    region and name only, so a set from another root with the same name takes its place."""
+    if previous is None:
+        return ""
+    old = previous.maps.get("albedo")
+    was = f" (was {old.source_file}, sha256 {old.sha256.split(':')[-1][:12]})" if old else ""
+    return f"; replaces the catalogued version{was}"
+
+
 def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, progress: ProgressSink) -> list[Outcome]:
     """Ingest texture roots; the caller holds the library lock. One outcome per set."""
     catalog = read_catalog(library)
@@ -274,6 +284,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                     )
                 )
                 continue
+            previous = catalog.entries.get(s.texture_id)
             try:
                 entry = _entry(library, prep)
             except OSError as exc:  # copying into the library failed: the library's problem, not the set's
@@ -291,6 +302,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                         f"{a.width}x{a.height} {a.pixel_format} {a.colour_space}; Monk {st.monk}, ITA {st.ita_deg:.1f} deg, "
                         f"sRGB mean {tuple(round(v) for v in st.srgb8_mean)}; mask from {entry.mask_source}"
                         + "".join(f"; warning: {w}" for w in entry.warnings)
+                        + _replaced_note(previous, entry)
                     ),
                 )
             )
