@@ -32,6 +32,12 @@ def _recognising() -> list[Domain]:
     return [d for d in domains.DOMAINS if d.recognises_file is not None and d.ingest_roots is not None]
 
 
+def _os_message(exc: OSError) -> str:
+    if exc.errno == 36:
+        return "path is longer than the operating system allows (PATH_MAX); move it higher up"
+    return f"cannot be read ({exc.strerror or exc})"
+
+
 def collect_sources(
     sources: list[Path],
 ) -> tuple[dict[Domain, list[SourceFile]], dict[Domain, list[Path]], list[Outcome]]:
@@ -80,24 +86,34 @@ def collect_sources(
         for entry in entries:
             if entry.name.startswith("."):
                 continue
-            if entry.is_dir():
-                if entry.suffix.lower() in suffixes:
-                    named_like_a_file(entry)
-                elif entry.resolve() in visited:
-                    # a symlink loop, or a second path to one folder, would ingest its files again
-                    outcomes.append(Outcome(str(entry), "ignored", message="folder already walked (symlink)"))
-                elif not claim(entry):
-                    visited.add(entry.resolve())
-                    walk(entry, root)
-            elif entry.is_file():
-                domain = recognise(entry)
-                if domain is not None:
-                    files.setdefault(domain, []).append(SourceFile(entry, root, entry.relative_to(root).as_posix()))
-                else:
-                    outcomes.append(Outcome(str(entry), "ignored", message="not an asset file assetkit reads"))
-            elif entry.is_symlink() or entry.suffix.lower() in suffixes:
-                what = "broken symlink" if entry.is_symlink() and not entry.exists() else "not a regular file"
-                outcomes.append(Outcome(str(entry), "rejected", error="NotAFile", message=what))
+            try:
+                visit(entry, root)
+            except OSError as exc:  # e.g. ENAMETOOLONG below a folder deeper than PATH_MAX
+                outcomes.append(Outcome(str(entry), "rejected", error="UnreadableFile", message=_os_message(exc)))
+            except RecursionError:
+                outcomes.append(
+                    Outcome(str(entry), "rejected", error="RecursionError", message="folders nest too deeply to walk")
+                )
+
+    def visit(entry: Path, root: Path) -> None:
+        if entry.is_dir():
+            if entry.suffix.lower() in suffixes:
+                named_like_a_file(entry)
+            elif entry.resolve() in visited:
+                # a symlink loop, or a second path to one folder, would ingest its files again
+                outcomes.append(Outcome(str(entry), "ignored", message="folder already walked (symlink)"))
+            elif not claim(entry):
+                visited.add(entry.resolve())
+                walk(entry, root)
+        elif entry.is_file():
+            domain = recognise(entry)
+            if domain is not None:
+                files.setdefault(domain, []).append(SourceFile(entry, root, entry.relative_to(root).as_posix()))
+            else:
+                outcomes.append(Outcome(str(entry), "ignored", message="not an asset file assetkit reads"))
+        elif entry.is_symlink() or entry.suffix.lower() in suffixes:
+            what = "broken symlink" if entry.is_symlink() and not entry.exists() else "not a regular file"
+            outcomes.append(Outcome(str(entry), "rejected", error="NotAFile", message=what))
 
     for src in sources:
         src = Path(src).absolute()

@@ -310,3 +310,33 @@ def test_texture_id_from_another_root_says_it_replaces_the_entry(tmp_path, lib):
     assert ingest(lib, [a]).outcomes[0].status == "ingested"
     o = next(o for o in ingest(lib, [b]).outcomes if o.asset_id == "face/f1")
     assert o.status == "ingested" and "replaces the catalogued version (was face/f1_albedo.png, sha256 " in o.message
+
+
+def _deep_tree(top: Path, name: str, levels: int, leaf: bytes) -> None:
+    """``levels`` nested folders called ``name`` under ``top`` (built with dir fds: the full
+    path may exceed PATH_MAX), holding ``deep_poses.npz`` at the bottom."""
+    fd = os.open(top, os.O_RDONLY)
+    try:
+        for _ in range(levels):
+            os.mkdir(name, dir_fd=fd)
+            nfd = os.open(name, os.O_RDONLY, dir_fd=fd)
+            os.close(fd)
+            fd = nfd
+        out = os.open("deep_poses.npz", os.O_WRONLY | os.O_CREAT, 0o644, dir_fd=fd)
+        os.write(out, leaf)
+        os.close(out)
+    finally:
+        os.close(fd)
+
+
+@pytest.mark.parametrize("name, levels, error", [("d" * 200, 30, "UnreadableFile"), ("d", 1200, "RecursionError")])
+def test_folders_deeper_than_path_max_or_recursion_are_one_rejection(tmp_path, lib, name, levels, error):
+    from tests.pose_fixtures import npz_bytes
+
+    src = make_tree(tmp_path / "src", {"DS/S1/a_poses.npz": smplh_npz(20)})
+    _deep_tree(src / "DS", name, levels, npz_bytes(smplh_npz(20, seed=4)))
+    report = within(lambda: ingest(lib, [src]))
+    o = by_name(report)
+    assert o["a_poses.npz"].status == "ingested"
+    bad = [x for x in report.outcomes if x.status == "rejected"]
+    assert len(bad) == 1 and bad[0].error == error, bad
