@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import stat
 from pathlib import Path
@@ -329,13 +330,16 @@ def _deep_tree(top: Path, name: str, levels: int, leaf: bytes) -> None:
         os.close(fd)
 
 
-@pytest.mark.parametrize("name, levels, error", [("d" * 200, 30, "UnreadableFile"), ("d", 1200, "RecursionError")])
+@pytest.mark.parametrize("name, levels, error", [("d" * 200, 30, "UnreadableFile"), ("d", 700, "RecursionError")])
 def test_folders_deeper_than_path_max_or_recursion_are_one_rejection(tmp_path, lib, name, levels, error):
     from tests.pose_fixtures import npz_bytes
 
     src = make_tree(tmp_path / "src", {"DS/S1/a_poses.npz": smplh_npz(20)})
     _deep_tree(src / "DS", name, levels, npz_bytes(smplh_npz(20, seed=4)))
-    report = within(lambda: ingest(lib, [src]))
+    try:
+        report = within(lambda: ingest(lib, [src]))
+    finally:  # pytest's own clean-up of old temp folders recurses per level: leave no deep tree
+        shutil.rmtree(src / "DS" / name)
     o = by_name(report)
     assert o["a_poses.npz"].status == "ingested"
     bad = [x for x in report.outcomes if x.status == "rejected"]

@@ -32,8 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import BadArgument, EmptyLibrary, LibraryError, UnknownGender
+from ..budgets import MAX_JSON_BYTES
+from ..errors import AssetkitError, BadArgument, EmptyLibrary, LibraryError, UnknownGender
 from ..library import Library
+from ..safe_io import read_regular_bytes
 from .catalog import ClothingCatalog, read_catalog
 from .categories import GARMENT
 from .coverage import COVERAGE_SIZE, conflict_matrix
@@ -96,9 +98,9 @@ class OutfitConfig:
         """Read a ``.json`` or ``.toml`` config file."""
         path = Path(path)
         try:
-            raw = path.read_bytes()
-        except OSError as exc:
-            raise BadArgument(f"outfit config cannot be read ({exc.strerror or exc})", path=path) from None
+            raw = read_regular_bytes(path, MAX_JSON_BYTES, "outfit config", allow_empty=True)
+        except AssetkitError as exc:
+            raise BadArgument(f"outfit config cannot be read ({exc.message})", path=path) from None
         try:
             if path.suffix.lower() == ".toml":
                 import tomllib

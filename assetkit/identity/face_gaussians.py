@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..budgets import MAX_SOURCE_BYTES
 from ..errors import (
     BadArgument,
     BadShape,
-    EmptyFile,
     EmptySequence,
     InsufficientData,
     MissingKey,
@@ -41,6 +41,7 @@ from ..errors import (
     UnsupportedFormat,
 )
 from ..hashing import sha256_bytes
+from ..safe_io import read_regular_bytes
 
 GENDER_FITS = ("male", "female")
 COMBINED = "combined"
@@ -129,9 +130,7 @@ def read_face_table(path: str | Path) -> FaceTable:
         raise UnreadableFile("face identity table does not exist", path=p)
     if not path.is_file():
         raise NotAFile("is not a regular file (expected a Parquet, CSV or npz table)", path=p)
-    data = path.read_bytes()
-    if not data:
-        raise EmptyFile("face identity table is empty (0 bytes)", path=p)
+    data = read_regular_bytes(path, MAX_SOURCE_BYTES, "face identity table")  # FIFOs/devices refused, bounded
     if data[:4] in (b"PK\x03\x04", b"PK\x05\x06"):
         coeffs, labels, columns = _from_npz(data, p)
     elif data[:4] == b"PAR1":

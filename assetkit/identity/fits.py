@@ -83,14 +83,13 @@ def fit_face_into(
 def betas_from_file(path: str | Path) -> tuple[np.ndarray, str | None]:
     """Betas (K,) and gender (or None) of an AMASS/MoSh file: ``shape.npz``, ``*_stagei.npz``,
     ``*_poses.npz``, ``*_stageii.npz`` or a stage-II pickle (read by :mod:`assetkit.poses.readers`)."""
-    from ..errors import MissingKey, UnreadableFile
+    from ..budgets import MAX_SOURCE_BYTES
+    from ..errors import MissingKey
     from ..poses.readers import read_source
+    from ..safe_io import read_regular_bytes
 
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise UnreadableFile(f"cannot read the file ({exc.strerror})", path=path) from None
+    data = read_regular_bytes(path, MAX_SOURCE_BYTES, "subject file")  # regular files only, bounded
     record = read_source(path, data, source_fps=30.0)  # the rate is irrelevant here
     betas = getattr(record, "betas", None)
     if betas is None or np.asarray(betas).size == 0:

@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..budgets import MAX_SOURCE_BYTES
 from ..errors import (
     BadShape,
-    EmptyFile,
     MissingKey,
     NonFiniteValues,
     NotAFile,
@@ -32,6 +32,7 @@ from ..errors import (
     UnsupportedFormat,
 )
 from ..hashing import sha256_bytes
+from ..safe_io import read_regular_bytes
 
 REQUIRED = ("v_template", "shapedirs")
 # Optional members and the axis of each that counts vertices (checked from the npy header).
@@ -86,12 +87,7 @@ def read_shape_model(path: str | Path) -> ShapeModel:
         raise UnreadableFile("model file does not exist", path=p)
     if not path.is_file():
         raise NotAFile("is not a regular file (expected an SMPL-H model .npz)", path=p)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise UnreadableFile(f"cannot read the model file ({exc.strerror})", path=p) from None
-    if not data:
-        raise EmptyFile("model file is empty (0 bytes)", path=p)
+    data = read_regular_bytes(path, MAX_SOURCE_BYTES, "model file")  # FIFOs/devices refused, bounded
     if data[:1] == b"\x80" or path.suffix.lower() in (".pkl", ".pickle"):
         raise UnsupportedFormat(PICKLE_MESSAGE, path=p)
     if data[:4] not in (b"PK\x03\x04", b"PK\x05\x06"):

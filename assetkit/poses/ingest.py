@@ -121,7 +121,7 @@ class _ShapeLookup:
             for cand in candidates:
                 if cand.is_file():
                     try:
-                        rec = read_source(cand, cand.read_bytes())
+                        rec = read_source(cand, _read_bytes(cand))
                     except (AssetkitError, OSError):
                         continue
                     if isinstance(rec, SubjectShape):
