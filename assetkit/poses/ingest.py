@@ -85,7 +85,7 @@ def _work(sf: SourceFile, key: str, known: dict[str, tuple[str, float | None, fl
         ):
             return sha, None
         rec = read_source(sf.path, data, source_fps=options.source_fps)
-        if isinstance(rec, Motion):  # the resample's size, before anything is allocated for it
+        if isinstance(rec, Motion) and rec.fps:  # the resample's size, before anything is allocated for it
             frames = resampled_frames(rec.frames, rec.fps, options.fps)
             check_frames_budget(frames, options.max_frames, f"{rec.frames:,} frames at {rec.fps:g} fps", str(sf.path))
         return sha, rec
