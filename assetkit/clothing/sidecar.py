@@ -29,7 +29,6 @@ attach                   accessory   4x4 matrix (rows), the mesh's transform rel
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -37,6 +36,8 @@ from pathlib import Path
 from ..budgets import MAX_JSON_BYTES
 from ..errors import BadSidecar
 from ..safe_io import parse_json_text, read_regular_bytes
+from ..sidecars import is_number as _is_number
+from ..sidecars import type_name as _type_name
 from .categories import ACCESSORY, GARMENT, GENDER_FITS, SIDES, category, category_names
 
 SIDECAR_NAME = "asset.json"
@@ -85,16 +86,6 @@ class Sidecar:
         d["tags"] = tuple(d.get("tags", ()))
         d["attach"] = tuple(tuple(float(v) for v in r) for r in d.get("attach", IDENTITY))
         return cls(**d)
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _type_name(v) -> str:
-    return {dict: "object", list: "array", str: "string", bool: "boolean", type(None): "null"}.get(
-        type(v), "number" if isinstance(v, (int, float)) else type(v).__name__
-    )
 
 
 def parse_sidecar(data: dict, folder_category: str | None = None, folder_name: str | None = None) -> Sidecar:
