@@ -1,4 +1,6 @@
-"""Every input limit in one place (no numpy at import: leaf modules and the CLI read it): sizes, counts and plausibility bounds checked at ingest.
+"""Every input limit in one place: sizes, counts and plausibility bounds checked at ingest.
+
+No numpy at import: leaf modules and the CLI read the constants.
 
 The rule behind the sizes: compare what a file *claims* (an npy header's shape, a zip
 member's uncompressed size, a pickle's arrays, a PLY's element count, the frames a resample
