@@ -72,12 +72,14 @@ class RecipeSampler:
         self.outfits = OutfitSampler.from_library(library, config)
         self.genders = identity_genders(params)
         self._skin_schema = samples_schema()
+        self._outfit_files = _outfit_file_tables(self.outfits)
         if params.scene_columns:
             from ..environments.sample import EnvSampler
             from ..hair.sample import HairSampler
 
             self.env = EnvSampler.from_library(library, params.scene.environment)
             self.hair = HairSampler.from_library(library, params.scene.hair)
+            self._scene_files = _scene_file_tables(library, self.env, self.hair)
 
     # --- schema -------------------------------------------------------------------------
     def schema(self):
@@ -97,8 +99,11 @@ class RecipeSampler:
             pa.field("body_fit", pa.string()),
             pa.field("face_fit", pa.string()),
         ]
-        skin = [pa.field("skin_" + f.name, f.type) for f in self._skin_schema if f.name != "sample_id"]
+        from ..tables import path_field
+
+        skin = [f.with_name("skin_" + f.name) for f in self._skin_schema if f.name != "sample_id"]
         outfit = [pa.field("outfit_" + s, pa.string()) for s in SLOTS]
+        outfit += [path_field(name) for name in self._outfit_files]
         pose = [f for f in self.pose.schema("pose_") if f.name != "pose_sample_id"]
         return pa.schema(id_fields + skin + outfit + pose + (scene_fields() if self.params.scene_columns else []))
 
@@ -187,6 +192,8 @@ class RecipeSampler:
         names = np.append(self.outfits.ids, None).astype(object)
         for s in SLOTS:
             cols["outfit_" + s] = pa.array(names[idx[s][sel]], pa.string())
+        for name, (slot, files) in self._outfit_files.items():
+            cols[name] = _take(files, idx[slot][sel])
         pose_cols = self.pose.columns(draw, r, prefix="pose_")
         del pose_cols["pose_sample_id"]
         cols.update(pose_cols)
@@ -214,6 +221,7 @@ class RecipeSampler:
         f32 = pa.float32()
         cols = {
             "env_id": pa.array(ids[env["index"]], pa.string()),
+            "env_map": _take(self._scene_files["env_map"], env["index"]),
             "env_rotation_deg": pa.array(env["rotation"], f32),
             "env_exposure_ev": pa.array(env["exposure"], f32),
             "ground_plane": pa.array(env["ground"]),
@@ -230,6 +238,7 @@ class RecipeSampler:
         for kind in KINDS:
             names = np.append(self.hair.ids[kind], None).astype(object)
             cols[f"hair_{kind}"] = pa.array(names[hair[kind][inv]], pa.string())
+            cols[f"hair_{kind}_payload"] = _take(self._scene_files[f"hair_{kind}_payload"], hair[kind][inv])
         for key in ("melanin", "redness"):
             v = hair[key][inv]
             cols[f"hair_{key}"] = pa.array(v, f32, mask=np.isnan(v))
@@ -268,6 +277,51 @@ class RecipeSampler:
         }
 
 
+def _outfit_file_tables(outfits) -> dict[str, tuple[str, np.ndarray]]:
+    """``{column: (slot, paths)}``: per slot and render role of the slot's kind, the column
+    ``outfit_<slot>_<role>`` and a string array (N+1,) of each asset's file for that role (null
+    where it has none, and at index N: the empty slot), indexed like the sampler's asset ids."""
+    import pyarrow as pa
+
+    from ..clothing.catalog import RENDER_ROLES, render_files
+    from ..clothing.categories import category
+    from ..clothing.outfits import SLOTS, slot_category
+
+    files = [render_files(e) for e in outfits.entries]
+    out = {}
+    for slot in SLOTS:
+        cat = category(slot_category(slot))
+        for role in RENDER_ROLES[cat.kind] if cat else ():
+            paths = [
+                f.get(role) if e.category == cat.name else None for e, f in zip(outfits.entries, files, strict=True)
+            ]
+            out[f"outfit_{slot}_{role}"] = (slot, pa.array([*paths, None], pa.string()))
+    return out
+
+
+def _scene_file_tables(library: Library, env, hair) -> dict:
+    """File tables (see :func:`_take`) of the scene path columns: ``env_map`` (each map's stored
+    file) and ``hair_<kind>_payload``, indexed like the samplers' ids."""
+    import pyarrow as pa
+
+    from ..environments.catalog import read_catalog as read_env
+    from ..hair.catalog import read_catalog as read_hair
+    from ..hair.paths import KINDS
+
+    envs, hairs = read_env(library).entries, read_hair(library).entries
+    out = {"env_map": pa.array([*(envs[i].map_file for i in env.ids), None], pa.string())}
+    for kind in KINDS:
+        out[f"hair_{kind}_payload"] = pa.array([*(hairs[i].payload for i in hair.ids[kind]), None], pa.string())
+    return out
+
+
+def _take(files, index: np.ndarray):
+    """``files[index]`` for a file table (N+1,) whose last entry is null: index -1 (none) -> null."""
+    import pyarrow as pa
+
+    return files.take(pa.array(np.where(index < 0, len(files) - 1, index)))
+
+
 def _fixed(values: np.ndarray):
     import pyarrow as pa
 
@@ -278,6 +332,9 @@ def _fixed(values: np.ndarray):
 def scene_fields() -> list:
     """The environment, camera and hair columns (units in docs/environments-hair.md)."""
     import pyarrow as pa
+
+    from ..hair.paths import KINDS
+    from ..tables import path_field
 
     f32 = pa.float32()
     names = ("env_rotation_deg", "env_exposure_ev")
@@ -291,13 +348,15 @@ def scene_fields() -> list:
     )
     return [
         pa.field("env_id", pa.string()),
+        path_field("env_map"),  # the equirectangular HDR map
         *(pa.field(n, f32) for n in names),
         pa.field("ground_plane", pa.bool_()),
         *(pa.field(n, f32) for n in cam),
         pa.field("camera_look_at", pa.list_(f32, 3)),
         pa.field("image_width", pa.int32()),
         pa.field("image_height", pa.int32()),
-        *(pa.field(f"hair_{k}", pa.string()) for k in ("scalp", "eyebrows", "eyelashes", "beard")),
+        *(pa.field(f"hair_{k}", pa.string()) for k in KINDS),
+        *(path_field(f"hair_{k}_payload") for k in KINDS),  # the strands (BasisCurves .usdc)
         pa.field("hair_melanin", f32),
         pa.field("hair_part_melanin", pa.list_(f32, 4)),
         pa.field("hair_redness", f32),
