@@ -12,7 +12,8 @@ folder into a fresh library (hashing, checks of every texel, statistics, thumbna
 the library, catalog). Decoding runs before and after ingest and the mean is used, so a
 warming page cache favours neither.
 Target (issue 13): decode time / ingest time >= 0.7. Ingest runs with its default two
-workers; the stricter comparison, two threads decoding at once, is printed too.
+workers; the stricter comparison, two threads decoding at once, is printed too, and so is the
+ratio of process CPU time (on a shared, loaded machine wall times swing by 2x between runs).
 """
 
 from __future__ import annotations
@@ -61,18 +62,18 @@ def _decode(p: Path) -> None:
     assert px is not None
 
 
-def decode_all(paths: list[Path], threads: int = 1) -> float:
-    """Seconds to decode every map: a plain loop, or ``threads`` decoding at once."""
+def decode_all(paths: list[Path], threads: int = 1) -> tuple[float, float]:
+    """(wall, CPU) seconds to decode every map: a plain loop, or ``threads`` decoding at once."""
     from concurrent.futures import ThreadPoolExecutor
 
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     if threads == 1:
         for p in paths:
             _decode(p)
     else:
         with ThreadPoolExecutor(threads) as pool:
             list(pool.map(_decode, paths))
-    return time.perf_counter() - t
+    return time.perf_counter() - t, time.process_time() - c
 
 
 def main() -> int:
@@ -89,21 +90,28 @@ def main() -> int:
     paths = make_maps(src, args.maps, args.width)
     size = sum(p.stat().st_size for p in paths) / 2**20
     lib_dir = args.out_dir / "lib"
-    decode_before = decode_all(paths)
+    import OpenImageIO  # noqa: F401  (imported before timing, as ingest's pxr is below)
+    import pxr.UsdLux  # noqa: F401
+
+    (decode_before, cpu_before) = decode_all(paths)
     if lib_dir.exists():
         shutil.rmtree(lib_dir)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     report = ingest(Library(lib_dir), [src.parent], IngestOptions())
-    ingest_s = time.perf_counter() - t
+    ingest_s, ingest_cpu = time.perf_counter() - t, time.process_time() - c
     assert report.counts == {"ingested": args.maps}, report.counts
-    decode_after = decode_all(paths)
-    decode = (decode_before + decode_after) / 2
-    decode2 = decode_all(paths, threads=2)
+    (decode_after, cpu_after) = decode_all(paths)
+    decode, decode_cpu = (decode_before + decode_after) / 2, (cpu_before + cpu_after) / 2
+    decode2, _ = decode_all(paths, threads=2)
     print(f"{args.maps} maps {args.width}x{args.width // 2} half EXR, {size:.0f} MiB")
-    print(f"plain OpenImageIO decode: {decode:.2f} s (before {decode_before:.2f} s, after {decode_after:.2f} s)")
-    print(f"assetkit ingest:          {ingest_s:.2f} s ({args.maps / ingest_s:.1f} maps/s)")
+    print(
+        f"plain OpenImageIO decode: {decode:.2f} s (before {decode_before:.2f} s, after {decode_after:.2f} s), "
+        f"CPU {decode_cpu:.2f} s"
+    )
+    print(f"assetkit ingest:          {ingest_s:.2f} s ({args.maps / ingest_s:.1f} maps/s), CPU {ingest_cpu:.2f} s")
     print(f"ratio decode/ingest:      {decode / ingest_s:.2f} (target >= 0.7; ingest uses --workers 2)")
     print(f"2-thread decode:          {decode2:.2f} s; ratio {decode2 / ingest_s:.2f} (same parallelism as ingest)")
+    print(f"CPU-time ratio:           {decode_cpu / ingest_cpu:.2f} (the work done, whatever else runs on the machine)")
     return 0
 
 

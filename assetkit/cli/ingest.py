@@ -17,7 +17,8 @@ def ingest_cmd(
         list[Path] | None,
         typer.Argument(
             help="Files or folders to ingest (AMASS/MoSh mocap, MANO hand "
-            "libraries, expression libraries, texture and clothing roots). None: only create the "
+            "libraries, expression libraries, texture, clothing and hair roots, environments/ folders "
+            "of .exr/.hdr maps). None: only create the "
             "library, or migrate an existing one to the current catalog schema."
         ),
     ] = None,
