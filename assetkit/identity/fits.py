@@ -124,9 +124,11 @@ def trim_betas(betas, k: int) -> tuple[np.ndarray, str | None]:
 
 def betas_length_note(library: Library, gender: str, betas) -> str | None:
     """What :func:`to_neutral_betas` does to a vector longer than the model takes (None: nothing)."""
+    from .body_transfer import BodyTransferFit
     from .store import load_body_fit
 
     fit = load_body_fit(library).fit
+    assert isinstance(fit, BodyTransferFit)
     g = str(gender).strip().lower()
     k = fit.genders[g].matrix.shape[0] if g in fit.genders else fit.neutral_betas
     return trim_betas(betas, k)[1]
@@ -140,13 +142,14 @@ def to_neutral_betas(library: Library, gender: str, betas) -> np.ndarray:
     otherwise (:func:`trim_betas`).
     """
     from ..errors import BadShape, NonFiniteValues, UnknownGender
-    from .body_transfer import transfer_betas
+    from .body_transfer import BodyTransferFit, transfer_betas
     from .store import load_body_fit
 
     g = str(gender).strip().lower()
     if g not in ("male", "female", "neutral"):
         raise UnknownGender(f"gender {gender!r}: expected one of male, female, neutral")
     fit = load_body_fit(library).fit
+    assert isinstance(fit, BodyTransferFit)
     if g != "neutral":
         t = fit.genders[g]
         return transfer_betas(t.offset, t.matrix, trim_betas(betas, t.matrix.shape[0])[0])

@@ -336,11 +336,11 @@ def ensure_classes(
         return (m["components"], m["seed"], m.get("subsample_requested"), m.get("tpose_threshold")) == wanted
 
     current = load_classes(library)
-    if usable(current):
+    if current is not None and usable(current):
         return current, False
     with library.lock(lock_timeout, derived=True):
         current = load_classes(library)  # another process may have fitted while we waited
-        if usable(current):
+        if current is not None and usable(current):
             return current, False
         fitted = fit_classes(
             library,
