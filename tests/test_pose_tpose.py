@@ -83,6 +83,20 @@ def test_no_tpose_library_whole_grid(plain, seed, k):
     _check_plain(plain, seed, k)
 
 
+def test_warm_started_fit_meets_the_targets(tmp_path):
+    """Libraries of >= 1,000 fit frames per class are fitted on every 10th frame first, then
+    on all from there: the same targets hold on that path."""
+    from assetkit.poses.classify import COARSE
+
+    lib, truth = build(tmp_path, hold_sources, subjects=16)
+    assert truth.size >= COARSE * 100 * 6
+    with lib.lock():
+        c = fit_classes(lib, components=6, seed=1)
+    assert c.meta["warm_start_frames"] == -(-truth.size // COARSE)
+    assert (c.tpose_prob[truth == HOLD] >= 0.5).mean() >= 0.95
+    assert (c.tpose_prob[truth == MOTION] >= 0.5).mean() <= 0.02
+
+
 def test_holds_need_more_than_one_class(holds):
     """Holds varying by subject spread over several classes; all of them count."""
     lib, truth = holds

@@ -37,7 +37,7 @@ from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..schema import POSE_CLASSES_READABLE, POSE_CLASSES_SCHEMA_VERSION
 from . import layout as L
-from .features import body_6d, mean_joint_angle, tpose_features
+from .features import body_6d, body_features, tpose_features
 from .frames import FrameIndex
 from .mixture import split_mixed_components
 from .tpose import DEFAULT_TPOSE_THRESHOLD, check_tpose_threshold, component_rest_distances, joint_cosines
@@ -46,6 +46,9 @@ PCA_DIMS = 16  # a T-pose cluster separates in far fewer; EM cost grows with the
 DEFAULT_COMPONENTS = 8
 DEFAULT_SUBSAMPLE = 200_000
 REG_COVAR = 1e-4
+COARSE = 10  # the warm start fits every 10th fit frame first
+# How classes are fitted: stored classes fitted otherwise are refitted, not reused.
+FIT_METHOD = "pca16-kmeans+tpose-init-warm1/10-em-split-mixed"
 CHUNK = 1 << 16
 
 
@@ -148,18 +151,15 @@ def _fit(
         pca = PCA(n_components=min(PCA_DIMS, x.shape[1]), svd_solver="covariance_eigh").fit(x)
         z = pca.transform(x)
         t.advance()
-        w0, m0, p0 = _initial_params(z, pca.transform(tpose_features()), components, seed, REG_COVAR)
-        gmm = GaussianMixture(
-            n_components=components,
-            covariance_type="full",
-            reg_covar=REG_COVAR,
-            max_iter=100,
-            weights_init=w0,
-            means_init=m0,
-            precisions_init=p0,
-            init_params="random_from_data",  # unused when all three are given; skips its k-means
-            random_state=seed,
-        ).fit(z)
+        # Warm start: EM from the k-means start on every COARSE-th fit frame, then EM on all of
+        # them from that solution, which converges in a few iterations instead of ~100.
+        coarse = z[::COARSE] if z.shape[0] >= COARSE * 100 * components else z
+        w0, m0, p0 = _initial_params(coarse, pca.transform(tpose_features()), components, seed, REG_COVAR)
+        gmm = _em(GaussianMixture, coarse, w0, m0, p0, seed)
+        warm_frames = int(coarse.shape[0]) if coarse is not z else 0
+        if warm_frames:
+            gmm = _em(GaussianMixture, z, gmm.weights_, gmm.means_, gmm.precisions_, seed)
+        del coarse
         t.advance()
     class_worst, class_joint = component_rest_distances(cosines, gmm.predict_proba(z))
     mixture, worst, per_joint = split_mixed_components(gmm, z, cosines, tpose_threshold, seed, REG_COVAR)
@@ -172,7 +172,8 @@ def _fit(
     with progress.task("classify frames", total=n, unit="frames") as t:
         for first, rows in index.iter_column("pose", CHUNK):
             body = rows[:, L.BODY]
-            proba = mixture.predict_proba(pca.transform(body_6d(body)))
+            feats, angles = body_features(body)
+            proba = mixture.predict_proba(pca.transform(feats))
             by_class = np.zeros((proba.shape[0], components))
             for m, k in enumerate(mixture.parent):  # fixed order: the same sums on any machine
                 by_class[:, k] += proba[:, m]
@@ -182,7 +183,7 @@ def _fit(
             for m in tpose_parts:
                 q += proba[:, m]
             tprob[sl] = np.minimum(q, 1.0)
-            interest[sl] = mean_joint_angle(body)
+            interest[sl] = angles.mean(axis=1)
             t.advance(rows.shape[0])
     split = np.bincount(mixture.parent, minlength=components) > 1
     meta = {
@@ -212,6 +213,8 @@ def _fit(
             for k, j in enumerate(class_joint.argmax(1))
         },
         "split_classes": [int(k) for k in np.flatnonzero(split)],
+        "fit_method": FIT_METHOD,
+        "warm_start_frames": warm_frames,
         "pca_dims": int(pca.n_components_),
         "converged": bool(gmm.converged_),
         "iterations": int(gmm.n_iter_),
@@ -229,6 +232,21 @@ def _fit(
     }
     _write(classes_dir(library), meta, model, klass, tprob, interest)
     return PoseClasses(klass, tprob, interest, tpose_classes, class_worst, meta)
+
+
+def _em(mixture_cls, z: np.ndarray, weights: np.ndarray, means: np.ndarray, precisions: np.ndarray, seed: int):
+    """EM of a full-covariance mixture from the given start (scikit-learn's GaussianMixture)."""
+    return mixture_cls(
+        n_components=weights.size,
+        covariance_type="full",
+        reg_covar=REG_COVAR,
+        max_iter=100,
+        weights_init=weights,
+        means_init=means,
+        precisions_init=precisions,
+        init_params="random_from_data",  # unused when all three are given; skips its k-means
+        random_state=seed,
+    ).fit(z)
 
 
 def _initial_params(
@@ -333,7 +351,16 @@ def ensure_classes(
         if c is None:
             return False
         m = c.meta
-        return (m["components"], m["seed"], m.get("subsample_requested"), m.get("tpose_threshold")) == wanted
+        return (
+            m.get("fit_method") == FIT_METHOD
+            and (
+                m["components"],
+                m["seed"],
+                m.get("subsample_requested"),
+                m.get("tpose_threshold"),
+            )
+            == wanted
+        )
 
     current = load_classes(library)
     if current is not None and usable(current):

@@ -21,6 +21,7 @@ import numpy as np
 from .tpose import component_rest_distances
 
 NEAR_SHARE = 0.05  # a component is examined when this share of its frames is near the rest pose
+SPLIT_FRAMES = 5_000  # at most about this many of a component's frames fit its two halves
 
 
 @dataclass
@@ -66,7 +67,6 @@ def split_mixed_components(
     (:func:`~.tpose.joint_cosines`). Returns ``(mixture, worst (M,), per_joint (M, 21))``,
     the rest distances of the mixture's components (radians).
     """
-    from sklearn.mixture import GaussianMixture
 
     resp = gmm.predict_proba(z)
     worst, per_joint = component_rest_distances(cosines, resp)
@@ -81,26 +81,7 @@ def split_mixed_components(
         n_far = int(member.sum()) - n_near
         least = max(d + 1, NEAR_SHARE * member.sum())
         if np.isfinite(worst[k]) and n_near >= least and n_far >= least:
-            zk, ck = z[member], cosines[member]
-            groups = near[member]
-            init_means = np.stack([zk[groups].mean(0), zk[~groups].mean(0)])
-            init_prec = np.stack(
-                [np.linalg.inv(np.cov(zk[g], rowvar=False) + reg * np.eye(d)) for g in (groups, ~groups)]
-            )
-            sub = GaussianMixture(
-                2,
-                covariance_type="full",
-                reg_covar=reg,
-                max_iter=100,
-                weights_init=np.array([groups.mean(), 1 - groups.mean()]),
-                means_init=init_means,
-                precisions_init=(init_prec + init_prec.transpose(0, 2, 1)) / 2,
-                init_params="random_from_data",
-                random_state=seed,
-            ).fit(zk)
-            sw, _ = component_rest_distances(ck, sub.predict_proba(zk))
-            if (sw <= threshold).sum() == 1 and np.all(sub.weights_ > 0):
-                halves = sub
+            halves = _split(z, cosines, near, member, threshold, seed, reg)
         if halves is None:
             weights.append(gmm.weights_[k : k + 1])
             means.append(gmm.means_[k : k + 1])
@@ -118,3 +99,32 @@ def split_mixed_components(
         return mixture, worst, per_joint
     worst, per_joint = component_rest_distances(cosines, mixture.predict_proba(z))
     return mixture, worst, per_joint
+
+
+def _split(z, cosines, near, member, threshold: float, seed: int, reg: float):
+    """Two Gaussians fitted on one component's frames (EM from its near-rest and other frames),
+    or None unless exactly one half is T-pose-like."""
+    from sklearn.mixture import GaussianMixture
+
+    d = z.shape[1]
+    # A strided subset bounds the cost: the split only needs the halves' shapes.
+    rows = np.flatnonzero(member)
+    rows = rows[:: max(1, rows.size // SPLIT_FRAMES)]
+    zk, ck, groups = z[rows], cosines[rows], near[rows]
+    if min(int(groups.sum()), int((~groups).sum())) <= d:
+        return None
+    init_means = np.stack([zk[groups].mean(0), zk[~groups].mean(0)])
+    init_prec = np.stack([np.linalg.inv(np.cov(zk[g], rowvar=False) + reg * np.eye(d)) for g in (groups, ~groups)])
+    sub = GaussianMixture(
+        2,
+        covariance_type="full",
+        reg_covar=reg,
+        max_iter=100,
+        weights_init=np.array([groups.mean(), 1 - groups.mean()]),
+        means_init=init_means,
+        precisions_init=(init_prec + init_prec.transpose(0, 2, 1)) / 2,
+        init_params="random_from_data",
+        random_state=seed,
+    ).fit(zk)
+    sw, _ = component_rest_distances(ck, sub.predict_proba(zk))
+    return sub if (sw <= threshold).sum() == 1 and np.all(sub.weights_ > 0) else None
