@@ -19,13 +19,13 @@ from pathlib import Path, PurePosixPath
 import numpy as np
 
 from ..atomic import atomic_path, remove_stale_temps
-from ..budgets import MAX_SOURCE_BYTES
-from ..errors import AssetkitError, BadArgument, UnreadableFile
+from ..budgets import MAX_SOURCE_BYTES, check_frames_budget
+from ..errors import AssetkitError, BadArgument, LibraryError, UnreadableFile
 from ..hashing import sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome, SourceFile
 from ..library import Library
 from ..progress import ProgressSink
-from ..safe_io import read_regular_bytes
+from ..safe_io import library_write_error, read_regular_bytes
 from . import layout as L
 from .catalog import (
     PoseCatalog,
@@ -37,7 +37,7 @@ from .catalog import (
 )
 from .readers import read_source
 from .records import ExpressionLibrary, HandLibrary, Motion, SubjectShape
-from .resample import resample_indices
+from .resample import resample_indices, resampled_frames
 from .store import FrameStore, SegmentWriter
 
 HAND_CONSTANT_TOL = 1e-6  # radians; float64 peak-to-peak below this = hand pose constant over time
@@ -84,7 +84,11 @@ def _work(sf: SourceFile, key: str, known: dict[str, tuple[str, float | None, fl
             and (prev[2] is None or options.source_fps in (None, prev[2]))
         ):
             return sha, None
-        return sha, read_source(sf.path, data, source_fps=options.source_fps)
+        rec = read_source(sf.path, data, source_fps=options.source_fps)
+        if isinstance(rec, Motion) and rec.fps:  # the resample's size, before anything is allocated for it
+            frames = resampled_frames(rec.frames, rec.fps, options.fps)
+            check_frames_budget(frames, options.max_frames, f"{rec.frames:,} frames at {rec.fps:g} fps", str(sf.path))
+        return sha, rec
     except AssetkitError as exc:
         return None, exc
     except MemoryError:
@@ -124,7 +128,7 @@ class _ShapeLookup:
             for cand in candidates:
                 if cand.is_file():
                     try:
-                        rec = read_source(cand, cand.read_bytes())
+                        rec = read_source(cand, _read_bytes(cand))
                     except (AssetkitError, OSError):
                         continue
                     if isinstance(rec, SubjectShape):
@@ -205,7 +209,7 @@ def ingest_pose_files(
                     continue
                 if isinstance(rec, Motion):
                     if writer is None:
-                        writer = SegmentWriter(store_dir(library))
+                        writer = SegmentWriter(store_dir(library), _catalog_segments(catalog))
                     entry = _store_motion(writer, rec, sf, key, dataset, subject, name, sha, options, shapes)
                     catalog.sequences[key] = entry
                     frtask.advance(rec.frames)
@@ -237,6 +241,10 @@ def ingest_pose_files(
         if changed:
             _compact_if_needed(library, catalog, store)
             write_catalog(library, catalog)
+    except OSError as exc:  # writing the store or a catalog failed: the library's problem, named as such
+        if writer is not None:
+            writer.abort()
+        raise library_write_error(exc, library.root) from None
     except BaseException:
         if writer is not None:
             writer.abort()
@@ -245,6 +253,10 @@ def ingest_pose_files(
     collect_betas_garbage(library, catalog)
     store.garbage_collect({e.store.segment for e in catalog.sequences.values()})
     return outcomes
+
+
+def _catalog_segments(catalog: PoseCatalog) -> set[str]:
+    return {e.store.segment for e in catalog.sequences.values()}
 
 
 def _compact_if_needed(library: Library, catalog: PoseCatalog, store: FrameStore) -> int:
@@ -257,10 +269,13 @@ def _compact_if_needed(library: Library, catalog: PoseCatalog, store: FrameStore
     """
     seqs = catalog.sorted_sequences()
     live = sum(e.store.count for e in seqs)
-    total = sum(store.segment(name).rows for name in {e.store.segment for e in seqs})
+    try:
+        total = sum(store.segment(name).rows for name in {e.store.segment for e in seqs})
+    except LibraryError:
+        return 0  # a lost or unreadable segment: QA reports it, and compaction waits for a repair
     if total - live <= live:
         return 0
-    writer = SegmentWriter(store_dir(library))
+    writer = SegmentWriter(store_dir(library), _catalog_segments(catalog))
     try:
         for e in seqs:
             cols = {c: store.read_range(e.store, c) for c in ("pose", "jaw", "trans", "source_frame", "time")}
