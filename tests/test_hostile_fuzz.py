@@ -212,7 +212,7 @@ ops_per_kind = st.fixed_dictionaries({k: st.lists(op, min_size=1, max_size=4) fo
 @settings(
     max_examples=_examples(),
     deadline=None,
-    derandomize=True,
+    derandomize="ASSETKIT_FUZZ_EXAMPLES" not in os.environ,  # the suite's run is reproducible; campaigns explore
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 @given(ops=ops_per_kind)
