@@ -49,6 +49,14 @@ def decompressed_budget(file_bytes: int) -> int:
     return max(DECOMPRESS_FLOOR, DECOMPRESS_RATIO * int(file_bytes))
 
 
+def check_zip_claims(infos, file_bytes: int, path: str | None) -> None:
+    """Refuse an npz/zip whose members' recorded uncompressed sizes exceed
+    :func:`decompressed_budget` of the archive's size (``infos``: ``ZipFile.infolist()``),
+    before any member is inflated: a 1.9 MB zip bomb inflating to 1.9 GB is refused here."""
+    claimed = sum(int(i.file_size) for i in infos)
+    check_claim(claimed, decompressed_budget(file_bytes), "the archive's members, uncompressed,", path)
+
+
 def check_claim(claimed: int, limit: int, what: str, path: str | None) -> None:
     """Raise :class:`UnreadableFile` when a header's claim exceeds what the file can hold."""
     if claimed > limit:

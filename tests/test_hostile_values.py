@@ -200,3 +200,29 @@ def test_qa_checks_stored_hand_and_expression_libraries(lib, tmp_path):
     assert len(failed) == 2, failed
     assert any("hand poses holds NaN, Inf" in m for m in failed.values())
     assert any("weights: value" in m and "beyond the plausible 10" in m for m in failed.values())
+
+
+@pytest.mark.parametrize("reader, member", [("model", "v_template.npy"), ("faces", "coefficients.npy")])
+def test_identity_npz_zip_bombs_are_refused(tmp_path, reader, member):
+    """The identity domain's npz inputs (SMPL-H shape models, face tables) get the same
+    archive budget as mocap files, and the same regular-file guard (a FIFO is refused)."""
+    import os
+
+    from assetkit.errors import NotAFile, UnreadableFile
+    from assetkit.identity.face_gaussians import read_face_table
+    from assetkit.identity.smplh_model import read_shape_model
+
+    read = read_shape_model if reader == "model" else read_face_table
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        with zf.open(member, "w", force_zip64=True) as fh:
+            for _ in range(75):
+                fh.write(bytes(4 << 20))  # 300 MiB of zeros
+    path = tmp_path / "bomb.npz"
+    path.write_bytes(buf.getvalue())
+    with pytest.raises(UnreadableFile, match="uncompressed, claims 314,572,800 bytes"):
+        read(path)
+    fifo = tmp_path / "fifo.npz"
+    os.mkfifo(fifo)
+    with pytest.raises(NotAFile, match="not a regular file"):
+        read(fifo)

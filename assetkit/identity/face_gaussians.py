@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..budgets import MAX_SOURCE_BYTES
+from ..budgets import MAX_SOURCE_BYTES, check_zip_claims
 from ..errors import (
     BadArgument,
     BadShape,
@@ -240,6 +240,7 @@ def _from_list_column(col, name: str, p: str) -> np.ndarray:
 def _from_npz(data: bytes, p: str) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
     try:
         npz = np.load(io.BytesIO(data), allow_pickle=False)
+        check_zip_claims(npz.zip.infolist(), len(data), p)  # a zip bomb is refused before inflating
         members = set(npz.files)
         for key in ("coefficients", "gender"):
             if key not in members:

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..budgets import MAX_SOURCE_BYTES
+from ..budgets import MAX_SOURCE_BYTES, check_zip_claims
 from ..errors import (
     BadShape,
     MissingKey,
@@ -96,6 +96,7 @@ def read_shape_model(path: str | Path) -> ShapeModel:
         npz = np.load(io.BytesIO(data), allow_pickle=False)
     except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:
         raise UnreadableFile(f"truncated or corrupt npz ({exc})", path=p) from None
+    check_zip_claims(npz.zip.infolist(), len(data), p)  # a zip bomb is refused before inflating
     members = set(npz.files)
     missing = [k for k in REQUIRED if k not in members]
     if missing:

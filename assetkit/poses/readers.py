@@ -43,7 +43,7 @@ from ..budgets import (
     check_claim,
     check_pickle_arrays,
     check_stored_finite,
-    decompressed_budget,
+    check_zip_claims,
     npy_claim,
 )
 from ..errors import (
@@ -65,6 +65,7 @@ from .paths import SOURCE_SUFFIXES
 from .records import ExpressionLibrary, HandLibrary, Motion, Record, SubjectShape
 
 _MAGICS = (b"PK\x03\x04", b"\x93NUMPY", b"\x80")  # zip (npz), npy, pickle protocol >= 2
+
 
 def looks_like_pose_file(path: Path) -> bool:
     """Whether ingest should hand ``path`` to :func:`read_source`: a pose suffix, or bytes that
@@ -114,8 +115,7 @@ class _Members:
         self.data = data
         # A zip bomb (1.9 MB inflating to 1.9 GB) is refused from the central directory,
         # before any member is inflated.
-        claimed = sum(int(i.file_size) for i in self.npz.zip.infolist())
-        check_claim(claimed, decompressed_budget(len(data)), "the npz's members, uncompressed,", self.path)
+        check_zip_claims(self.npz.zip.infolist(), len(data), self.path)
 
     def __contains__(self, key: str) -> bool:
         return key in self.keys
