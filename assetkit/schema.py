@@ -55,7 +55,7 @@ def check_version(found: object, readable: frozenset[int], what: str, path: str 
             f"{what} carries no assetkit schema version; it was not written by assetkit", path=path
         )
     try:
-        version = int(found)
+        version = int(found)  # type: ignore[call-overload]  # any object: int() raises for what it cannot take
     except (TypeError, ValueError):
         raise SchemaVersionError(f"{what} has a malformed schema version {found!r}", path=path) from None
     if version not in readable:

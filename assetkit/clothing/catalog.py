@@ -16,9 +16,10 @@
 Displacement is wired in metres: the texture's ``scale``/``bias`` map a value ``d`` to
 ``(d - midlevel) * displacement_scale``. Normal maps are decoded to [-1,1] with ``scale``/
 ``bias``; a DirectX map is wired through the OpenGL conversion ``normal_opengl.*`` that
-ingest writes beside it (UsdPreviewSurface expects OpenGL's +Y). Sidecar fields are ``assetkit:sidecar:*`` attributes, check results
-``assetkit:check:*``, stored files ``assetkit:file:*`` (paths relative to the library root
-with their sha256). ``assetkit:sidecarJson`` keeps the validated sidecar losslessly.
+ingest writes beside it (UsdPreviewSurface expects OpenGL's +Y). Sidecar fields are
+``assetkit:sidecar:*`` attributes, check results ``assetkit:check:*``, stored files
+``assetkit:file:*`` (paths relative to the library root with their sha256).
+``assetkit:sidecarJson`` keeps the validated sidecar losslessly.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from pathlib import Path
 from .. import usd
 from ..library import Library
 from . import paths
-from .categories import ACCESSORY, GARMENT, category
+from .categories import ACCESSORY, GARMENT, require_category
 from .maps import IMAGE_SUFFIXES
 from .materials import MATERIAL_ROLES, author_preview_material
 from .sidecar import Sidecar
@@ -170,7 +171,7 @@ def write_catalog(library: Library, catalog: ClothingCatalog) -> None:
             xf.GetPrim().GetPayloads().AddPayload(_rel_from_catalog(e.payload))
             spec = layer.GetPrimAtPath(prim_path)
             _set_common_attrs(spec, e)
-            usd.set_attr(spec, "parentJoint", "token", category(s.category).parent_joint)
+            usd.set_attr(spec, "parentJoint", "token", require_category(s.category).parent_joint)
             usd.set_attr(spec, "payload", "string", e.payload)
             for key in ("vertices", "faces", "components", "boundary_edges"):
                 usd.set_attr(spec, f"check:{_camel(key)}", "int", int(e.mesh_stats.get(key, 0)))
@@ -199,14 +200,15 @@ def read_catalog(library: Library) -> ClothingCatalog:
             sidecar=sidecar,
             source_sha256=a["sourceSha256"],
             data_dir=a["dataDir"],
-            files=dict(zip(a["file:paths"], a["file:sha256"])),
+            files=dict(zip(a["file:paths"], a["file:sha256"], strict=False)),
             warnings=list(a["check:warnings"]),
             infos=list(a["check:infos"]),
             prim_path=str(spec.path),
         )
         if sidecar.kind == GARMENT:
-            entry.maps = dict(zip(a["map:roles"], a["map:paths"]))
-            entry.resolution = tuple(int(v) for v in a["check:resolution"])
+            entry.maps = dict(zip(a["map:roles"], a["map:paths"], strict=False))
+            width, height = (int(v) for v in a["check:resolution"])
+            entry.resolution = (width, height)
             entry.coverage = a["coverage"]
             entry.covered_share = float(a["check:coveredShare"])
         elif sidecar.kind == ACCESSORY:

@@ -48,6 +48,14 @@ def category(name: str) -> Category | None:
     return None
 
 
+def require_category(name: str) -> Category:
+    """The category called ``name``, for names validation has already accepted (KeyError otherwise)."""
+    found = category(name)
+    if found is None:
+        raise KeyError(f"unknown clothing category {name!r}")
+    return found
+
+
 def category_names(kind: str | None = None) -> list[str]:
     """Category names in table order, optionally only of one kind."""
     return [c.name for c in CATEGORIES if kind is None or c.kind == kind]

@@ -97,7 +97,7 @@ def check_textures(folder: Path, asset_id: str) -> list[Finding]:
 def material_textures(folder: Path) -> dict[str, str]:
     """Images beside an accessory mesh named for a material role (``albedo.png`` ...):
     role -> file name. Other images are stored but not bound."""
-    out = {}
+    out: dict[str, str] = {}
     for p in sorted(folder.iterdir()):
         role = p.stem.lower()
         if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES and role in MATERIAL_ROLES and role != "displacement":
@@ -161,7 +161,8 @@ def process_asset(
             derived.append("normal_opengl" + Path(normal_file).suffix.lower())
 
         def derive(tmp: Path) -> None:
-            _save_npy(tmp / "coverage.npy", mc.coverage)
+            if mc.coverage is not None:  # garments always carry a coverage mask (maps checked above)
+                _save_npy(tmp / "coverage.npy", mc.coverage)
             if len(derived) > 1:
                 write_opengl_normal_map(folder / normal_file, tmp / derived[1])
 

@@ -144,7 +144,7 @@ def _declared_counts(path: Path) -> tuple[int, int] | None:
                     except ValueError:
                         raise BadMesh(f"line {lineno}: face has an index that is not an integer", path=path) from None
                     resolved = [i if i > 0 else v + 1 + i for i in idx]  # negative indices count back
-                    bad = [i for i, r in zip(idx, resolved) if not 1 <= r <= v]
+                    bad = [i for i, r in zip(idx, resolved, strict=True) if not 1 <= r <= v]
                     if bad:
                         raise BadMesh(
                             f"line {lineno}: face references vertex {bad[0]}, but only {v} vertices "

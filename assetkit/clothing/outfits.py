@@ -240,6 +240,8 @@ class OutfitSampler:
             raise EmptyLibrary("the library holds no clothing; ingest a clothing root first")
         self._check_base(codes)
         if uniforms is None:
+            if rng is None:
+                raise BadArgument("sample_indices needs a numpy Generator or explicit uniforms")
             draws = rng.random((int(n), _DRAWS))
         else:
             draws = np.asarray(uniforms, dtype=np.float64)
@@ -328,7 +330,7 @@ class OutfitSampler:
         codes = gender_codes(genders, int(n))
         gender_col = np.array([*GENDERS, None], dtype=object)[codes]
         cols = {"outfit": pa.array(np.arange(int(n), dtype=np.int64)), "gender": pa.array(gender_col, pa.string())}
-        names = np.append(self.ids, None).astype(object)  # index -1 -> None
+        names = np.array([*self.ids, None], dtype=object)  # index -1 -> None
         for s in SLOTS:
             cols[s] = pa.array(names[idx[s]], pa.string())
         return pa.table(cols, schema=outfit_schema())
@@ -412,15 +414,18 @@ def write_outfit_table(
 
     config = config or OutfitConfig()
     params: dict = {"gender": gender, "probabilities": dict(sorted(config.probabilities.items()))}
-    genders = gender
+    genders: str | np.ndarray | None = gender
     if identities is not None:
         if gender is not None:
             raise BadArgument("give either a gender for every row or an identity table, not both")
-        genders = read_identity_genders(identities)
-        if n is not None and n != len(genders):
-            raise BadArgument(f"--n {n} differs from the {len(genders)} rows of the identity table", path=identities)
-        n = len(genders)
-        params["identities_sha256"] = sha256_file(identities)
+        identity_genders = read_identity_genders(identities)
+        if n is not None and n != len(identity_genders):
+            raise BadArgument(
+                f"--n {n} differs from the {len(identity_genders)} rows of the identity table", path=Path(identities)
+            )
+        n = len(identity_genders)
+        genders = identity_genders
+        params["identities_sha256"] = sha256_file(Path(identities))
     if n is None:
         raise BadArgument("give the number of outfits (or an identity table)")
     params["n"] = int(n)
@@ -434,5 +439,5 @@ def write_outfit_table(
         library_content_hash=library.content_hash(),
         extra={"slot_counts": counts},
     )
-    path = write_table(out, table, meta, fmt)
+    path = write_table(Path(out), table, meta, fmt)
     return OutfitTableResult(Path(path), table.num_rows, counts, meta)

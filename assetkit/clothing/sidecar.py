@@ -38,7 +38,7 @@ from ..errors import BadSidecar
 from ..safe_io import parse_json_text, read_regular_bytes
 from ..sidecars import is_number as _is_number
 from ..sidecars import type_name as _type_name
-from .categories import ACCESSORY, GARMENT, GENDER_FITS, SIDES, category, category_names
+from .categories import ACCESSORY, GARMENT, GENDER_FITS, SIDES, category, category_names, require_category
 
 SIDECAR_NAME = "asset.json"
 MAX_DISPLACEMENT_SCALE = 0.2  # metres; a larger scale is almost surely centimetres
@@ -161,9 +161,8 @@ def parse_sidecar(data: dict, folder_category: str | None = None, folder_name: s
         if cat.sided:
             values["side"] = need("side", lambda v: v in SIDES, f"one of {', '.join(SIDES)}")
         elif "side" in data:
-            problems.append(
-                f"key 'side' applies only to {', '.join(c for c in category_names(GARMENT) if category(c).sided)}"
-            )
+            sided = ", ".join(c for c in category_names(GARMENT) if require_category(c).sided)
+            problems.append(f"key 'side' applies only to {sided}")
         if "one_piece" in data:
             if cat.name != "top":
                 problems.append("key 'one_piece' applies only to category 'top'")

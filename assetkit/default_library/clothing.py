@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -45,7 +46,7 @@ _LEGS = ["pelvis", "thigh_l", "thigh_r", "shin_l", "shin_r"]
 _FEET = ["foot_l", "foot_r"]
 
 # name -> (category, regions, sidecar extras, albedo sRGB, roughness, metallic, displacement format)
-GARMENTS = {
+GARMENTS: dict[str, tuple[str, list[str], dict[str, Any], tuple[float, float, float], float, float, str]] = {
     "top/tshirt": ("top", ["torso", "upper_arm_l", "upper_arm_r"], {"layer": 1}, (0.85, 0.85, 0.82), 0.8, 0.0, "png16"),
     "top/longsleeve": (
         "top",

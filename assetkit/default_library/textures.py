@@ -25,6 +25,8 @@ def _write(path: Path, pixels: np.ndarray, fmt: str = "uint8") -> None:
 
     h, w, c = pixels.shape
     out = oiio.ImageOutput.create(str(path))
+    if out is None:
+        raise OSError(f"OpenImageIO cannot write {path}: {oiio.geterror()}")
     spec = oiio.ImageSpec(w, h, c, fmt)
     spec.attribute("oiio:UnassociatedAlpha", 1)  # straight alpha, as assetkit reads maps
     out.open(str(path), spec)

@@ -161,6 +161,6 @@ def transfer_betas(offset: np.ndarray, matrix: np.ndarray, betas: np.ndarray) ->
     return offset + betas @ matrix[:k]
 
 
-def _ratio(a: float, b: float) -> float:
+def _ratio(a: float | np.floating, b: float | np.floating) -> float:
     # b == 0 means the target was zero, and least squares then fits it exactly (a == 0).
     return float(a / b) if b > 0 else 0.0

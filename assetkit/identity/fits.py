@@ -13,8 +13,8 @@ import numpy as np
 
 from ..errors import BadArgument
 from ..library import Library
-from .body_transfer import ERROR_SAMPLES, ERROR_SEED, fit_body_transfer
-from .face_gaussians import fit_face_gaussians, read_face_table
+from .body_transfer import ERROR_SAMPLES, ERROR_SEED, BodyTransferFit, fit_body_transfer
+from .face_gaussians import FaceGaussians, fit_face_gaussians, read_face_table
 from .smplh_model import read_shape_model
 from .store import Stored, save_body_fit, save_face_fit
 
@@ -53,14 +53,14 @@ def fit_body_into(
     samples: int = ERROR_SAMPLES,
     seed: int = ERROR_SEED,
     lock_timeout: float | None = 60.0,
-) -> Stored:
+) -> Stored[BodyTransferFit]:
     """Fit gendered → neutral transfer from ``files`` (male/female/neutral → path) and store it.
 
     Every file is read and validated, and the fit made, before anything is written.
     """
-    given = {g: p for g, p in (files or {}).items() if p is not None}
+    given: dict[str, str | Path] = {g: p for g, p in (files or {}).items() if p is not None}
     if not given:
-        given = embedded_model_files(library)
+        given = dict(embedded_model_files(library))
     missing = [g for g in MODEL_FILES if g not in given]
     if missing:
         raise BadArgument(f"missing --{' --'.join(missing)}: fit-body needs all of --male, --female, --neutral")
@@ -72,7 +72,7 @@ def fit_body_into(
 
 def fit_face_into(
     library: Library, table: str | Path | None = None, *, shrinkage: str = "auto", lock_timeout: float | None = 60.0
-) -> Stored:
+) -> Stored[FaceGaussians]:
     """Fit the face identity Gaussians from ``table`` and store them."""
     path = embedded_face_table(library) if table is None else Path(table)
     fit = fit_face_gaussians(read_face_table(path), shrinkage=shrinkage)

@@ -36,12 +36,12 @@ BATCH_ROWS = 1 << 14
 TABLE = "identities"
 
 
-def allocate_genders(n: int, mix: Sequence[float] = (1, 1, 1)) -> np.ndarray:
+def allocate_genders(n: int, mix: Sequence[float] | np.ndarray = (1, 1, 1)) -> np.ndarray:
     """Row counts (3,) int64 for male, female, neutral: ``n`` split by ``mix``, largest remainder."""
-    mix = parse_mix(mix)
+    weights = parse_mix(mix)
     if n < 0:
         raise BadArgument(f"n must be >= 0, got {n}")
-    quota = n * mix / mix.sum()
+    quota = n * weights / weights.sum()
     counts = np.floor(quota).astype(np.int64)
     left = n - int(counts.sum())
     order = np.argsort(-(quota - counts), kind="stable")
@@ -49,7 +49,7 @@ def allocate_genders(n: int, mix: Sequence[float] = (1, 1, 1)) -> np.ndarray:
     return counts
 
 
-def parse_mix(mix: Sequence[float] | str) -> np.ndarray:
+def parse_mix(mix: Sequence[float] | np.ndarray | str) -> np.ndarray:
     """``gender_mix`` as a (3,) float array; accepts ``"m,f,n"``. Weights >= 0, not all zero."""
     if isinstance(mix, str):
         try:
@@ -234,13 +234,13 @@ def write_identities(
     progress = progress or NULL_PROGRESS
     mix = parse_mix(gender_mix)
     sampler = IdentitySampler.from_library(library)
-    rng, seed = _rng(seed)
+    rng, used_seed = _rng(seed)
     counts = allocate_genders(n, mix)
     meta = table_metadata(
         table=TABLE,
         schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
         parameters={"n": n, "gender_mix": [float(x) for x in mix], "body_sd": float(body_sd)},
-        seed=seed,
+        seed=used_seed,
         library_content_hash=library.content_hash(),
         extra={
             "fits": {"body_transfer": sampler.body_fit_hash, "face_gaussians": sampler.face_fit_hash},

@@ -157,7 +157,7 @@ def _numeric(arr: np.ndarray, key: str, p: str) -> np.ndarray:
 
 def _check_optional_members(data: bytes, members: set[str], v: int, p: str) -> None:
     """Vertex counts of the members not loaded, from their npy headers (no data read)."""
-    shapes: dict[str, tuple] = {}
+    shapes: dict[str, tuple[int, ...]] = {}
     with zipfile.ZipFile(io.BytesIO(data)) as z:
         for key in (*VERTEX_AXIS, "f"):
             if key not in members:
@@ -178,10 +178,10 @@ def _check_optional_members(data: bytes, members: set[str], v: int, p: str) -> N
             if not dtype.hasobject:
                 shapes[key] = shape
     for key, axis in VERTEX_AXIS.items():
-        shape = shapes.get(key)
-        if shape is not None and (len(shape) <= axis or shape[axis] != v):
+        found = shapes.get(key)
+        if found is not None and (len(found) <= axis or found[axis] != v):
             raise BadShape(
-                f"{key} has shape {shape}, whose vertex axis does not match v_template's {v} vertices", path=p
+                f"{key} has shape {found}, whose vertex axis does not match v_template's {v} vertices", path=p
             )
     if "f" in shapes and (len(shapes["f"]) != 2 or shapes["f"][1] != 3):
         raise BadShape(f"f (faces) has shape {shapes['f']}, expected (F, 3)", path=p)

@@ -22,6 +22,7 @@ import json
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Generic, TypeVar
 
 import numpy as np
 
@@ -40,11 +41,14 @@ FACE_KEYS = (*GENDER_FITS, COMBINED)
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # the earliest zip date: no wall clock in the bytes
 
 
+FitT = TypeVar("FitT", BodyTransferFit, FaceGaussians)
+
+
 @dataclass(frozen=True)
-class Stored:
+class Stored(Generic[FitT]):
     """A fit read back from the library, with its content hash and file path."""
 
-    fit: BodyTransferFit | FaceGaussians
+    fit: FitT
     fit_hash: str
     path: Path
     meta: dict
@@ -118,7 +122,7 @@ def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
 
 
 # --- reading ---------------------------------------------------------------------------------
-def load_body_fit(library: Library) -> Stored:
+def load_body_fit(library: Library) -> Stored[BodyTransferFit]:
     """The library's body transfer fit; :class:`LibraryError` if absent or unreadable."""
     path = body_path(library)
     arrays, meta = _load(path, "body_transfer", "assetkit identity fit-body")
@@ -134,7 +138,7 @@ def load_body_fit(library: Library) -> Stored:
     return Stored(fit, meta["fit_hash"], path, meta)
 
 
-def load_face_fit(library: Library) -> Stored:
+def load_face_fit(library: Library) -> Stored[FaceGaussians]:
     """The library's face Gaussians; :class:`LibraryError` if absent or unreadable."""
     path = face_path(library)
     arrays, meta = _load(path, "face_gaussians", "assetkit identity fit-face")

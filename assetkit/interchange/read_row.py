@@ -116,7 +116,7 @@ def _shard_of(manifest: Path, row: int) -> tuple[Path, int]:
         rows = entry.get("rows") if isinstance(entry, dict) else None
         name = entry.get("file") if isinstance(entry, dict) else None
         ints = isinstance(rows, list) and len(rows) == 2 and all(type(v) is int for v in rows)
-        if not isinstance(name, str) or not ints or not 0 <= rows[0] <= rows[1]:
+        if not isinstance(name, str) or not isinstance(rows, list) or not ints or not 0 <= rows[0] <= rows[1]:
             raise BadManifest(
                 f"shard {i} needs 'file' (string) and 'rows' [start, stop) with 0 <= start <= stop", path=manifest
             )
@@ -280,7 +280,8 @@ def _frame_rate(meta: dict) -> float:
     gets the default too; a single exported frame does not depend on it.
     """
     pose = _pose_meta(meta)
-    params = meta.get("parameters") if isinstance(meta.get("parameters"), dict) else {}
+    found = meta.get("parameters")
+    params: dict = found if isinstance(found, dict) else {}
     for source in (pose, meta, params):
         for key in ("frame_rate", "fps", "stored_fps"):
             rate = _rate(source.get(key))

@@ -62,7 +62,7 @@ def _rest_positions() -> np.ndarray:
     pos = np.zeros((L.NUM_JOINTS, 3))
     pos[:22] = _BODY_REST
     mirror = np.array([-1.0, 1.0, 1.0])
-    for first, wrist, sign in ((22, LEFT_WRIST, np.ones(3)), (37, RIGHT_WRIST, mirror)):
+    for first, _wrist, sign in ((22, LEFT_WRIST, np.ones(3)), (37, RIGHT_WRIST, mirror)):
         for k in range(15):
             j = first + k
             parent = PARENTS[j]

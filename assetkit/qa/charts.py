@@ -40,8 +40,8 @@ def monk_bar_chart(face: dict[int, int], body: dict[int, int], swatches: list[st
     """Grouped bars: textures per Monk bucket 1..10, face and body, bars in the swatch colours."""
     fig, ax = _figure()
     x = np.arange(1, 11)
-    ax.bar(x - 0.2, [face[b] for b in x], 0.4, color=swatches, edgecolor="#333", label="face")
-    ax.bar(x + 0.2, [body[b] for b in x], 0.4, color=swatches, edgecolor="#333", hatch="//", label="body")
+    ax.bar(x - 0.2, [face[int(b)] for b in x], 0.4, color=swatches, edgecolor="#333", label="face")
+    ax.bar(x + 0.2, [body[int(b)] for b in x], 0.4, color=swatches, edgecolor="#333", hatch="//", label="body")
     ax.set_xticks(x)
     ax.set_xlabel("Monk Skin Tone bucket")
     ax.set_ylabel("textures")

@@ -247,7 +247,7 @@ class FrameRateRule(Rule):
         if not seqs:
             return
         std = np.asarray(STANDARD_FPS)
-        stored = defaultdict(int)
+        stored: defaultdict[float, int] = defaultdict(int)
         for e in seqs:
             stored[round(e.target_fps or e.stored_fps, 3)] += (
                 1  # the rate asked for: slower sources are told apart below

@@ -7,16 +7,18 @@ import os
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
+
 from .context import FileRef, QAContext
 from .findings import Finding
 from .rule import Rule, register
 
 
-def _region_masks(ctx: QAContext, catalog) -> dict:
+def _region_masks(ctx: QAContext, catalog) -> dict[str, np.ndarray | None]:
     from ..textures import imageio
     from ..textures.mask import mask_from_map
 
-    out = {}
+    out: dict[str, np.ndarray | None] = {}
     for region, (file, _) in sorted(catalog.region_masks.items()):
         try:
             _, px = imageio.read_full(ctx.library.root / file, "mask")

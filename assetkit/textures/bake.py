@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from ..atomic import atomic_path
 from ..errors import BadArgument, UnreadableFile
@@ -93,7 +94,7 @@ def _region_mask(library: Library, catalog: TextureCatalog, region: str) -> np.n
     return mask_from_map(imageio.to_unit_float(px))
 
 
-def quantisation_variance_lab(lab_mean: np.ndarray, colour_space: str, bits: int) -> np.ndarray:
+def quantisation_variance_lab(lab_mean: npt.ArrayLike, colour_space: str, bits: int) -> np.ndarray:
     """(3,) variance per CIELAB channel that rounding to ``bits``-bit codes adds at ``lab_mean``.
 
     Each encoded channel gains uniform rounding noise of variance ``step^2 / 12``; it reaches
@@ -119,6 +120,11 @@ def encoded_to_linear_float(enc: np.ndarray, colour_space: str) -> np.ndarray:
 
         return np.asarray(_colour().cctf_decoding(np.clip(enc, 0.0, None), function="sRGB"), dtype=np.float64)
     return np.asarray(enc, dtype=np.float64)
+
+
+def _triple(values: np.ndarray) -> tuple[float, float, float]:
+    a, b, c = (float(v) for v in values)
+    return a, b, c
 
 
 def bake_skin(library: Library, face_id: str, body_id: str, out: str | Path) -> BakeResult:
@@ -171,14 +177,16 @@ def bake_skin(library: Library, face_id: str, body_id: str, out: str | Path) -> 
     after = _measure_against(library, catalog, body, out)
     de_after = float(ciede2000_delta(after.lab_mean, face.stats.lab_mean))
     de_before = float(ciede2000_delta(body.stats.lab_mean, face.stats.lab_mean))
-    std_err = tuple(abs(a / f - 1.0) if f > 0 else abs(a) for a, f in zip(after.lab_std, face.stats.lab_std))
+    std_err = tuple(
+        abs(a / f - 1.0) if f > 0 else abs(a) for a, f in zip(after.lab_std, face.stats.lab_std, strict=True)
+    )
     return BakeResult(
         out=str(out),
         face_texture=face.texture_id,
         body_texture=body.texture_id,
         adjust_space=ADJUST_SPACE,
-        adjust_scale=tuple(float(v) for v in scale),
-        adjust_offset=tuple(float(v) for v in offset),
+        adjust_scale=_triple(scale),
+        adjust_offset=_triple(offset),
         width=info.width,
         height=info.height,
         pixel_format=info.pixel_format,
@@ -215,7 +223,7 @@ def _refine(masked: np.ndarray, info, face, scale: np.ndarray, offset: np.ndarra
     face_mean = np.asarray(face.stats.lab_mean, dtype=np.float64)
     face_std = np.asarray(face.stats.lab_std, dtype=np.float64)
     body_mean = np.asarray(skin_tone_stats(encoded_to_linear(masked[:, :3], info.colour_space)).lab_mean)
-    best = None
+    best: tuple[float, np.ndarray, np.ndarray] | None = None
     for _ in range(rounds):
         got = skin_tone_stats(encoded_to_linear(_transform(masked, info, scale, offset)[:, :3], info.colour_space))
         std, mean = np.asarray(got.lab_std), np.asarray(got.lab_mean)
@@ -230,6 +238,8 @@ def _refine(masked: np.ndarray, info, face, scale: np.ndarray, offset: np.ndarra
         # Keep the body's mean mapped where it was, then shift by the remaining mean error.
         offset = offset + (scale - new_scale) * body_mean + 0.5 * (face_mean - mean)
         scale = new_scale
+    if best is None:  # rounds >= 1 always scores once
+        raise ValueError("_refine needs rounds >= 1")
     return best[1], best[2]
 
 

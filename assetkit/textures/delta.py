@@ -14,6 +14,7 @@ holding a texture's statistics picks the right column with :func:`metric_column`
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from ..errors import BadArgument
 
@@ -72,7 +73,7 @@ def redmean_delta_sq_pairwise(rgb1: np.ndarray, rgb2: np.ndarray) -> np.ndarray:
     return face.astype(np.float32) @ np.ascontiguousarray(body.T, dtype=np.float32)
 
 
-def ciede2000_delta(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
+def ciede2000_delta(lab1: npt.ArrayLike, lab2: npt.ArrayLike) -> np.ndarray:
     """CIEDE2000 ΔE00 between CIELAB colours, shapes broadcasting to (..., 3); float64."""
     import os
 

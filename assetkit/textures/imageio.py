@@ -153,8 +153,8 @@ def iter_rows(
     path: str | Path, role: str, rows_per_chunk: int | None = None
 ) -> Iterator[tuple[ImageInfo, int, np.ndarray]]:
     """Yield ``(info, y0, pixels)`` chunks of whole scanlines (rows of tiles for tiled files),
-    ``pixels`` (rows, W, C) in the file's integer type (uint8/uint16) or float32. Raises :class:`UnreadableFile` on decode errors
-    (corrupt or truncated files)."""
+    ``pixels`` (rows, W, C) in the file's integer type (uint8/uint16) or float32. Raises
+    :class:`UnreadableFile` on decode errors (corrupt or truncated files)."""
     path = Path(path)
     inp = _open(path)
     try:
@@ -208,12 +208,14 @@ def read_subsampled(
     chunk plus the subsample.
     """
     parts: list[np.ndarray] = []
-    info = None
+    info: ImageInfo | None = None
     for info, y0, chunk in iter_rows(path, role):
         if step is None:
             step = stats_step(info.width, info.height, max_pixels)
         first = (-y0) % step  # first row in this chunk whose absolute index is a multiple of step
         parts.append(chunk[first::step, ::step].copy() if step > 1 else chunk)
+    if info is None or step is None:  # iter_rows yields at least one chunk for any readable image
+        raise BadImage("image has no rows", path=path)
     return info, np.concatenate(parts, axis=0), step
 
 

@@ -187,6 +187,8 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
 
 def _entry(library: Library, prep: _Prepared) -> TextureEntry:
     s, m = prep.source, prep.measurement
+    if m is None:  # only measured sets reach the catalog
+        raise ValueError(f"texture set {s.name} was not measured")
     maps: dict[str, MapRecord] = {}
     for role in MAP_ROLES:
         if role not in s.maps:
@@ -299,8 +301,8 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                     kind=f"{s.region}-texture",
                     asset_id=s.texture_id,
                     message=(
-                        f"{a.width}x{a.height} {a.pixel_format} {a.colour_space}; Monk {st.monk}, ITA {st.ita_deg:.1f} deg, "
-                        f"sRGB mean {tuple(round(v) for v in st.srgb8_mean)}; mask from {entry.mask_source}"
+                        f"{a.width}x{a.height} {a.pixel_format} {a.colour_space}; "
+                        f"Monk {st.monk}, ITA {st.ita_deg:.1f} deg, sRGB mean {tuple(round(v) for v in st.srgb8_mean)}; mask from {entry.mask_source}"
                         + "".join(f"; warning: {w}" for w in entry.warnings)
                         + _replaced_note(previous, entry)
                     ),

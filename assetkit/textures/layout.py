@@ -9,6 +9,7 @@ the same key); any other key is an error.
 
 from __future__ import annotations
 
+import functools
 import json
 import unicodedata
 from dataclasses import dataclass, field
@@ -100,6 +101,25 @@ def is_texture_root(path: Path) -> bool:
     return False
 
 
+def _set_named(
+    sets: dict[str, TextureSetSource], folded: dict[str, str], region: str, root: Path, name: str
+) -> TextureSetSource:
+    """The set ``name`` of ``region``, created on first mention (``sets`` and ``folded``, the
+    casefolded ids seen, are the region's state)."""
+    if name not in sets:
+        sets[name] = TextureSetSource(region, name, root)
+        key = name.casefold()
+        if key in folded and folded[key] != name:
+            # Ids differing only in case collide on case-insensitive file systems and
+            # in renderers' material names: reject both.
+            other = sets[folded[key]]
+            msg = f"texture ids {region}/{other.name!r} and {region}/{name!r} differ only in case"
+            other.errors.append(DuplicateAsset(msg, asset_id=other.texture_id))
+            sets[name].errors.append(DuplicateAsset(msg, asset_id=f"{region}/{name}"))
+        folded.setdefault(key, name)
+    return sets[name]
+
+
 def discover(root: Path) -> Discovery:
     """All texture sets under one root, sorted by id. Problems found from names alone (an
     unsupported format, two files for one map, a bad name) are attached to the set."""
@@ -109,21 +129,7 @@ def discover(root: Path) -> Discovery:
         if not folder.is_dir():
             continue
         sets: dict[str, TextureSetSource] = {}
-        folded: dict[str, str] = {}
-
-        def get(name: str) -> TextureSetSource:
-            if name not in sets:
-                sets[name] = TextureSetSource(region, name, root)
-                key = name.casefold()
-                if key in folded and folded[key] != name:
-                    # Ids differing only in case collide on case-insensitive file systems and
-                    # in renderers' material names: reject both.
-                    other = sets[folded[key]]
-                    msg = f"texture ids {region}/{other.name!r} and {region}/{name!r} differ only in case"
-                    other.errors.append(DuplicateAsset(msg, asset_id=other.texture_id))
-                    sets[name].errors.append(DuplicateAsset(msg, asset_id=f"{region}/{name}"))
-                folded.setdefault(key, name)
-            return sets[name]
+        get = functools.partial(_set_named, sets, {}, region, root)
 
         for entry in sorted(folder.iterdir(), key=lambda p: p.name):
             if entry.name.startswith("."):

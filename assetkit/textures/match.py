@@ -80,7 +80,7 @@ def filtered_choice(
     Uniform among allowed bodies within ``max_delta``; else the nearest allowed; rows with no
     allowed body at all use every body.
     """
-    any_allowed = allowed.any(axis=1)
+    any_allowed: np.ndarray = np.asarray(allowed.any(axis=1))
     if not any_allowed.all():
         allowed = allowed | ~any_allowed[:, None]
     cand = dist <= max_delta

@@ -122,8 +122,9 @@ def sample_skin(
         if n is not None and n != genders.size:
             raise BadArgument(f"n={n} but {genders.size} face genders were given")
         n = genders.size
-    if n is None or n < 0:
+    if not isinstance(n, (int, np.integer)) or n < 0:
         raise BadArgument(f"the number of samples must be >= 0, got {n}")
+    n = int(n)
     faces, bodies = index.rows("face"), index.rows("body")
     if faces.size == 0 or bodies.size == 0:
         raise EmptyLibrary(
@@ -232,7 +233,7 @@ def summarise_samples(samples: dict) -> dict:
         "rows": n,
         "within_bound": int(np.count_nonzero(samples["within_bound"])),
         "gender_match": int(np.count_nonzero(samples["gender_match"])),
-        "face_monk_counts": {str(int(m)): int(c) for m, c in zip(monk, counts)},
+        "face_monk_counts": {str(int(m)): int(c) for m, c in zip(monk, counts, strict=True)},
         "mean_delta_c": float(samples["delta_c"].mean()) if n else 0.0,
     }
 

@@ -19,13 +19,14 @@ result is clipped to the encodable range and quantised).
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 ADJUST_SPACE = "CIELAB-D65"  # the space adjustment parameters apply in (from linear sRGB)
 _MIN_STD = 1e-6
 
 
 def lab_transfer(
-    face_mean: np.ndarray, face_std: np.ndarray, body_mean: np.ndarray, body_std: np.ndarray
+    face_mean: npt.ArrayLike, face_std: npt.ArrayLike, body_mean: npt.ArrayLike, body_std: npt.ArrayLike
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(scale, offset)`` per CIELAB channel, arrays broadcasting to (..., 3), float64."""
     fm, fs, bm, bs = (np.asarray(a, dtype=np.float64) for a in (face_mean, face_std, body_mean, body_std))
