@@ -151,8 +151,12 @@ def _build(recipes_dir: Path, manifest: dict, lib: Library, tmp: Path, link: boo
         for s in shards:
             src = recipes_dir / s["file"]
             place(src, f"{RECIPES}/{s['file']}", s["sha256"])
-            table = pq.read_table(tmp / RECIPES / s["file"])
-            for col in path_columns(table.schema):
+            schema = pq.read_schema(tmp / RECIPES / s["file"])
+            paths = path_columns(schema)
+            # only the columns naming files or assets: a shard's pose values are most of its bytes
+            ids = [c for c in (*prims.columns, "env_id") if c in schema.names]
+            table = pq.read_table(tmp / RECIPES / s["file"], columns=[*paths, *ids])
+            for col in paths:
                 wanted.update(v for v in pc.unique(table.column(col)).to_pylist() if v)
             referenced |= prims.referenced(table)
             task.advance()
