@@ -102,6 +102,38 @@ def test_bad_texels_are_counted_and_located(value, word):
         latlong.check_texels(rgb)
 
 
+@settings(max_examples=25, deadline=None)
+@given(
+    h=st.integers(8, 300),
+    half=st.booleans(),
+    seed=st.integers(0, 2**32 - 1),
+    block=st.sampled_from([1, 300, 1 << 17]),
+)
+def test_blocked_measure_is_bit_identical_to_the_reference(h, half, seed, block):
+    # ingest's one-pass measure_map must store exactly what luminance + compute_stats give on
+    # the whole float32 map, for any height (grid remainders), block size and pixel type
+    rng = np.random.default_rng(seed)
+    rgb = rng.gamma(0.5, 1.0, (h, 2 * h, 3)) * rng.choice([1.0, 3000.0], (h, 2 * h, 1), p=[0.995, 0.005])
+    pixels = rgb.astype(np.float16 if half else np.float32)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(latlong, "BLOCK_TEXELS", block)
+        lum, stats = latlong.measure_map(pixels)
+    ref = pixels.astype(np.float32)
+    assert lum.tobytes() == latlong.luminance(ref).tobytes()
+    assert stats == latlong.compute_stats(ref)
+    if 2 * h >= latlong.MIN_WIDTH:  # the thumbnail of maps ingest accepts
+        assert latlong.tone_map(pixels).tobytes() == latlong.tone_map(ref).tobytes()
+
+
+@pytest.mark.parametrize("value, word", [(np.nan, "NaN"), (np.inf, "infinite"), (-0.5, "negative")])
+def test_blocked_measure_reports_bad_texels(monkeypatch, value, word):
+    monkeypatch.setattr(latlong, "BLOCK_TEXELS", 4 * 256)  # blocks of 4 rows
+    rgb = sky(256).astype(np.float16)
+    rgb[100, 7, 1] = value  # in the 26th block
+    with pytest.raises(BadImage, match=rf"1 {word} texel\(s\) \(first at row 100, column 7\)"):
+        latlong.measure_map(rgb)
+
+
 def test_sidecar_is_strict():
     assert parse_sidecar({}).setting == ""
     s = parse_sidecar(

@@ -63,20 +63,20 @@ def _discover(root: Path, outcomes: list[Outcome]) -> list[_Source]:
     return [_Source(p, p.stem, p.with_suffix(SIDECAR_SUFFIX)) for p in maps]
 
 
-def _source_hash(src: _Source) -> tuple[str, bytes]:
-    """(source hash over the map and its sidecar, the map's bytes as hashed)."""
+def _source_hash(src: _Source) -> tuple[str, str, bytes]:
+    """(source hash over the map and its sidecar, the map's own hash, the map's bytes as hashed)."""
     data = read_regular_bytes(src.path, MAX_MAP_BYTES, "environment map")
     shas = {src.path.name: sha256_bytes(data)}
     if src.sidecar.exists():
         shas[src.sidecar.name] = sha256_file(src.sidecar)
-    return combine_hashes(shas.items()), data
+    return combine_hashes(shas.items()), shas[src.path.name], data
 
 
 def process_map(
-    library: Library, src: _Source, rel_source: str, source_sha: str, data: bytes, sync: bool = True
+    library: Library, src: _Source, rel_source: str, source_sha: str, data: bytes, map_sha: str, sync: bool = True
 ) -> EnvEntry:
-    """Validate, measure and store one map (``data``: its bytes, as hashed); raises an
-    :class:`AssetkitError` if rejected.
+    """Validate, measure and store one map (``data``: its bytes, as hashed; ``map_sha``: their
+    :func:`sha256_bytes`, so they are hashed once); raises an :class:`AssetkitError` if rejected.
 
     The bytes are written into the version folder first and the map is decoded from that copy,
     so what is checked, measured and catalogued is exactly what was hashed and stored, even if
@@ -92,7 +92,7 @@ def process_map(
             (tmp / src.path.name).write_bytes(data)
             header, rgb, stats = _measure(tmp / src.path.name, src.path)
             latlong.write_png(tmp / THUMBNAIL, latlong.tone_map(rgb))
-    stored = {map_file: sha256_bytes(data), thumb_file: sha256_file(library.root / thumb_file)}
+    stored = {map_file: map_sha, thumb_file: sha256_file(library.root / thumb_file)}
     return EnvEntry(
         env_id=src.name,
         sidecar=sidecar,
@@ -109,13 +109,14 @@ def process_map(
 
 
 def _measure(path: Path, named: Path | None = None):
-    """Decode, check and measure a map; errors name ``named`` (the source) when given."""
-    header, rgb = latlong.read_map(path)
-    lum = latlong.luminance(rgb)
-    latlong.check_texels(rgb, named or path, lum)
-    stats = latlong.compute_stats(rgb, lum)
+    """Decode, check and measure a map; errors name ``named`` (the source) when given.
+
+    Returns ``(header, pixels in the file's type (H, W, 3), stats)``: the checks and statistics
+    run in one blocked pass over the decoded pixels (:func:`latlong.measure_map`)."""
+    header, pixels = latlong.decode_map(path)
+    stats = latlong.measure_map(pixels, named or path)[1]
     latlong.check_not_black(stats, named or path)
-    return header, rgb, stats
+    return header, pixels, stats
 
 
 def _ingested_message(e: EnvEntry) -> str:
@@ -166,13 +167,13 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
         """One map, start to end (read once, hash, compare, store, decode, measure)."""
         path, prev = str(src.path), catalog.entries.get(src.name)
         try:
-            sha, data = _source_hash(src)
+            sha, map_sha, data = _source_hash(src)
             if prev is not None and prev.source_sha256 == sha:
                 return Outcome(
                     path, "unchanged", kind="environment", asset_id=src.name, message="same content as catalogued"
                 ), None
             fresh = not (library.root / version_dir(src.name, sha)).is_dir()
-            entry = process_map(library, src, f"{SOURCE_FOLDER}/{src.path.name}", sha, data, sync=False)
+            entry = process_map(library, src, f"{SOURCE_FOLDER}/{src.path.name}", sha, data, map_sha, sync=False)
             del data
             if fresh:  # flushed on the flusher thread; all flushes finish before the catalog is written
                 flushes.append(flusher.submit(fsync_tree, library.root / entry.data_dir))

@@ -107,6 +107,15 @@ def _check_path(path: Path) -> None:
 def read_map(path: str | Path) -> tuple[MapHeader, np.ndarray]:
     """Decode the RGB channels of a latlong map: ``(header, pixels (H, W, 3) float32)``.
 
+    Raises as :func:`decode_map` does."""
+    header, data = decode_map(path)
+    return header, data.astype(np.float32, copy=False)
+
+
+def decode_map(path: str | Path) -> tuple[MapHeader, np.ndarray]:
+    """Decode the RGB channels of a latlong map in the file's own type: ``(header, pixels
+    (H, W, 3) float16 for a half EXR, else float32)``; half widens to float32 exactly.
+
     Raises :class:`BadImage` for an LDR (integer) map, too few channels, a wrong aspect or size
     (checked from the header, before decoding), :class:`UnreadableFile` for a corrupt file.
     """
@@ -122,14 +131,14 @@ def read_map(path: str | Path) -> tuple[MapHeader, np.ndarray]:
         header = MapHeader(int(spec.width), int(spec.height), int(spec.nchannels), str(spec.format))
         check_header(header, path)
         # Decode in the file's own type (half for most EXRs: no conversion inside OpenImageIO,
-        # about twice as fast) and widen to float32 in numpy.
+        # about twice as fast); :func:`measure_map` widens it to float32 a block at a time.
         data = inp.read_image(0, 0, 0, 3, "half" if header.pixel_format == "half" else "float")
         if data is None or not hasattr(data, "shape") or data.size != header.width * header.height * 3:
             msg = (inp.geterror() or oiio.geterror() or "decoding failed").strip().splitlines()
             raise UnreadableFile(f"map data cannot be decoded, corrupt or truncated ({msg[-1]})", path=path)
     finally:
         inp.close()
-    return header, np.asarray(data).astype(np.float32, copy=False).reshape(header.height, header.width, 3)
+    return header, np.asarray(data).reshape(header.height, header.width, 3)
 
 
 def check_header(h: MapHeader, path: Path | None = None) -> None:
@@ -206,44 +215,103 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
 
 
 def compute_stats(rgb: np.ndarray, lum: np.ndarray | None = None) -> EnvStats:
-    """:class:`EnvStats` of a checked map (H, W, 3) float32 (``lum``: its luminance, if known)."""
+    """:class:`EnvStats` of a checked map (H, W, 3) float32 (``lum``: its luminance, if known).
+
+    The reference, on whole arrays; ingest uses :func:`measure_map`, which gives the same bits."""
     h, w = rgb.shape[:2]
     lum = luminance(rgb) if lum is None else lum
+    band32 = row_geometry(h)[1].astype(np.float32)
+    bh, bw, rows_b, cols_b = _block_grid(h, w)
+    blocks = _block_energy(lum[: rows_b * bh], band32[: rows_b * bh], bh, bw, cols_b)
+    return _stats(lum, lum.sum(axis=1, dtype=np.float64), blocks, float(lum.max()))
+
+
+BLOCK_TEXELS = 1 << 17  # texels per block of rows in :func:`measure_map`: 1.5 MiB of float32 RGB, cache-sized
+
+
+def measure_map(pixels: np.ndarray, path: Path | None = None) -> tuple[np.ndarray, EnvStats]:
+    """:func:`check_texels` and :func:`compute_stats` of (H, W, 3) float16 or float32 pixels in
+    one pass: ``(luminance (H, W) float32, stats)``, bit for bit what the two give on
+    ``pixels.astype(float32)``.
+
+    Blocks of rows (a multiple of the dominant-light grid's block height) are widened to float32
+    into one reused buffer, and each block's luminance, minimum, row sums and grid energies are
+    taken while it is in cache: no full-size float32 RGB copy, each texel read from memory once.
+    Every reduction is per row or per grid block, so doing it a block at a time changes no bit."""
+    h, w = pixels.shape[:2]
+    bh, bw, rows_b, cols_b = _block_grid(h, w)
+    band32 = row_geometry(h)[1].astype(np.float32)
+    lum = np.empty((h, w), np.float32)
+    row_sum = np.empty(h, np.float64)
+    blocks = np.empty((rows_b, cols_b), np.float32)
+    step = bh * max(1, BLOCK_TEXELS // (bh * w))
+    buf = np.empty((min(step, h), w, 3), np.float32)
+    lo, hi = math.inf, -math.inf  # meaningful only when every row sum is finite (else NaN/Inf is reported)
+    for r0 in range(0, h, step):
+        r1 = min(h, r0 + step)
+        block, lb = buf[: r1 - r0], lum[r0:r1]
+        np.copyto(block, pixels[r0:r1])  # float16 -> float32 is exact
+        np.matmul(block, LUMA, out=lb)
+        lo, hi = min(lo, float(block.min())), max(hi, float(lb.max()))
+        np.sum(lb, axis=1, dtype=np.float64, out=row_sum[r0:r1])
+        g1 = min(r1, rows_b * bh)  # r0 and g1 are multiples of bh
+        if g1 > r0:
+            blocks[r0 // bh : g1 // bh] = _block_energy(lb[: g1 - r0], band32[r0:g1], bh, bw, cols_b)
+    # Same verdict as check_texels with lum: a NaN/Inf in a channel makes its row sum non-finite.
+    if not (bool(np.isfinite(row_sum).all()) and lo >= 0):
+        check_texels(pixels.astype(np.float32), path, lum)  # raises, naming every problem
+    return lum, _stats(lum, row_sum, blocks, hi)
+
+
+def _block_grid(h: int, w: int) -> tuple[int, int, int, int]:
+    """(block height, block width, block rows, block columns) of the ~32 x 64 grid
+    :func:`_dominant` starts from (the last ``h % bh`` rows and ``w % bw`` columns left out)."""
+    bh, bw = max(1, h // 32), max(1, w // 64)
+    return bh, bw, h // bh, w // bw
+
+
+def _block_energy(lum: np.ndarray, band32: np.ndarray, bh: int, bw: int, cols_b: int) -> np.ndarray:
+    """(n, cols_b) float32 ``sum Y * band`` per grid block of ``lum`` rows (n * bh, W)."""
+    n = lum.shape[0] // bh
+    weighted = lum[:, : cols_b * bw].reshape(n, bh, cols_b * bw) * band32.reshape(n, bh, 1)
+    return weighted.sum(axis=1).reshape(n, cols_b, bw).sum(axis=2)
+
+
+def _stats(lum: np.ndarray, row_sum: np.ndarray, blocks: np.ndarray, max_luminance: float) -> EnvStats:
+    """:class:`EnvStats` from the luminance (H, W), its float64 row sums and grid energies."""
+    h, w = lum.shape
     _, band, cos_band = row_geometry(h)
     dlon = 2 * np.pi / w
-    row_sum = lum.sum(axis=1, dtype=np.float64)
     energy_total = float(row_sum @ band) * dlon
     illuminance = float(row_sum @ cos_band) * dlon
     upper = float(row_sum[: h // 2] @ band[: h // 2]) * dlon + (
         0.5 * float(row_sum[h // 2] * band[h // 2]) * dlon if h % 2 else 0.0
     )
-    direction, share = _dominant(lum, band, dlon, energy_total)
+    direction, share = _dominant(lum, band, dlon, energy_total, blocks)
     return EnvStats(
         mean_luminance=energy_total / (4 * np.pi),
         illuminance_up=illuminance,
         dominant_direction=direction,
         dominant_share=share,
-        max_luminance=float(lum.max()),
+        max_luminance=max_luminance,
         upper_share=upper / energy_total if energy_total > 0 else 0.0,
     )
 
 
-def _dominant(lum: np.ndarray, band: np.ndarray, dlon: float, total: float) -> tuple[tuple[float, float, float], float]:
+def _dominant(
+    lum: np.ndarray, band: np.ndarray, dlon: float, total: float, blocks: np.ndarray
+) -> tuple[tuple[float, float, float], float]:
     """Energy-weighted direction and energy share of the brightest :data:`CONE_DEG` cone.
 
-    The cone's axis starts at the centroid of the brightest block of a 32 x 64 grid (energy =
-    Y dΩ, so a hot polar texel does not win by its tiny solid angle), then moves to the
-    energy centroid inside the cone once. Only the texels the cone can reach are visited.
+    The cone's axis starts at the centroid of the brightest block of the 32 x 64 grid
+    (``blocks``, from :func:`_block_energy`: energy = Y dΩ, so a hot polar texel does not win
+    by its tiny solid angle), then moves to the energy centroid inside the cone once. Only the
+    texels the cone can reach are visited.
     """
     h, w = lum.shape
     if total <= 0:
         return (0.0, 1.0, 0.0), 0.0
-    bh, bw = max(1, h // 32), max(1, w // 64)
-    rows_b, cols_b = h // bh, w // bw
-    weighted = lum[: rows_b * bh, : cols_b * bw].reshape(rows_b, bh, cols_b * bw) * band[: rows_b * bh].reshape(
-        rows_b, bh, 1
-    ).astype(np.float32)
-    blocks = weighted.sum(axis=1).reshape(rows_b, cols_b, bw).sum(axis=2)
+    bh, bw = _block_grid(h, w)[:2]
     bi, bj = np.unravel_index(int(np.argmax(blocks)), blocks.shape)
     axis = _centroid(lum, band, bi * bh, (bi + 1) * bh, np.arange(bj * bw, (bj + 1) * bw), None)[0]
     share = 0.0
@@ -288,15 +356,16 @@ def check_not_black(stats: EnvStats, path: Path | None = None) -> None:
 
 
 def tone_map(rgb: np.ndarray, size: tuple[int, int] = THUMB_SIZE) -> np.ndarray:
-    """A (h, w, 3) uint8 sRGB preview: block-averaged to ``size`` (width, height), exposed so
-    the mean luminance maps to 0.18, then Reinhard ``x / (1 + x)`` and the sRGB curve."""
+    """A (h, w, 3) uint8 sRGB preview of (H, W, 3) float16/32 pixels: block-averaged to ``size``
+    (width, height), exposed so the mean luminance maps to 0.18, then Reinhard ``x / (1 + x)``
+    and the sRGB curve."""
     h, w = rgb.shape[:2]
     tw, th = size
     fy, fx = max(1, h // th), max(1, w // tw)
     # Average a 4 x 4 grid of texels per thumbnail pixel (not all fy x fx): a preview, and 16x
     # cheaper on a 2K map; anything a texel or more across (a sun) still shows.
     sy, sx = max(1, fy // 4), max(1, fx // 4)
-    sub = rgb[: th * fy : sy, : tw * fx : sx]
+    sub = rgb[: th * fy : sy, : tw * fx : sx].astype(np.float32)  # float16 pixels widen exactly
     ky, kx = fy // sy, fx // sx
     rows = sub.reshape(th, ky, tw * kx, 3).sum(axis=1)  # contiguous sums: fast
     small = rows.reshape(th, tw, kx, 3).sum(axis=2).astype(np.float64) / (ky * kx)
