@@ -125,6 +125,15 @@ def test_blocked_measure_is_bit_identical_to_the_reference(h, half, seed, block)
         assert latlong.tone_map(pixels).tobytes() == latlong.tone_map(ref).tobytes()
 
 
+def test_half_widening_is_numpys_cast_for_every_half():
+    # all 65536 float16 bit patterns (subnormals, -0, Inf, NaN payloads), as blocks of either kind
+    every = np.arange(1 << 16, dtype=np.uint16).view(np.float16).reshape(1 << 8, 1 << 7, 2)[..., [0, 1, 1]]
+    for block in (every[:124], every, every[::-1]):  # [:124]: only non-negative finite halves, the fast path
+        out = np.empty(block.shape, np.float32)
+        latlong._widen(np.ascontiguousarray(block), out)
+        assert out.tobytes() == block.astype(np.float32).tobytes()
+
+
 @pytest.mark.parametrize("value, word", [(np.nan, "NaN"), (np.inf, "infinite"), (-0.5, "negative")])
 def test_blocked_measure_reports_bad_texels(monkeypatch, value, word):
     monkeypatch.setattr(latlong, "BLOCK_TEXELS", 4 * 256)  # blocks of 4 rows

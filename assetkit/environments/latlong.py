@@ -250,7 +250,7 @@ def measure_map(pixels: np.ndarray, path: Path | None = None) -> tuple[np.ndarra
     for r0 in range(0, h, step):
         r1 = min(h, r0 + step)
         block, lb = buf[: r1 - r0], lum[r0:r1]
-        np.copyto(block, pixels[r0:r1])  # float16 -> float32 is exact
+        _widen(pixels[r0:r1], block)
         np.matmul(block, LUMA, out=lb)
         lo, hi = min(lo, float(block.min())), max(hi, float(lb.max()))
         np.sum(lb, axis=1, dtype=np.float64, out=row_sum[r0:r1])
@@ -261,6 +261,29 @@ def measure_map(pixels: np.ndarray, path: Path | None = None) -> tuple[np.ndarra
     if not (bool(np.isfinite(row_sum).all()) and lo >= 0):
         check_texels(pixels.astype(np.float32), path, lum)  # raises, naming every problem
     return lum, _stats(lum, row_sum, blocks, hi)
+
+
+_HALF_TO_FLOAT = np.float32(2.0**112)  # 2^(127 - 15): float32 exponent bias over float16's
+_HALF_SPECIAL = 0x7C00  # float16 bits at or above this: sign set (negative, -0) or exponent all ones (Inf, NaN)
+
+
+def _widen(src: np.ndarray, out: np.ndarray) -> None:
+    """Copy float16 or float32 ``src`` into float32 ``out`` exactly.
+
+    numpy's float16 cast is scalar (about 1 ns a value, a third of a 2K map's measuring time);
+    for non-negative finite halves the float32 bits are the half's bits shifted left 13 and
+    scaled by 2^112 (exact, subnormals included), three vectorised passes. A block holding any
+    sign bit, Inf or NaN takes numpy's cast, so the checks see exactly those values."""
+    if src.dtype != np.float16:
+        np.copyto(out, src)
+        return
+    bits = src.view(np.uint16)
+    if int(bits.max()) >= _HALF_SPECIAL:
+        np.copyto(out, src)
+        return
+    ubits = out.view(np.uint32)
+    np.left_shift(bits, 13, out=ubits, dtype=np.uint32)
+    np.multiply(out, _HALF_TO_FLOAT, out=out)
 
 
 def _block_grid(h: int, w: int) -> tuple[int, int, int, int]:
@@ -312,7 +335,7 @@ def _dominant(
     if total <= 0:
         return (0.0, 1.0, 0.0), 0.0
     bh, bw = _block_grid(h, w)[:2]
-    bi, bj = np.unravel_index(int(np.argmax(blocks)), blocks.shape)
+    bi, bj = (int(i) for i in np.unravel_index(int(np.argmax(blocks)), blocks.shape))
     axis = _centroid(lum, band, bi * bh, (bi + 1) * bh, np.arange(bj * bw, (bj + 1) * bw), None)[0]
     share = 0.0
     for _ in range(2):  # the second pass re-centres the cone on its own energy centroid
