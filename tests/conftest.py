@@ -107,3 +107,23 @@ def default_lib(default_cache):
 @pytest.fixture(autouse=True)
 def _no_library_env(monkeypatch):
     monkeypatch.delenv("ASSETKIT_LIBRARY", raising=False)
+
+
+# --- headless Chromium for the browser tests (pytest-playwright's ``page`` fixture) -------------
+CHROMIUM = "/usr/bin/chromium"  # Debian's package (.ci/run installs it); no Playwright browser download
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+
+@pytest.fixture(scope="session")
+def browser_type_launch_args():
+    """pytest-playwright's launch arguments: Debian's Chromium, headless, no sandbox (containers)."""
+    if not Path(CHROMIUM).is_file():
+        pytest.skip(f"Chromium is not installed at {CHROMIUM} (Debian: apt-get install chromium); .ci/run installs it")
+    return {"executable_path": CHROMIUM, "args": CHROMIUM_ARGS, "headless": True}

@@ -19,7 +19,9 @@ from .texture_fixtures import sidecar, skin8, write_image
 
 # Warnings a clean library is known to carry: none (catalog schema 2 composes every domain under
 # the default prim /Library, which ended library.usda's DefaultPrimChecker warnings).
-KNOWN_WARNING_CHECKS: set[str] = set()
+# The clean library has no identity fits (they need SMPL-H model files): render recipes cannot
+# be made from it, which identity.recipes-ready rightly warns about.
+KNOWN_WARNING_CHECKS: set[str] = {"recipes-ready"}
 
 
 def swatch_rgb(bucket: int) -> tuple[int, int, int]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from . import browse as _browse  # noqa: F401
 from . import clothing as _clothing  # noqa: F401
 from . import export as _export  # noqa: F401
 from . import identity as _identity  # noqa: F401

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import base64
 import io
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -50,15 +48,20 @@ def monk_bar_chart(face: dict[int, int], body: dict[int, int], swatches: list[st
 
 
 def histogram_chart(
-    edges, counts, xlabel: str, ylabel: str = "count", labels: list[str] | None = None, highlight: int | None = None
+    edges,
+    counts,
+    xlabel: str,
+    ylabel: str = "count",
+    labels: list[str] | None = None,
+    highlight: int | set[int] | None = None,
+    width: float = 6.0,
 ) -> str:
-    """Bars of ``counts`` over bins ``edges`` (or categorical ``labels``); ``highlight`` one bar."""
-    fig, ax = _figure()
+    """Bars of ``counts`` over bins ``edges`` (or categorical ``labels``); ``highlight`` one bar or a set of bars."""
+    fig, ax = _figure(width=width)
     n = len(counts)
     x = np.arange(n)
-    colours = ["#4c78a8"] * n
-    if highlight is not None and 0 <= highlight < n:
-        colours[highlight] = "#e45756"
+    marked = {highlight} if isinstance(highlight, int) else set(highlight or ())
+    colours = ["#e45756" if i in marked else "#4c78a8" for i in range(n)]
     ax.bar(x, counts, 0.85, color=colours)
     if labels is None:
         labels = [f"{edges[i]:g}–{edges[i + 1]:g}" if edges[i + 1] < 1e8 else f"≥{edges[i]:g}" for i in range(n)]
@@ -66,35 +69,49 @@ def histogram_chart(
     ax.set_xticklabels(labels, rotation=45 if n > 8 else 0, ha="right" if n > 8 else "center", fontsize=8)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
+    if all(float(c).is_integer() for c in counts):
+        from matplotlib.ticker import MaxNLocator
+
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # no half textures on a count axis
     return _svg(fig)
 
 
 def thumbnail(path: Path, colour_space: str, size: int = 64) -> str | None:
     """A PNG thumbnail (longest side ``size``) of an albedo as a data URI; None if unreadable."""
-    import OpenImageIO as oiio
+    from ..preview.images import map_thumbnail, png_bytes
 
-    buf = oiio.ImageBuf(str(path))
-    if buf.has_error:
-        return None
-    spec = buf.spec()
-    scale = size / max(spec.width, spec.height, 1)
-    w, h = max(1, round(spec.width * scale)), max(1, round(spec.height * scale))
-    small = oiio.ImageBufAlgo.resize(buf, roi=oiio.ROI(0, w, 0, h, 0, 1, 0, spec.nchannels))
-    px = small.get_pixels(oiio.FLOAT)
-    if px is None or px.size == 0:
-        return None
-    px = np.nan_to_num(np.asarray(px, np.float32).reshape(h, w, -1)[..., :3], nan=0.0)
-    if px.shape[2] < 3:
-        px = np.repeat(px[..., :1], 3, axis=2)
-    if colour_space == "linear":  # display as sRGB
-        px = np.where(px <= 0.0031308, 12.92 * px, 1.055 * np.power(np.clip(px, 0, None), 1 / 2.4) - 0.055)
-    rgb8 = np.clip(np.rint(px * 255.0), 0, 255).astype(np.uint8)
-    out = oiio.ImageBuf(np.ascontiguousarray(rgb8))
-    fd, tmp = tempfile.mkstemp(suffix=".png")
-    os.close(fd)
-    try:
-        if not out.write(tmp, oiio.UINT8):
-            return None
-        return data_uri(Path(tmp).read_bytes(), "image/png")
-    finally:
-        os.unlink(tmp)
+    rgb = map_thumbnail(path, "colour", colour_space, size)
+    return None if rgb is None else data_uri(png_bytes(rgb), "image/png")
+
+
+def line_chart(series: dict[str, list[float]], xlabel: str, ylabel: str, log_y: bool = False) -> str:
+    """Lines of ``series`` (label -> values over 1..n), e.g. eigenvalue spectra; log y if asked."""
+    fig, ax = _figure()
+    for label, values in series.items():
+        x = np.arange(1, len(values) + 1)
+        ax.plot(x, values, marker="o", markersize=3, linewidth=1.2, label=label)
+    if log_y:
+        ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(frameon=False, fontsize=8)
+    return _svg(fig)
+
+
+def grouped_bar_chart(groups: dict[str, list[float]], labels: list[str], xlabel: str, ylabel: str) -> str:
+    """Side-by-side bars per label, one colour per group (e.g. per-basis residuals per gender)."""
+    fig, ax = _figure()
+    x = np.arange(len(labels))
+    width = 0.8 / max(len(groups), 1)
+    for k, (name, values) in enumerate(groups.items()):
+        ax.bar(x + (k - (len(groups) - 1) / 2) * width, values, width, label=name)
+    ax.set_xticks(x)
+    ax.set_xticklabels(labels, fontsize=8)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(frameon=False, fontsize=8)
+    return _svg(fig)
+
+
+def png_uri(png: bytes) -> str:
+    return data_uri(png, "image/png")

@@ -180,6 +180,21 @@ def pose_coverage(ctx: QAContext) -> PoseCoverage | None:
     return cov
 
 
+ACTIVATION_BINS = 20
+
+
+def nice_ceiling(x: float) -> float:
+    """The smallest m x 10^k, m in 1, 1.25, 1.5, 2, 2.5, 3, 4, 5, 6, 8, at or above ``x`` (1.0 for
+    x <= 0 or not finite): a readable axis end."""
+    if not (np.isfinite(x) and x > 0):
+        return 1.0
+    k = np.floor(np.log10(x))
+    for m in (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0):
+        if m * 10**k >= x * (1 - 1e-12):
+            return float(m * 10**k)
+    return float(10 ** (k + 1))
+
+
 def expression_coverage(ctx: QAContext) -> dict | None:
     """Activation distribution (mean |weight| per frame) of the stacked expression libraries."""
     if "expression_coverage" in ctx.memo:
@@ -192,7 +207,9 @@ def expression_coverage(ctx: QAContext) -> dict | None:
         ctx.memo["expression_coverage"] = None
         return None
     act = bank.activation
-    edges = np.linspace(0, max(1.0, float(act.max(initial=0))), 11)
+    # Bins over the range the activations use (a 0..1 scale put them all in the first bin).
+    edges = np.linspace(0.0, nice_ceiling(float(act.max(initial=0))), ACTIVATION_BINS + 1)
+    per_shape = np.abs(np.asarray(bank.weights, dtype=np.float64))
     out = {
         "frames": int(act.size),
         "blendshapes": len(bank.names),
@@ -203,6 +220,8 @@ def expression_coverage(ctx: QAContext) -> dict | None:
             "counts": np.histogram(act, edges)[0].tolist(),
         },
         "activation_quantiles": [round(float(q), 6) for q in np.quantile(act, [0, 0.25, 0.5, 0.75, 1])],
+        "blendshape_mean_abs": {n: round(float(v), 6) for n, v in zip(bank.names, per_shape.mean(axis=0), strict=True)},
+        "blendshape_max_abs": {n: round(float(v), 6) for n, v in zip(bank.names, per_shape.max(axis=0), strict=True)},
     }
     ctx.memo["expression_coverage"] = out
     return out

@@ -32,3 +32,29 @@ class IdentityFitsRule(Rule):
                 load(ctx.library)
             except AssetkitError as exc:
                 yield self.failed(exc.message, path.stem, rel)
+
+
+@register
+class RecipesReadyRule(Rule):
+    id = "identity.recipes-ready"
+    description = (
+        "render recipes can be made: the body-shape transfer and face-identity fits they draw identities from exist"
+    )
+    severity = "warning"
+    catalog = "identity"
+
+    def check(self, ctx: QAContext) -> Iterator[Finding]:
+        from ..identity import store
+
+        for path, what, command in (
+            (store.body_path(ctx.library), "body-shape transfer fit", "assetkit identity fit-body"),
+            (store.face_path(ctx.library), "face-identity Gaussians", "assetkit identity fit-face"),
+        ):
+            if not path.exists():
+                rel = path.relative_to(ctx.library.root).as_posix()
+                yield self.failed(
+                    f"render recipes cannot be made (`assetkit sample` needs identities): no {what}; run `{command}`",
+                    path.stem,
+                    rel,
+                    check="recipes-ready",
+                )

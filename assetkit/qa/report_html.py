@@ -1,16 +1,23 @@
 """The HTML report: one self-contained file (styles and images inline, no script, no
-network). Summary counts per catalog at the top, then per catalog its findings, texture
-thumbnails, skin-tone swatch strips sorted by ITA°, Monk-bucket bars, pose-class and weight
-histograms, the expression activation histogram, and the rules that ran."""
+network). Summary counts per catalog at the top, then per catalog its findings and what the
+catalog holds: texture thumbnails, skin-tone swatches sorted by ITA°, Monk-bucket bars;
+pose-class and weight histograms, pose-class galleries (stick figures, T-pose components
+tinted), expression activations; garment albedo/displacement thumbnails and coverage on the
+body UV layout, accessory meshes; identity transfer residuals, the face Gaussians' spectra and
+gender counts; then the rules that ran. Ids and paths wrap only at ``/ . _ -``."""
 
 from __future__ import annotations
 
 import html
+import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..atomic import atomic_write_text
+from ..errors import AssetkitError
+from ..preview.gallery import tpose_components
 from . import charts
 from .findings import OUTCOMES
 from .rules import catalogs
@@ -22,19 +29,29 @@ MAX_ROWS = 2000  # findings shown per catalog (the JSON report has all)
 CSS = """
 body{font:14px/1.4 system-ui,sans-serif;margin:24px;color:#222}
 h1{margin:0 0 4px}h2{border-bottom:2px solid #ddd;padding-bottom:4px;margin-top:32px}
-table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ccc;padding:3px 8px;text-align:left;vertical-align:top}
+table{border-collapse:collapse;margin:8px 0}
+td,th{border:1px solid #ccc;padding:3px 8px;text-align:left;vertical-align:top}
 th{background:#f3f3f3}td.n{text-align:right}.failed{color:#b00020;font-weight:600}
 .could-not-check{color:#8a5a00;font-weight:600}.warning{color:#555}
-.ok{color:#2e7d32;font-weight:600}.strip{display:flex;flex-wrap:wrap;margin:4px 0 12px}
-.strip div{width:10px;height:28px}.thumbs{display:flex;flex-wrap:wrap;gap:4px}
+.ok{color:#2e7d32;font-weight:600}.muted{color:#777}code{font-size:12px}
+.swatches{display:flex;flex-wrap:wrap;gap:4px;margin:4px 0 12px}
+.swatches figure{margin:0;width:46px;font-size:10px;line-height:1.2;text-align:center}
+.swatches div{width:46px;height:34px;border:1px solid #999;border-radius:2px}
+.thumbs{display:flex;flex-wrap:wrap;gap:4px}
 .thumbs figure{margin:0;font-size:10px;text-align:center;width:68px;overflow:hidden}
-.muted{color:#777}code{font-size:12px}.findings td{word-break:break-word}
+.findings td{overflow-wrap:break-word;word-break:normal}code.id{white-space:nowrap}
 .findings td:last-child{min-width:28em}.findings td:nth-child(4){max-width:28em}
+.assets td img{display:block}.gallery img{max-width:100%;display:block;margin:6px 0}
 """
 
 
 def _e(text) -> str:
     return html.escape(str(text), quote=True)
+
+
+def _breakable(text) -> str:
+    """Escaped ``text`` that may wrap only after ``/ . _ -`` (ids and paths never split mid-word)."""
+    return re.sub(r"([/._-])", r"\1<wbr>", _e(text))
 
 
 def _summary(report: QAReport) -> str:
@@ -64,8 +81,8 @@ def _findings_table(findings) -> str:
     rows = []
     for f in findings[:MAX_ROWS]:
         rows.append(
-            f'<tr><td><code>{_e(f.rule)}</code></td><td class="{f.outcome}">{f.outcome}</td>'
-            f"<td>{_e(f.asset)}</td><td><code>{_e(f.file)}</code></td><td>{_e(f.check)}</td>"
+            f'<tr><td><code class="id">{_e(f.rule)}</code></td><td class="{f.outcome}">{f.outcome}</td>'
+            f"<td>{_breakable(f.asset)}</td><td><code>{_breakable(f.file)}</code></td><td>{_e(f.check)}</td>"
             f"<td>{_e(f.message)}</td></tr>"
         )
     more = (
@@ -103,15 +120,17 @@ def _texture_section(report: QAReport) -> str:
         if not sel.size:
             continue
         order = sel[np.lexsort((tex.ids[sel], tex.ita[sel]))]
+        # Swatches big enough to compare, each labelled with its ITA° and Monk bucket.
         sw = "".join(
-            f'<div style="background:rgb({int(round(r))},{int(round(g))},{int(round(b))})" '
-            f'title="{_e(tex.ids[i])}: ITA {tex.ita[i]:.1f}°, Monk {tex.monk[i]}"></div>'
-            for i, (r, g, b) in zip(order, np.clip(tex.srgb8[order], 0, 255))
+            f'<figure title="{_e(tex.ids[i])}: ITA {tex.ita[i]:.1f}°, Monk {tex.monk[i]}">'
+            f'<div style="background:rgb({int(round(r))},{int(round(g))},{int(round(b))})"></div>'
+            f"<figcaption>{tex.ita[i]:.0f}°<br>M{tex.monk[i]}</figcaption></figure>"
+            for i, (r, g, b) in zip(order, np.clip(tex.srgb8[order], 0, 255), strict=True)
         )
         g = cov[region]["gender"]
         parts.append(
             f"<h3>{region.capitalize()} textures: {sel.size}, sorted by ITA° "
-            f'({_e(", ".join(f"{k} {v}" for k, v in g.items()))})</h3><div class="strip">{sw}</div>'
+            f'({_e(", ".join(f"{k} {v}" for k, v in g.items()))})</h3><div class="swatches">{sw}</div>'
         )
         h = cov[region]["ita_histogram"]
         parts.append(
@@ -183,7 +202,9 @@ def _pose_section(report: QAReport) -> str:
         )
         counts = cov["class_counts"]
         keys = sorted(counts, key=int)
-        parts.append("<h3>Pose classes (T-pose class in red)</h3>")
+        classes = _stored_classes(report)
+        tposes = tpose_components(classes) if classes is not None else {int(cov["tpose_class"])}
+        parts.append("<h3>Pose classes (T-pose components in red)</h3>")
         parts.append(
             _img(
                 charts.histogram_chart(
@@ -192,11 +213,12 @@ def _pose_section(report: QAReport) -> str:
                     "pose class",
                     "frames",
                     labels=keys,
-                    highlight=keys.index(str(cov["tpose_class"])) if str(cov["tpose_class"]) in keys else None,
+                    highlight={i for i, k in enumerate(keys) if int(k) in tposes},
                 ),
                 "pose classes",
             )
         )
+        parts.append(_class_galleries(report, classes))
         h = cov["relative_weight_histogram"]
         parts.append("<h3>Sampling weights (relative to uniform)</h3>")
         parts.append(
@@ -214,9 +236,180 @@ def _pose_section(report: QAReport) -> str:
         )
         parts.append(
             _img(
-                charts.histogram_chart(h["edges"], h["counts"], "mean |blendshape weight|", "frames"),
+                charts.histogram_chart(h["edges"], h["counts"], "mean |blendshape weight| per frame", "frames"),
                 "expression activation",
             )
+        )
+        means = ex.get("blendshape_mean_abs") or {}
+        if means:
+            names = list(means)
+            parts.append("<h3>Blendshape use (mean |weight| over frames)</h3>")
+            parts.append(
+                _img(
+                    charts.histogram_chart(
+                        None, [means[n] for n in names], "blendshape", "mean |weight|", labels=names, width=12.0
+                    ),
+                    "blendshape use",
+                )
+            )
+    return "".join(parts)
+
+
+def _stored_classes(report: QAReport):
+    from ..library import Library
+    from ..poses.classify import load_classes
+
+    try:
+        return load_classes(Library(Path(report.library)))
+    except AssetkitError:
+        return None
+
+
+def _class_galleries(report: QAReport, classes) -> str:
+    """Representative frames of every pose class as stick figures (T-pose components tinted)."""
+    from ..library import Library
+    from ..preview.gallery import class_galleries
+    from ..preview.sheet import png_bytes
+
+    if classes is None:
+        return ""
+    try:
+        strips = class_galleries(Library(Path(report.library)), classes)
+    except AssetkitError as exc:
+        return f'<p class="muted">No pose-class gallery: {_e(exc.message)}.</p>'
+    imgs = "".join(
+        _img(charts.png_uri(png_bytes(s.image)), f"class {s.klass}" + (" (T-pose component)" if s.tpose else ""))
+        for s in strips
+    )
+    return (
+        "<h3>Pose classes: representative frames</h3>"
+        '<p class="muted">Frames spread over each class, facing the viewer; T-pose components tinted.</p>'
+        f'<div class="gallery">{imgs}</div>'
+    )
+
+
+def _clothing_section(report: QAReport) -> str:
+    """Per garment its albedo, displacement and coverage on the body UV layout; per accessory its mesh."""
+    from ..clothing.catalog import read_catalog
+    from ..library import Library
+    from ..preview.clothing import accessory_picture, body_uv_layout, garment_pictures
+
+    lib = Library(Path(report.library))
+    try:
+        catalog = read_catalog(lib)
+    except AssetkitError:
+        return ""  # the catalog's own findings say why
+    if not catalog.entries:
+        return '<p class="muted">The library holds no clothing.</p>'
+    layout = body_uv_layout(lib, 80)
+    rows = []
+    for e in catalog.sorted_entries("garment"):
+        pics = dict(garment_pictures(lib, e, layout, 80))
+        cells = "".join(
+            f"<td>{_img(charts.png_uri(pics[c]), c) if c in pics else ''}</td>"
+            for c in ("albedo", "displacement", "coverage on the body UV layout")
+        )
+        rows.append(
+            f"<tr><td>{_breakable(e.asset_id)}</td><td>{_e(e.sidecar.gender_fit)}</td>"
+            f'<td class="n">{e.sidecar.layer}</td><td class="n">{e.covered_share:.1%}</td>{cells}</tr>'
+        )
+    parts = []
+    if rows:
+        note = "" if layout is not None else " (no body region mask in the texture catalog: a blank UV square)"
+        parts.append(
+            f"<h3>Garments: {len(rows)}</h3><p class='muted'>Coverage in orange over the body UV layout{note}.</p>"
+            '<table class="assets"><tr><th>garment</th><th>fit</th><th>layer</th><th>UV covered</th>'
+            f"<th>albedo</th><th>displacement</th><th>coverage</th></tr>{''.join(rows)}</table>"
+        )
+    acc = []
+    for e in catalog.sorted_entries("accessory"):
+        png = accessory_picture(lib, e, 80)
+        stats = e.mesh_stats
+        acc.append(
+            f"<tr><td>{_breakable(e.asset_id)}</td><td>{_e(stats.get('vertices', ''))}</td>"
+            f"<td>{_e(stats.get('faces', ''))}</td><td>{_img(charts.png_uri(png), e.asset_id) if png else ''}</td></tr>"
+        )
+    if acc:
+        parts.append(
+            f"<h3>Accessories: {len(acc)}</h3>"
+            '<table class="assets"><tr><th>accessory</th><th>vertices</th><th>faces</th>'
+            f"<th>mesh, front and three-quarter</th></tr>{''.join(acc)}</table>"
+        )
+    return "".join(parts)
+
+
+def _identity_section(report: QAReport) -> str:
+    """Transfer residuals per gender, the face Gaussians' eigenvalue spectra and gender counts."""
+    from ..identity import store
+    from ..library import Library
+
+    lib = Library(Path(report.library))
+    parts = []
+    body: Any = None  # BodyTransferFit
+    face: Any = None  # FaceGaussians
+    try:
+        body = store.load_body_fit(lib).fit if store.body_path(lib).is_file() else None
+    except AssetkitError:
+        pass  # identity.fits reports it
+    try:
+        face = store.load_face_fit(lib).fit if store.face_path(lib).is_file() else None
+    except AssetkitError:
+        pass
+    if body is None and face is None:
+        return '<p class="muted">No identity fits: render recipes cannot be made (see the findings).</p>'
+    if body is not None:
+        rows = "".join(
+            f"<tr><td>{_e(g)}</td><td>{_e(body.inputs.get(g, {}).get('name', ''))}</td>"
+            f'<td class="n">{t.matrix.shape[0]}</td>'
+            f'<td class="n">{t.residuals["template_rms_mm"]:.3f} / {t.residuals["template_max_mm"]:.3f}</td>'
+            f'<td class="n">{t.residuals["template_relative"]:.2e}</td>'
+            f'<td class="n">{t.transfer_error["rms_mm"]:.3f} / {t.transfer_error["max_mm"]:.3f}</td></tr>'
+            for g, t in sorted(body.genders.items())
+        )
+        parts.append(
+            f"<h3>Body-shape transfer into the neutral model ({body.neutral_betas} betas)</h3>"
+            "<table><tr><th>gender</th><th>model</th><th>betas</th><th>template residual RMS / max (mm)</th>"
+            "<th>template residual (relative)</th>"
+            f"<th>transfer error RMS / max (mm, {body.error_samples} shapes)</th></tr>{rows}</table>"
+        )
+        rel = {g: [float(v) for v in t.residuals["basis_relative"]] for g, t in sorted(body.genders.items())}
+        k = max((len(v) for v in rel.values()), default=0)
+        if k:
+            padded = {g: v + [0.0] * (k - len(v)) for g, v in rel.items()}
+            parts.append(
+                _img(
+                    charts.grouped_bar_chart(
+                        padded, [f"β{i + 1}" for i in range(k)], "gendered shape direction", "relative residual"
+                    ),
+                    "per-direction transfer residuals",
+                )
+            )
+    if face is not None:
+        counts = face.table.get("label_counts", {})
+        parts.append(
+            f"<h3>Face identity Gaussians ({face.dims} dimensions, {face.table.get('rows', 0):,} rows)</h3>"
+            "<table><tr><th>gender label</th><th>rows</th></tr>"
+            + "".join(f'<tr><td>{_e(k)}</td><td class="n">{v:,}</td></tr>' for k, v in sorted(counts.items()))
+            + "</table>"
+        )
+        spectra = {
+            k: sorted(np.linalg.eigvalsh(f.covariance).tolist(), reverse=True) for k, f in sorted(face.fits.items())
+        }
+        parts.append(
+            _img(
+                charts.line_chart(spectra, "component (largest first)", "covariance eigenvalue", log_y=True),
+                "face Gaussian spectra",
+            )
+        )
+        fits = "".join(
+            f"<tr><td>{_e(k)}</td><td class='n'>{f.rows:,}</td><td>{_e(f.method)}</td>"
+            f"<td class='n'>{f.shrinkage:.3f}</td>"
+            f"<td class='n'>{f.min_eigenvalue:.3g}</td><td class='n'>{f.condition_number:.3g}</td></tr>"
+            for k, f in sorted(face.fits.items())
+        )
+        parts.append(
+            "<table><tr><th>fit</th><th>rows</th><th>method</th><th>shrinkage</th><th>min eigenvalue</th>"
+            f"<th>condition number</th></tr>{fits}</table>"
         )
     return "".join(parts)
 
@@ -237,7 +430,12 @@ def report_to_html(report: QAReport) -> str:
         f"content <code>{_e(report.content_hash)}</code></p>",
         _summary(report),
     ]
-    extra = {"textures": _texture_section(report), "poses": _pose_section(report)}
+    extra = {
+        "textures": _texture_section(report),
+        "poses": _pose_section(report),
+        "clothing": _clothing_section(report),
+        "identity": _identity_section(report),
+    }
     for cat in catalogs():
         body.append(
             f'<section id="cat-{cat}"><h2>{cat.capitalize()}</h2>{_findings_table(by_cat[cat])}'
