@@ -93,12 +93,15 @@ def test_refuses_a_folder_that_is_not_a_site(default_lib, tmp_path):
 
 
 def test_empty_library(tmp_path):
+    from assetkit.layout import ensure_layout
     from assetkit.library import Library
 
     lib = Library(tmp_path / "lib")
-    lib.ensure_layout()
+    ensure_layout(lib)
     result = build_site(lib, tmp_path / "site")
-    assert result.sections == {} and "holds no assets" in (tmp_path / "site" / "index.html").read_text()
+    index = (tmp_path / "site" / "index.html").read_text()
+    assert result.sections == {"identity": 0} and "holds no assets" in index
+    assert "render recipes cannot be made" in index  # the identity section says what is missing
 
 
 # --- in the browser ------------------------------------------------------------------------------

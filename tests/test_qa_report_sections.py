@@ -75,7 +75,7 @@ def test_identity_section_shows_residuals_spectra_and_gender_counts(default_repo
     _, page = default_report
     sec = _section(page, "identity")
     body, face = load_body_fit(default_lib).fit, load_face_fit(default_lib).fit
-    for g, t in body.genders.items():
+    for t in body.genders.values():
         assert f"{t.residuals['template_rms_mm']:.3f} / {t.residuals['template_max_mm']:.3f}" in sec
         assert f"{t.transfer_error['rms_mm']:.3f}" in sec
     for label, count in face.table["label_counts"].items():

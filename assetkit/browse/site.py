@@ -256,7 +256,7 @@ def build_site(
             body.append(text)
             pages += n
         nav = "".join(f"<a href='#{s.name}'>{_e(s.title)} ({len(s.assets)})</a>" for s in sections)
-        empty = "" if sections else "<p class='note'>The library holds no assets.</p>"
+        empty = "" if any(s.assets for s in sections) else "<p class='note'>The library holds no assets.</p>"
         header = (
             f"<header><h1>assetkit catalog</h1><p class='muted'>library <code>{_e(library.root)}</code> · "
             f"content <code>{_e(library.content_hash())}</code></p><nav>{nav}</nav></header>"

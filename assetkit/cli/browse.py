@@ -23,7 +23,7 @@ def browse_cmd(
     textures by ITA° with Monk buckets and filters, garments by category, pose classes and
     sequences with stick-figure previews, a page per asset with its attributes and files."""
     from ..browse.site import build_site
-    from ..library import resolve_library
+    from ..default_library import resolve_library
 
     lib = resolve_library(library)
     with progress_sink() as sink:
