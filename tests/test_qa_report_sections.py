@@ -143,8 +143,13 @@ def test_report_in_chromium_ids_on_one_line_and_images_load(default_lib, tmp_pat
     assert broken == 0 and page.evaluate("document.images.length") > 40
     lines = page.eval_on_selector_all("code.id", "cs => cs.map(c => c.getClientRects().length)")
     assert lines and set(lines) == {1}  # a rule id never wraps
-    # Paths break only at separators: where a path cell's text moves to a new line, the
-    # character before the break is one of / . _ -.
+    # Paths break only at separators: squeeze the file column so paths must wrap; where a path's
+    # text moves to a new line, the character before the break is one of / . _ -.
+    page.add_style_tag(content="table.findings td:nth-child(4){width:7em;max-width:7em}")
+    wrapped = page.eval_on_selector_all(
+        "table.findings td:nth-child(4) code", "cs => cs.filter(c => c.getClientRects().length > 1).length"
+    )
+    assert wrapped > 0
     bad = page.evaluate(
         """() => {
           const bad = [];
