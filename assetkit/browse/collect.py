@@ -365,12 +365,62 @@ def collect_identity(library: Library, **_) -> Section | None:
     return Section("identity", "Identity", f"{len(assets)} of 2 identity fits present.", assets, notes=notes)
 
 
+def collect_environments(library: Library, **_) -> Section | None:
+    """HDR environment maps (latlong) with their tone-mapped thumbnails and lighting statistics;
+    filters by setting and lighting."""
+    from ..environments.catalog import read_catalog  # type: ignore[import-not-found,unused-ignore]
+
+    catalog = read_catalog(library)
+    if not catalog.entries:
+        return None
+    assets = []
+    for e in catalog.sorted_entries():
+        st, sc = e.stats, e.sidecar
+        thumb = library.root / e.thumbnail if e.thumbnail else None
+        png = _png(I.map_thumbnail(thumb, "colour", "sRGB", 2 * THUMB)) if thumb is not None else None
+        assets.append(
+            Asset(
+                key=f"environments/{e.env_id}",
+                title=e.env_id,
+                group="",
+                subtitle=f"{sc.setting or 'setting not stated'} · {st.lighting}",
+                attrs={
+                    "setting": sc.setting or "not stated",
+                    "lighting": st.lighting,
+                    "resolution": f"{e.resolution[0]}×{e.resolution[1]} {e.pixel_format}",
+                    "mean luminance": round(st.mean_luminance, 4),
+                    "illuminance up": round(st.illuminance_up, 4),
+                    "dominant direction (Y up)": [round(v, 3) for v in st.dominant_direction],
+                    "dominant share": round(st.dominant_share, 4),
+                    "energy above the horizon": round(st.upper_share, 4),
+                    "max luminance": round(st.max_luminance, 2),
+                    "exposure (EV)": sc.exposure_ev,
+                    "rotation offset (°)": sc.rotation_offset_deg,
+                    "tags": ", ".join(sc.tags) or "none",
+                    "licence": sc.licence,
+                    "source file": e.source_file,
+                },
+                files=[_file_entry(library, rel, sha) for rel, sha in sorted(e.files.items())],
+                pictures=[Picture("latlong, tone-mapped", png)] if png else [],
+                facets={"setting": sc.setting or "not stated", "lighting": st.lighting},
+            )
+        )
+    return Section(
+        "environments",
+        "Environments",
+        f"{len(assets)} HDR environment maps (equirectangular).",
+        assets,
+        filters={k: sorted({a.facets[k] for a in assets}) for k in ("setting", "lighting")},
+    )
+
+
 Collector = Callable[..., Section | None]
 COLLECTORS: dict[str, Collector] = {
     "textures": collect_textures,
     "clothing": collect_clothing,
     "poses": collect_poses,
     "identity": collect_identity,
+    "environments": collect_environments,
 }
 """Domain name -> collector. Sections follow the domain registry's order; a registered domain
 without a collector is listed from its catalog's component prims (:func:`~assetkit.browse.site.generic_section`)."""

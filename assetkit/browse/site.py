@@ -190,7 +190,8 @@ def _section_html(section: Section, writer: _Writer) -> tuple[str, int]:
 
 
 def generic_section(library: Library, name: str) -> Section | None:
-    """A domain without a collector: its catalog's component prims with their attributes."""
+    """A domain without a collector: its catalog's assets (component prims, or prims with an
+    ``assetInfo`` identifier) with their attributes."""
     from .. import usd
 
     path = library.catalog(name)
@@ -202,7 +203,7 @@ def generic_section(library: Library, name: str) -> Section | None:
     while stack:
         spec = stack.pop()
         stack.extend(spec.nameChildren)
-        if spec.kind == "component":
+        if spec.kind == "component" or "identifier" in dict(spec.assetInfo or {}):
             attrs: dict[str, object] = {
                 k: v for k, v in sorted(usd.get_attrs(spec).items()) if isinstance(v, str | int | float | bool)
             }

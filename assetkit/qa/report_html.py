@@ -203,7 +203,8 @@ def _pose_section(report: QAReport) -> str:
         counts = cov["class_counts"]
         keys = sorted(counts, key=int)
         classes = _stored_classes(report)
-        tposes = tpose_components(classes) if classes is not None else {int(cov["tpose_class"])}
+        recorded = cov.get("tpose_classes", [cov["tpose_class"]] if "tpose_class" in cov else [])
+        tposes = tpose_components(classes) if classes is not None else {int(k) for k in recorded}
         parts.append("<h3>Pose classes (T-pose components in red)</h3>")
         parts.append(
             _img(
