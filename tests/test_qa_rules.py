@@ -37,7 +37,12 @@ def test_clean_library_reports_only_the_known_warning(clean):
     report = run_qa(clean)
     assert {r["id"] for r in report.rules} == {c.id for c in all_rules()}
     assert unexpected(report) == []
-    assert report.findings == []  # every layer, library.usda included, validates clean
+    # every layer, library.usda included, validates clean; the one warning: no identity fits
+    # (the clean library has no SMPL-H models), so render recipes cannot be made from it
+    assert sorted((f.rule, f.asset) for f in report.findings) == [
+        ("identity.recipes-ready", "body_transfer"),
+        ("identity.recipes-ready", "face_gaussians"),
+    ]
     cov = report.coverage
     assert all(v == 1 for v in cov["textures"]["face"]["monk"].values())
     assert cov["poses"]["frames"] > 0 and 0 <= cov["poses"]["weights"]["tpose_share_after"] < 0.2
