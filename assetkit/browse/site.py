@@ -165,12 +165,12 @@ def _section_html(section: Section, writer: _Writer) -> tuple[str, int]:
     parts = [f"<section id='{section.name}'><h2>{_e(section.title)}</h2><p>{_e(section.description)}</p>"]
     parts += [f"<p class='note'>{_e(n)}</p>" for n in section.notes]
     if section.pictures:
-        parts.append("<h3>Pose classes</h3><div class='gallery'>")
+        # Folded open: the galleries are the point of the section, but long; one click hides them.
+        parts.append(f"<details open><summary>Pose classes ({len(section.pictures)})</summary><div class='gallery'>")
         for k, pic in enumerate(section.pictures):
             src = writer.image(f"{section.name}-gallery-{k}", pic.png)
-            cap = _e(pic.caption)
-            parts.append(f"<figure><img src='{_e(src)}' alt='{cap}'><figcaption>{cap}</figcaption></figure>")
-        parts.append("</div>")
+            parts.append(f"<img src='{_e(src)}' alt='{_e(pic.caption)}'>")
+        parts.append("</div></details>")
     parts.append(_filters(section))
     parts.append(f"<div class='grid' id='grid-{section.name}'>")
     group = None
