@@ -53,7 +53,7 @@ def histogram_chart(
     xlabel: str,
     ylabel: str = "count",
     labels: list[str] | None = None,
-    highlight: int | set[int] | None = None,
+    highlight: int | set[int] | list[int] | None = None,
     width: float = 6.0,
 ) -> str:
     """Bars of ``counts`` over bins ``edges`` (or categorical ``labels``); ``highlight`` one bar or a set of bars."""

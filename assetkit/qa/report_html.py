@@ -183,6 +183,14 @@ def _thumbnails(report: QAReport, order: np.ndarray) -> str:
     return f'<div class="thumbs">{figs}</div>{note}'
 
 
+def _tpose_text(cov: dict) -> str:
+    if not cov["tpose_classes"]:
+        nearest = cov.get("nearest_rest_distance")
+        near = f"; nearest class {nearest:.2f} rad" if nearest is not None else ""
+        return f"none within {cov['tpose_threshold']:g} rad{near}: no frame is down-weighted"
+    return ", ".join(f"class {k}: {d:.2f} rad" for k, d in cov["tpose_rest_distance"].items())
+
+
 def _pose_section(report: QAReport) -> str:
     cov = report.coverage.get("poses")
     parts = []
@@ -198,7 +206,9 @@ def _pose_section(report: QAReport) -> str:
             f'<tr><th>T-pose share before / after weighting</th><td class="n">{w["tpose_share_before"]:.1%} / '
             f"{w['tpose_share_after']:.2%}</td></tr>"
             f'<tr><th>effective sample size before / after</th><td class="n">{w["ess_before"]:,.0f} / '
-            f"{w['ess_after']:,.0f}</td></tr></table>"
+            f"{w['ess_after']:,.0f}</td></tr>"
+            f"<tr><th>T-pose classes (mean's worst joint from the rest pose)</th><td>{_e(_tpose_text(cov))}</td></tr>"
+            "</table>"
         )
         counts = cov["class_counts"]
         keys = sorted(counts, key=int)
