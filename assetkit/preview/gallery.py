@@ -21,13 +21,8 @@ PER_CLASS = 6
 
 
 def tpose_components(classes) -> set[int]:
-    """The pose classes that are T-pose components (one or several, as the classes record)."""
-    several = getattr(classes, "tpose_classes", None)
-    if several is None:
-        several = classes.meta.get("tpose_classes") if isinstance(classes.meta, dict) else None
-    if several is not None:
-        return {int(k) for k in several}
-    return {int(classes.tpose_class)}
+    """The pose classes that are T-pose components (none, one or several: ``tpose_classes``)."""
+    return {int(k) for k in classes.tpose_classes}
 
 
 @dataclass
@@ -72,7 +67,11 @@ def class_galleries(
             local = int(f - index.offsets[s])
             name = names[s].rsplit("/", 1)[-1]
             cells.append(Cell(j, [name, f"frame {local} · p(T) {float(classes.tpose_prob[f]):.2f}"], k in tposes))
-        title = f"class {k}: {members.size:,} frames" + (" · T-pose component" if k in tposes else "")
+        title = f"class {k}: {members.size:,} frames"
+        rest = getattr(classes, "rest_distance", None)
+        if rest is not None and k < len(rest):
+            title += f" · mean pose {float(rest[k]):.2f} rad from the rest pose (worst joint)"
+        title += " · T-pose component" if k in tposes else ""
         strips.append(
             ClassStrip(k, int(members.size), k in tposes, pick, render_cells(cells, skel.parents, per_class, title))
         )
