@@ -86,19 +86,30 @@ def test_identity_section_shows_residuals_spectra_and_gender_counts(default_repo
 def test_pose_galleries_mark_the_tpose_components(default_report, default_lib):
     from assetkit.poses.classify import load_classes
     from assetkit.preview.draw import TPOSE_BACKGROUND
-    from assetkit.preview.gallery import tpose_components
+    from assetkit.preview.gallery import class_galleries, tpose_components
+    from assetkit.preview.sheet import HEADER_PX, cell_size
 
     report, page = default_report
     classes = load_classes(default_lib)
+    components = tpose_components(classes)
+    assert components  # the default library's sessions start and end in T-pose
     sec = _section(page, "poses")
     gallery = sec.split('<div class="gallery">', 1)[1].split("</div>", 1)[0]
-    imgs = re.findall(r'<img src="(data:image/png;base64,[^"]+)" alt="class (\d+)([^"]*)"', gallery)
+    alts = re.findall(r'<img src="data:image/png;base64,[^"]+" alt="class (\d+)([^"]*)"', gallery)
     nonempty = {int(k) for k, v in classes.counts().items() if v}
-    assert {int(k) for _, k, _ in imgs} == nonempty
-    tinted = np.array(TPOSE_BACKGROUND)
-    for uri, k, note in imgs:
-        has_tint = (np.abs(_png(uri).reshape(-1, 3).astype(int) - tinted).sum(axis=1) < 6).mean() > 0.2
-        assert has_tint == (int(k) in tpose_components(classes)) == ("T-pose component" in note), k
+    assert {int(k) for k, _ in alts} == nonempty
+    assert {int(k) for k, note in alts if "T-pose component" in note} == components
+    # Each shown frame's cell is tinted exactly when that frame is a T-pose (p(T) >= 0.5).
+    cw, ch = cell_size()
+    tinted_cells = 0
+    for strip in class_galleries(default_lib, classes):
+        px = np.asarray(strip.image.convert("RGB")).astype(int)
+        for i, f in enumerate(strip.frames):
+            corner = px[HEADER_PX + 3, i * cw + 3]
+            tinted = np.abs(corner - np.array(TPOSE_BACKGROUND)).sum() < 6
+            assert tinted == (classes.tpose_prob[f] >= 0.5), (strip.klass, i)
+            tinted_cells += tinted
+    assert tinted_cells > 0
 
 
 def test_expression_histogram_spans_the_activations(default_report):

@@ -2,8 +2,9 @@
 
 Representative frames of class ``k`` are spread evenly over its frames in global frame order
 (so over different sequences), drawn facing the viewer (root orientation dropped) with the
-skeleton of :func:`~assetkit.preview.fk.skeleton_for`. Strips of the T-pose component(s) are
-tinted, as T-pose rows are on a contact sheet.
+skeleton of :func:`~assetkit.preview.fk.skeleton_for`. Each strip's title says whether the class
+is a T-pose component (``classes.tpose_classes``) and what share of its frames are T-pose
+(``tpose_prob >= 0.5``); cells of T-pose frames are tinted, as T-pose rows are on a sheet.
 """
 
 from __future__ import annotations
@@ -66,13 +67,11 @@ def class_galleries(
         for f, s, j in zip(pick, seq, joints, strict=True):
             local = int(f - index.offsets[s])
             name = names[s].rsplit("/", 1)[-1]
-            cells.append(Cell(j, [name, f"frame {local} · p(T) {float(classes.tpose_prob[f]):.2f}"], k in tposes))
-        title = f"class {k}: {members.size:,} frames"
-        rest = getattr(classes, "rest_distance", None)
-        if rest is not None and k < len(rest):
-            title += f" · mean pose {float(rest[k]):.2f} rad from the rest pose (worst joint)"
-        title += " · T-pose component" if k in tposes else ""
-        strips.append(
-            ClassStrip(k, int(members.size), k in tposes, pick, render_cells(cells, skel.parents, per_class, title))
-        )
+            p = float(classes.tpose_prob[f])
+            cells.append(Cell(j, [name, f"frame {local} · p(T) {p:.2f}"], p >= 0.5))  # the frame's own call
+        share = float(np.mean(classes.tpose_prob[members] >= 0.5))
+        title = f"class {k}: {members.size:,} frames, {share:.0%} T-pose"
+        title += " · a T-pose component" if k in tposes else ""
+        image = render_cells(cells, skel.parents, per_class, title, legend=not strips)
+        strips.append(ClassStrip(k, int(members.size), k in tposes, pick, image))
     return strips

@@ -102,7 +102,9 @@ def cell_size() -> tuple[int, int]:
     return w, h
 
 
-def render_cells(cells: list[Cell], parents: np.ndarray, columns: int = 8, title: str = "") -> Image.Image:
+def render_cells(
+    cells: list[Cell], parents: np.ndarray, columns: int = 8, title: str = "", legend: bool = True
+) -> Image.Image:
     """A grid of :class:`Cell` figures, ``columns`` per row, under a header line (``title``
     and the colour legend), as an RGB image."""
     if not cells:
@@ -116,7 +118,8 @@ def render_cells(cells: list[Cell], parents: np.ndarray, columns: int = 8, title
     font = D.font(11 * ss)
     small = D.font(10 * ss)
     scale = SCALE * ss
-    header = " · ".join(t for t in (title, LEGEND, "tinted: T-pose" if any(c.tpose for c in cells) else "") if t)
+    tint = "tinted: T-pose" if any(c.tpose for c in cells) else ""
+    header = " · ".join(t for t in (title, LEGEND if legend else "", tint) if t)
     draw.text(
         (PAD_PX * ss, 5 * ss), fit_text(draw, header, (cw * columns - 2 * PAD_PX) * ss, font), fill=D.TEXT, font=font
     )
