@@ -187,3 +187,25 @@ def test_asset_page_from_a_card(site, page):
     page.wait_for_load_state("load")
     assert page.url.endswith("index.html#poses")
     assert seen["errors"] == [] and seen["remote"] == []
+
+
+def test_environments_and_hair_sections(site, default_lib):
+    from assetkit.environments.catalog import read_catalog as read_envs
+    from assetkit.hair.catalog import read_catalog as read_hair
+
+    index = (site / "index.html").read_text()
+    envs, hair = read_envs(default_lib).sorted_entries(), read_hair(default_lib).sorted_entries()
+    assert envs and hair
+    for section, entries, attr in (("environments", envs, "env_id"), ("hair", hair, "asset_id")):
+        part = index.split(f"<section id='{section}'>", 1)[1].split("</section>", 1)[0]
+        keys = re.findall(r"data-key='([^']+)'", part)
+        assert keys == [f"{section}/{getattr(e, attr)}" for e in entries]
+        assert part.count("<img ") == len(entries)  # each pictured (tone-mapped map, drawn strands)
+    e = hair[0]
+    page = (site / "assets" / "pages" / f"{slug('hair/' + e.asset_id)}.html").read_text()
+    assert f"<th>curves</th><td>{e.stats['curves']}</td>" in page and e.payload in page
+    env = envs[0]
+    page = (site / "assets" / "pages" / f"{slug('environments/' + env.env_id)}.html").read_text()
+    assert f"<th>lighting</th><td>{env.stats.lighting}</td>" in page
+    for rel, sha in env.files.items():
+        assert rel in page and sha in page

@@ -368,7 +368,7 @@ def collect_identity(library: Library, **_) -> Section | None:
 def collect_environments(library: Library, **_) -> Section | None:
     """HDR environment maps (latlong) with their tone-mapped thumbnails and lighting statistics;
     filters by setting and lighting."""
-    from ..environments.catalog import read_catalog  # type: ignore[import-not-found,unused-ignore]
+    from ..environments.catalog import read_catalog
 
     catalog = read_catalog(library)
     if not catalog.entries:
@@ -414,6 +414,76 @@ def collect_environments(library: Library, **_) -> Section | None:
     )
 
 
+MAX_STRANDS = 1500  # drawn per hair asset; enough to see the shape, quick to draw
+
+
+def hair_strands(library: Library, entry) -> list[np.ndarray]:
+    """Up to :data:`MAX_STRANDS` strands (each (n, 3) metres) of a hair asset's payload, evenly chosen."""
+    from ..hair.curves import read_curves
+
+    try:
+        curves = read_curves(library.root / entry.payload)
+    except Exception:  # a broken payload is a QA finding; the page lacks its drawing
+        return []
+    strands = []
+    for cs in curves.sets:
+        starts = np.concatenate([[0], np.cumsum(cs.counts)[:-1]])
+        strands += [cs.points[a : a + n].astype(np.float64) for a, n in zip(starts, cs.counts, strict=True)]
+    if len(strands) > MAX_STRANDS:
+        strands = [strands[i] for i in np.linspace(0, len(strands) - 1, MAX_STRANDS).round().astype(int)]
+    return strands
+
+
+def collect_hair(library: Library, **_) -> Section | None:
+    """Hair assets (BasisCurves) by kind, strands drawn front and side in their authored colour;
+    filters by kind and gender fit."""
+    from ..hair.catalog import read_catalog
+
+    catalog = read_catalog(library)
+    if not catalog.entries:
+        return None
+    assets = []
+    for e in catalog.sorted_entries():
+        s, st = e.sidecar, e.stats
+        colour = I.hair_colour(s.melanin, s.redness)
+        strands = hair_strands(library, e)
+        pictures = [Picture("strands, front and side", I.png_bytes(I.curves_drawing(strands, colour, THUMB)))]
+        assets.append(
+            Asset(
+                key=f"hair/{e.asset_id}",
+                title=e.asset_id,
+                group=s.kind,
+                subtitle=f"{s.gender_fit} · melanin {s.melanin:g} · {st.get('curves', 0):,} curves",
+                attrs={
+                    "kind": s.kind,
+                    "gender fit": s.gender_fit,
+                    "melanin": s.melanin,
+                    "redness": s.redness,
+                    "length": s.length or "n/a",
+                    "curves": st.get("curves", ""),
+                    "points": st.get("points", ""),
+                    "mean strand length (m)": round(float(st.get("mean_length_m", 0.0)), 4),
+                    "extent min (m)": st.get("extent_min", ""),
+                    "extent max (m)": st.get("extent_max", ""),
+                    "tags": ", ".join(s.tags) or "none",
+                    "licence": s.licence,
+                    "payload": e.payload,
+                },
+                files=[_file_entry(library, rel, sha) for rel, sha in sorted(e.files.items())],
+                pictures=pictures,
+                facets={"kind": s.kind, "fit": s.gender_fit},
+                swatch="#{:02x}{:02x}{:02x}".format(*colour),
+            )
+        )
+    return Section(
+        "hair",
+        "Hair",
+        f"{len(assets)} hair assets (strands parented to the head).",
+        assets,
+        filters={k: sorted({a.facets[k] for a in assets}) for k in ("kind", "fit")},
+    )
+
+
 Collector = Callable[..., Section | None]
 COLLECTORS: dict[str, Collector] = {
     "textures": collect_textures,
@@ -421,6 +491,7 @@ COLLECTORS: dict[str, Collector] = {
     "poses": collect_poses,
     "identity": collect_identity,
     "environments": collect_environments,
+    "hair": collect_hair,
 }
 """Domain name -> collector. Sections follow the domain registry's order; a registered domain
 without a collector is listed from its catalog's component prims (:func:`~assetkit.browse.site.generic_section`)."""

@@ -52,7 +52,7 @@ def class_galleries(
     skel = skeleton if skeleton is not None else skeleton_for(library)
     tposes = tpose_components(classes)
     names = [e.sequence_id for e in index.sequences]
-    strips = []
+    strips: list[ClassStrip] = []
     components = int(classes.meta.get("components", int(classes.klass.max(initial=-1)) + 1))
     for k in range(components):
         members = np.flatnonzero(classes.klass == k)

@@ -149,3 +149,33 @@ def mesh_drawing(points: np.ndarray, faces: np.ndarray, size: int = 96) -> np.nd
             g = int(55 + 175 * shade[f])
             draw.polygon([(x[f, i], y[f, i]) for i in range(3)], fill=(g, g, min(255, g + 25)))
     return np.asarray(image)
+
+
+def hair_colour(melanin: float, redness: float) -> tuple[int, int, int]:
+    """An approximate display colour (8-bit sRGB) for principled-hair melanin and redness in [0, 1]:
+    blond at no melanin to near-black at full, pulled toward red-brown by ``redness``."""
+    m = float(np.clip(melanin, 0.0, 1.0))
+    r = float(np.clip(redness, 0.0, 1.0))
+    blond, black, red = np.array([226, 196, 140.0]), np.array([28, 22, 18.0]), np.array([150, 62, 30.0])
+    base = blond + (black - blond) * m**0.6
+    out = base + (red - base) * r * (1 - m) ** 0.5
+    return tuple(int(v) for v in np.clip(np.rint(out), 0, 255))  # type: ignore[return-value]
+
+
+def curves_drawing(strands: list[np.ndarray], colour: tuple[int, int, int], size: int = 96) -> np.ndarray:
+    """(size, 2 * size, 3) uint8: hair strands (each (n, 3) metres, head frame, y up, +z forward)
+    drawn as polylines front (from +z) and side (from -x, facing right), one scale for both."""
+    image = Image.new("RGB", (2 * size, size), (255, 255, 255))
+    if not strands:
+        return np.asarray(image)
+    draw = ImageDraw.Draw(image)
+    allp = np.concatenate(strands)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    scale = 0.85 * size / max(float(np.ptp(allp, axis=0).max()), 1e-9)
+    centre = (lo + hi) / 2
+    for k, (u, sign) in enumerate(((0, 1.0), (2, 1.0))):
+        for s in strands:
+            x = k * size + size / 2 + sign * (s[:, u] - centre[u]) * scale
+            y = size / 2 - (s[:, 1] - centre[1]) * scale
+            draw.line(list(zip(x.tolist(), y.tolist(), strict=True)), fill=colour, width=1)
+    return np.asarray(image)
