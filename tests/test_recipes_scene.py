@@ -160,4 +160,5 @@ def test_usd_shard_has_dome_camera_ground_and_hair(default_lib, tmp_path):
         assert np.linalg.norm(to_target) == pytest.approx(t.camera_distance_m[i], rel=1e-5)
         assert (-m[2, :3]) @ to_target / np.linalg.norm(to_target) == pytest.approx(1.0, abs=1e-6)  # aims at it
         assert row.GetChild("Ground").IsValid() == bool(t.ground_plane[i])
-        assert row.GetChild("Hair").GetChild("Eyebrows").GetAttribute("assetkit:parentJoint").Get() == "head"
+        brows = "Eyebrows_" + t.hair_eyebrows[i].split("/")[1]  # named from the asset id (Blender shows it)
+        assert row.GetChild("Hair").GetChild(brows).GetAttribute("assetkit:parentJoint").Get() == "head"
