@@ -29,13 +29,16 @@ def _fixed(a: np.ndarray) -> pa.Array:
     return pa.FixedSizeListArray.from_arrays(pa.array(np.ascontiguousarray(a, np.float32).reshape(-1)), a.shape[1])
 
 
-def sheet_table(tmp_path, fmt: str = "parquet", n: int = 6):
-    """A pose table in sample-poses' schema: even rows raise the left arm, odd rows are their mirror."""
+def sheet_table(tmp_path, fmt: str = "parquet", n: int = 6, root=None):
+    """A pose table in sample-poses' schema: even rows raise the left arm, odd rows are their mirror;
+    ``root`` (3,) axis-angle replaces every row's root orientation."""
     rng = np.random.default_rng(0)
     pose = rng.normal(0, 0.05, (n, 162))  # real poses are never exact zeros
     pose[:, 3 * J_LEFT_SHOULDER + 2] = 1.2  # left arm up from the T-pose (about +z)
     mirrored = np.arange(n) % 2 == 1
     pose[mirrored] = mirror_pose(pose[mirrored])
+    if root is not None:
+        pose[:, 0:3] = root
     values = {
         "sample_id": pa.array(np.arange(100, 100 + n)),
         "dataset": pa.array(["CMU", "BMLrub"] * (n // 2)),
@@ -164,3 +167,42 @@ def test_cli_preview_sequence_errors(default_lib, tmp_path):
     assert r.exit_code == 2 and "--fps" in r.stderr
     r = run("preview", "sequence", seq, "-L", default_lib.root, "--max-frames", "5", "--out", tmp_path / "c.gif")
     assert r.exit_code == 0 and "5 frames" in r.stdout
+
+
+def test_sheet_of_a_recipe_folder_spans_shards(tmp_path):
+    from tests.test_export_pose import pose_values, write_recipe_folder
+
+    values = pose_values(10)
+    genders = ["female", "male"] * 5
+    folder = write_recipe_folder(tmp_path / "recipes", values, genders, np.zeros((10, 16), np.float32))
+    got = read_pose_rows(folder, 2, 9)  # rows 2..8 cross the shards [0,4) [4,7) [7,10)
+    assert [r.row for r, _ in got] == list(range(2, 9))
+    for r, _ in got:
+        np.testing.assert_array_equal(r.body_pose.reshape(-1), values["body_pose"][r.row])
+    result = pose_sheet(folder / "manifest.json", tmp_path / "s.png", (8, 30))
+    assert result.rows == [8, 9]
+
+
+def _ink_box(path, cell_w: int, cell_h: int) -> tuple[int, int]:
+    """(width, height) of the figure strokes in the first cell's front view."""
+    from assetkit.preview.sheet import SCALE, VIEW_WIDTH
+
+    img = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    front = img[HEADER_PX + 14 : HEADER_PX + cell_h - 34, 6 : 6 + int(VIEW_WIDTH["front"] * SCALE)]
+    ink = np.abs(front - np.array(D.LEFT)).sum(axis=2) < 60
+    ink |= np.abs(front - np.array(D.RIGHT)).sum(axis=2) < 60
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    return int(cols[-1] - cols[0]), int(rows[-1] - rows[0])
+
+
+def test_world_keeps_the_root_orientation(tmp_path):
+    # Root 90 deg about +z (forward): the body lies on its side. Facing the viewer (default) it
+    # stands, taller than wide; with --world it lies, wider than tall.
+    table = sheet_table(tmp_path, n=2, root=[0.0, 0.0, np.pi / 2])
+    cw, ch = cell_size()
+    pose_sheet(table, tmp_path / "a.png", (0, 1))
+    pose_sheet(table, tmp_path / "b.png", (0, 1), world=True)
+    w, h = _ink_box(tmp_path / "a.png", cw, ch)
+    assert h > w
+    w, h = _ink_box(tmp_path / "b.png", cw, ch)
+    assert w > h
