@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import stat
 from pathlib import Path
@@ -257,3 +258,89 @@ def test_any_exception_in_one_asset_is_its_rejection(tmp_path, lib, monkeypatch)
     assert ids["headwear/cap"].status == "ingested"
     assert (ids["headwear/usdcap"].status, ids["headwear/usdcap"].error) == ("rejected", "RuntimeError")
     assert "something inside pxr went wrong" in ids["headwear/usdcap"].message
+
+
+def test_obj_face_past_the_vertex_list_never_reaches_pymeshlab(tmp_path, monkeypatch):
+    """pymeshlab writes out of bounds for such a face (the fuzz test saw the heap corrupted
+    and the process abort later), so the OBJ text check must run before it parses the file."""
+    import pymeshlab
+
+    from assetkit.clothing.meshes import load_mesh
+    from assetkit.errors import BadMesh
+
+    mesh = tmp_path / "mesh.obj"
+    mesh.write_text("w 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\n")  # a mistyped 'v': 2 vertices, face wants 3
+
+    def never(self, *args, **kwargs):
+        raise AssertionError("pymeshlab was handed an OBJ whose faces point past its vertices")
+
+    monkeypatch.setattr(pymeshlab.MeshSet, "load_new_mesh", never)
+    with pytest.raises(BadMesh, match="face references vertex 3, but only 2 vertices"):
+        load_mesh(mesh)
+
+
+def test_truncated_normal_and_nan_displacement_maps_are_rejected(tmp_path, lib):
+    """Headers alone say nothing about the pixels: data maps are decoded in full at ingest."""
+    import numpy as np
+
+    root = make_root(
+        tmp_path / "tex",
+        {"good": ((200, 150, 120), "female"), "trunc": ((190, 140, 110), None), "nan": ((180, 130, 100), None)},
+        {},
+    )
+    normal = np.full((32, 32, 3), (128, 128, 255), np.uint8)
+    normal[::3] = (120, 136, 250)  # some texture, so the PNG does not compress to nothing
+    write_image(root / "face" / "good_normal.png", normal)
+    full = write_image(root / "face" / "trunc_normal.png", normal).read_bytes()
+    (root / "face" / "trunc_normal.png").write_bytes(full[: len(full) * 2 // 3])
+    disp = np.full((32, 32, 1), 0.5, np.float32)
+    disp[20, 7] = np.nan
+    write_image(root / "face" / "nan_displacement.tif", disp)
+    report = within(lambda: ingest(lib, [root]), fifos_under=tmp_path)
+    ids = {o.asset_id: o for o in report.outcomes}
+    assert ids["face/good"].status == "ingested", ids["face/good"]
+    assert (ids["face/trunc"].status, ids["face/trunc"].error) == ("rejected", "UnreadableFile"), ids["face/trunc"]
+    assert "normal" in ids["face/trunc"].message
+    assert (ids["face/nan"].status, ids["face/nan"].error) == ("rejected", "BadImage"), ids["face/nan"]
+    assert "displacement map holds 1 NaN or Inf values" in ids["face/nan"].message
+
+
+def test_texture_id_from_another_root_says_it_replaces_the_entry(tmp_path, lib):
+    a = make_root(tmp_path / "a", {"f1": ((200, 150, 120), "female")}, {})
+    b = make_root(tmp_path / "b", {"f1": ((120, 80, 60), "female")}, {})
+    assert ingest(lib, [a]).outcomes[0].status == "ingested"
+    o = next(o for o in ingest(lib, [b]).outcomes if o.asset_id == "face/f1")
+    assert o.status == "ingested" and "replaces the catalogued version (was face/f1_albedo.png, sha256 " in o.message
+
+
+def _deep_tree(top: Path, name: str, levels: int, leaf: bytes) -> None:
+    """``levels`` nested folders called ``name`` under ``top`` (built with dir fds: the full
+    path may exceed PATH_MAX), holding ``deep_poses.npz`` at the bottom."""
+    fd = os.open(top, os.O_RDONLY)
+    try:
+        for _ in range(levels):
+            os.mkdir(name, dir_fd=fd)
+            nfd = os.open(name, os.O_RDONLY, dir_fd=fd)
+            os.close(fd)
+            fd = nfd
+        out = os.open("deep_poses.npz", os.O_WRONLY | os.O_CREAT, 0o644, dir_fd=fd)
+        os.write(out, leaf)
+        os.close(out)
+    finally:
+        os.close(fd)
+
+
+@pytest.mark.parametrize("name, levels, error", [("d" * 200, 30, "UnreadableFile"), ("d", 700, "RecursionError")])
+def test_folders_deeper_than_path_max_or_recursion_are_one_rejection(tmp_path, lib, name, levels, error):
+    from tests.pose_fixtures import npz_bytes
+
+    src = make_tree(tmp_path / "src", {"DS/S1/a_poses.npz": smplh_npz(20)})
+    _deep_tree(src / "DS", name, levels, npz_bytes(smplh_npz(20, seed=4)))
+    try:
+        report = within(lambda: ingest(lib, [src]))
+    finally:  # pytest's own clean-up of old temp folders recurses per level: leave no deep tree
+        shutil.rmtree(src / "DS" / name)
+    o = by_name(report)
+    assert o["a_poses.npz"].status == "ingested"
+    bad = [x for x in report.outcomes if x.status == "rejected"]
+    assert len(bad) == 1 and bad[0].error == error, bad

@@ -30,7 +30,7 @@ from ..progress import ProgressSink
 from ..safe_io import library_write_error, rejection, require_regular
 from . import imageio
 from .catalog import MapRecord, TextureCatalog, TextureEntry, read_catalog, write_catalog
-from .checks import SetMeasurement, check_headers, measure_set
+from .checks import SetMeasurement, check_headers, check_map_pixels, measure_set
 from .index import remove_unreferenced, write_stats_table
 from .layout import MAP_ROLES, REGIONS, TextureSetSource, discover, is_texture_root, read_sidecar
 from .mask import mask_from_map
@@ -172,6 +172,9 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
             more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
             cls = getattr(errors_mod, errors[0].code, BadImage)  # keep the finding's error class
             raise cls(errors[0].message + more, path=errors[0].file or None)
+        for role in sorted(s.maps):
+            if role != "albedo":  # the albedo is decoded whole below; data maps were only header-read
+                check_map_pixels(s.maps[role], role)
         region_mask = masks[s.region].mask if ("mask" not in s.maps and s.region in masks) else None
         prep.measurement = measure_set(s.maps, infos, region_mask)
     except AssetkitError as exc:
@@ -212,6 +215,16 @@ def _entry(library: Library, prep: _Prepared) -> TextureEntry:
         sidecar_sha256=prep.sidecar_sha,
         warnings=prep.warnings,
     )
+
+
+def _replaced_note(previous: TextureEntry | None, entry: TextureEntry) -> str:
+    """Say so when a new version replaces a catalogued set (never silently): ids are the
+    region and name only, so a set from another root with the same name takes its place."""
+    if previous is None:
+        return ""
+    old = previous.maps.get("albedo")
+    was = f" (was {old.source_file}, sha256 {old.sha256.split(':')[-1][:12]})" if old else ""
+    return f"; replaces the catalogued version{was}"
 
 
 def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, progress: ProgressSink) -> list[Outcome]:
@@ -271,6 +284,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                     )
                 )
                 continue
+            previous = catalog.entries.get(s.texture_id)
             try:
                 entry = _entry(library, prep)
             except OSError as exc:  # copying into the library failed: the library's problem, not the set's
@@ -288,6 +302,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                         f"{a.width}x{a.height} {a.pixel_format} {a.colour_space}; Monk {st.monk}, ITA {st.ita_deg:.1f} deg, "
                         f"sRGB mean {tuple(round(v) for v in st.srgb8_mean)}; mask from {entry.mask_source}"
                         + "".join(f"; warning: {w}" for w in entry.warnings)
+                        + _replaced_note(previous, entry)
                     ),
                 )
             )
