@@ -127,3 +127,12 @@ def browser_type_launch_args():
     if not Path(CHROMIUM).is_file():
         pytest.skip(f"Chromium is not installed at {CHROMIUM} (Debian: apt-get install chromium); .ci/run installs it")
     return {"executable_path": CHROMIUM, "args": CHROMIUM_ARGS, "headless": True}
+
+
+try:
+    import pytest_playwright  # noqa: F401  (the plugin provides ``page``)
+except ImportError:  # without the plugin the browser tests skip, saying what to install
+
+    @pytest.fixture
+    def page():
+        pytest.skip("pytest-playwright is not installed (pip install pytest-playwright); .ci/run installs it")
