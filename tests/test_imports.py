@@ -161,3 +161,48 @@ def test_the_parser_sees_every_kind_of_import(tmp_path):
     cycles = find_cycles(graph)
     assert len(cycles) == 1
     assert cycles[0][0] == cycles[0][-1] and set(cycles[0]) == {"assetkit.a", "assetkit.sub.b", "assetkit.c"}
+
+
+# Distribution that provides each top-level module assetkit imports (where the names differ).
+DISTRIBUTIONS = {
+    "pxr": "usd-core",
+    "OpenImageIO": "openimageio",
+    "sklearn": "scikit-learn",
+    "colour": "colour-science",
+    "usd_validation_nvidia": "usd-validation-nvidia",
+}
+
+
+def _declared() -> set[str]:
+    import re
+    import tomllib
+
+    project = tomllib.loads((ROOT.parent / "pyproject.toml").read_text())["project"]
+    specs = list(project["dependencies"]) + [s for extra in project["optional-dependencies"].values() for s in extra]
+    return {re.split(r"[\s\[<>=!~;]", s, maxsplit=1)[0].lower().replace("_", "-") for s in specs}
+
+
+def test_every_third_party_import_is_declared():
+    """Every module assetkit imports, anywhere (function-local included), is the standard
+    library's, assetkit's own, or comes from a distribution pyproject.toml declares."""
+    import sys
+
+    found: dict[str, str] = {}
+    for name, path in module_names().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                tops = [a.name.split(".")[0] for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+                tops = [node.module.split(".")[0]]
+            else:
+                continue
+            for top in tops:
+                if top != PACKAGE and top not in sys.stdlib_module_names:
+                    found.setdefault(top, name)
+    declared = _declared()
+    missing = {
+        top: where
+        for top, where in found.items()
+        if DISTRIBUTIONS.get(top, top).lower().replace("_", "-") not in declared
+    }
+    assert not missing, f"imported but not declared in pyproject.toml: {missing}"
