@@ -261,21 +261,28 @@ def test_a_category_folder_or_one_asset_folder_can_be_ingested(tmp_path):
     assert ingest(lib, [root], IngestOptions()).counts == {"ingested": 2, "unchanged": 2}
 
 
-def test_verify_catalogued_files_for_qa(tmp_path):
-    from assetkit.clothing.verify import verify_entry, verify_library
+def test_qa_rechecks_catalogued_clothing(tmp_path):
+    """QA re-checks what clothing ingest stored: hashes (integrity rules), then the same map and
+    mesh checks on the stored copies (clothing.checks), which cannot check a tampered asset."""
+    from assetkit.qa import run_qa
 
     lib = Library(tmp_path / "lib")
     ingest(lib, [good_root(tmp_path / "src")], IngestOptions())
-    results = verify_library(lib)
-    assert set(results) == {"top/shirt", "bottom/jeans", "gloves/pair", "headwear/cap"}
-    assert all(f.severity != "error" for fs in results.values() for f in fs)
+    clean = run_qa(lib, rules=["integrity.present", "integrity.sha256", "clothing"])
+    assert [f for f in clean.findings if f.catalog == "clothing" and f.severity == "error"] == []
     cat = read_catalog(lib)
     shirt, cap = cat.entries["top/shirt"], cat.entries["headwear/cap"]
     (lib.root / shirt.maps["roughness"]).write_bytes(b"tampered")
     (lib.root / cap.payload).unlink()
-    bad = {f.check: f for f in verify_entry(lib, shirt) + verify_entry(lib, cap)}
-    assert "content changed since ingest" in bad["files.sha256"].message
-    assert bad["files.sha256"].file == shirt.maps["roughness"] and bad["files.present"].file == cap.payload
+    report = run_qa(lib, rules=["integrity.present", "integrity.sha256", "clothing"])
+    bad = {(f.rule, f.asset): f for f in report.findings if f.catalog == "clothing"}
+    changed = bad[("integrity.sha256", "top/shirt")]
+    assert changed.outcome == "failed" and "content changed since ingest" in changed.message
+    assert changed.file == shirt.maps["roughness"]
+    assert bad[("integrity.present", "headwear/cap")].file == cap.payload
+    for asset in ("top/shirt", "headwear/cap"):
+        assert bad[("clothing.checks", asset)].outcome == "could-not-check"
+    assert ("clothing.checks", "bottom/jeans") not in bad  # the untouched assets pass again
 
 
 def test_a_failed_catalog_write_leaves_the_catalog_and_collects_orphans(tmp_path, monkeypatch):

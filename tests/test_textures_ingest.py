@@ -431,11 +431,11 @@ def test_check_texture_set_findings_for_qa(tmp_path):
     black = write_image(d / "k_albedo.png", np.zeros((16, 16, 3), np.uint8))
     assert check_texture_set({"albedo": a}, "face/x") == []
     f = check_texture_set({"albedo": a, "displacement": disp8}, "face/x")
-    assert [(x.severity, x.code) for x in f] == [("warning", "displacement-8bit")] and f[0].asset_id == "face/x"
+    assert [(x.severity, x.check) for x in f] == [("warning", "displacement-8bit")] and f[0].asset == "face/x"
     f = check_texture_set({"albedo": a, "normal": small}, "face/x")
     assert f[0].severity == "error" and "differ in resolution" in f[0].message and f[0].file == str(small)
     f = check_texture_set({"albedo": black}, "face/k")
-    assert [(x.code, x.message) for x in f] == [("BadImage", "albedo is all black")]
+    assert [(x.check, x.message) for x in f] == [("BadImage", "albedo is all black")]
     assert check_texture_set({"normal": small})[0].message == "texture set has no albedo map"
     # ingest records the warning on the catalogued set
     root = tmp_path / "src"

@@ -1,10 +1,14 @@
-"""The record every clothing check returns, so ingest, QA and tests share one shape."""
+"""The check ids of clothing's checks (maps, meshes) and the factory of their findings.
+
+Every clothing check returns the shared :class:`~assetkit.findings.Finding`, so ingest, QA and
+tests see one shape.
+"""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from ..findings import Finding, check_finding, errors, warnings
 
-SEVERITIES = ("error", "warning", "info")
+__all__ = ["CHECKS", "Finding", "errors", "finding", "warnings"]
 
 # Every check id a clothing check can report, with what it checks (for ``qa --list-rules``).
 CHECKS: dict[str, str] = {
@@ -36,35 +40,10 @@ CHECKS: dict[str, str] = {
 }
 
 
-@dataclass(frozen=True)
-class Finding:
-    """One check result. ``severity``: error (the asset is rejected), warning (ingested,
-    recorded in the catalog) or info (a measurement worth recording). ``check`` is a short
-    stable id (``maps.resolution``); ``file`` the file it concerns, relative to the asset folder."""
+def finding(severity: str, check: str, message: str, asset: str = "", file: str = "") -> Finding:
+    """A clothing check's :class:`~assetkit.findings.Finding`; ``check`` must be one of :data:`CHECKS`.
 
-    severity: str
-    check: str
-    message: str
-    asset_id: str = ""
-    file: str = ""
-
-    def __post_init__(self):
-        if self.severity not in SEVERITIES:
-            raise ValueError(f"severity must be one of {SEVERITIES}, got {self.severity!r}")
-        if self.check not in CHECKS:
-            raise ValueError(f"unknown check id {self.check!r}; add it to CHECKS")
-
-    def text(self) -> str:
-        """``file: message`` (or just the message), one line."""
-        return f"{self.file}: {self.message}" if self.file else self.message
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
-def errors(findings: list[Finding]) -> list[Finding]:
-    return [f for f in findings if f.severity == "error"]
-
-
-def warnings_(findings: list[Finding]) -> list[Finding]:
-    return [f for f in findings if f.severity == "warning"]
+    ``file`` is relative to the asset folder."""
+    if check not in CHECKS:
+        raise ValueError(f"unknown check id {check!r}; add it to CHECKS")
+    return check_finding(severity, check, message, asset, file)

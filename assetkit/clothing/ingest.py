@@ -29,7 +29,7 @@ from ..library import Library
 from ..progress import ProgressSink
 from .catalog import ClothingEntry, read_catalog, write_catalog
 from .categories import GARMENT, category_names
-from .findings import Finding, errors
+from .findings import Finding, errors, finding
 from .maps import CHECK_MAX_PIXELS, IMAGE_SUFFIXES, check_garment_maps, read_map, write_opengl_normal_map
 from .materials import MATERIAL_ROLES
 from .meshes import check_accessory_folder, check_uv
@@ -90,7 +90,7 @@ def check_textures(folder: Path, asset_id: str) -> list[Finding]:
             try:
                 read_map(p, "texture", max_pixels=CHECK_MAX_PIXELS)
             except AssetkitError as exc:
-                out.append(Finding("error", "mesh.textures", exc.message, asset_id, p.name))
+                out.append(finding("error", "mesh.textures", exc.message, asset_id, p.name))
     return out
 
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import BadImage, UnreadableFile
 from . import coverage as cov
-from .findings import Finding, errors
+from .findings import Finding, errors, finding
 from .sidecar import Sidecar
 
 REQUIRED_MAPS = ("albedo", "displacement", "normal", "roughness", "metallic")
@@ -164,7 +164,7 @@ def find_maps(folder: str | Path, asset_id: str = "") -> tuple[dict[str, Path], 
     for role in REQUIRED_MAPS:
         if role not in found:
             findings.append(
-                Finding(
+                finding(
                     "error",
                     "maps.present",
                     f"required {role} map is missing (expected {role}.png, .exr, .tif or .jpg)",
@@ -174,7 +174,7 @@ def find_maps(folder: str | Path, asset_id: str = "") -> tuple[dict[str, Path], 
     for role, paths in found.items():
         if len(paths) > 1:
             findings.append(
-                Finding(
+                finding(
                     "error",
                     "maps.present",
                     f"{len(paths)} files for the {role} map ({', '.join(p.name for p in paths)}); keep one",
@@ -198,11 +198,11 @@ def check_resolution(images: dict[str, MapImage], asset_id: str = "") -> list[Fi
     out = []
     if len(set(sizes.values())) > 1:
         listing = ", ".join(f"{images[r].file} {w}x{h}" for r, (w, h) in sorted(sizes.items()))
-        out.append(Finding("error", "maps.resolution", f"maps differ in resolution: {listing}", asset_id))
+        out.append(finding("error", "maps.resolution", f"maps differ in resolution: {listing}", asset_id))
     for r, (w, h) in sorted(sizes.items()):
         if min(w, h) < MIN_RESOLUTION:
             out.append(
-                Finding(
+                finding(
                     "error",
                     "maps.resolution",
                     f"{w}x{h} is below the minimum {MIN_RESOLUTION}x{MIN_RESOLUTION}",
@@ -229,7 +229,7 @@ def check_channels(img: MapImage, asset_id: str = "") -> list[Finding]:
                 f"{img.role} map has {c} different channels (up to {spread:.3f} apart); "
                 "expected one channel (or identical channels)"
             )
-    return [Finding("error", "maps.channels", bad, asset_id, img.file)] if bad else []
+    return [finding("error", "maps.channels", bad, asset_id, img.file)] if bad else []
 
 
 def scalar(img: MapImage) -> np.ndarray:
@@ -239,7 +239,7 @@ def scalar(img: MapImage) -> np.ndarray:
 
 def check_finite(img: MapImage, asset_id: str = "") -> list[Finding]:
     if img.nonfinite or not np.isfinite(img.pixels).all():
-        return [Finding("error", "maps.finite", f"{img.role} map holds NaN or Inf values", asset_id, img.file)]
+        return [finding("error", "maps.finite", f"{img.role} map holds NaN or Inf values", asset_id, img.file)]
     return []
 
 
@@ -247,7 +247,7 @@ def check_displacement_depth(img: MapImage, asset_id: str = "") -> list[Finding]
     """16-bit or float displacement; 8-bit is a warning (256 levels band on a lit surface)."""
     if img.bits is not None and img.bits < 16:
         return [
-            Finding(
+            finding(
                 "warning",
                 "maps.displacement_depth",
                 f"displacement is {img.bits}-bit; use 16-bit or float to avoid visible banding",
@@ -264,7 +264,7 @@ def check_colour_space(img: MapImage, asset_id: str = "") -> list[Finding]:
     if img.role == "albedo":
         if img.bits is None:
             return [
-                Finding(
+                finding(
                     "error",
                     "maps.colour_space",
                     f"albedo is stored as linear {img.format}; albedo must be an sRGB-encoded 8- or 16-bit image",
@@ -274,7 +274,7 @@ def check_colour_space(img: MapImage, asset_id: str = "") -> list[Finding]:
             ]
         if ("lin" in tag or "raw" in tag or "acescg" in tag) and "srgb" not in tag:
             return [
-                Finding(
+                finding(
                     "error",
                     "maps.colour_space",
                     f"albedo is tagged {img.tag!r}; albedo must be sRGB-encoded",
@@ -285,7 +285,7 @@ def check_colour_space(img: MapImage, asset_id: str = "") -> list[Finding]:
         return []
     if img.has_icc:
         return [
-            Finding(
+            finding(
                 "warning",
                 "maps.colour_space",
                 f"{img.role} map carries an ICC profile; it is data and will be read raw (no colour conversion)",
@@ -314,7 +314,7 @@ def check_normal_map(img: MapImage, convention: str, asset_id: str = "") -> list
     length_err = float(np.mean(np.abs(np.linalg.norm(n, axis=2) - 1.0)))
     if length_err > NORMAL_LENGTH_TOL:
         return [
-            Finding(
+            finding(
                 "error",
                 "maps.normal",
                 f"normal map does not decode to unit vectors (mean | |n| - 1 | = "
@@ -326,7 +326,7 @@ def check_normal_map(img: MapImage, convention: str, asset_id: str = "") -> list
     mean_z = float(n[..., 2].mean())
     if mean_z <= 0.0:
         return [
-            Finding(
+            finding(
                 "error",
                 "maps.normal",
                 f"normal map has z <= 0 on average (mean z = {mean_z:.2f}): it is flipped or not a tangent-space map",
@@ -343,7 +343,7 @@ def check_unit_range(img: MapImage, asset_id: str = "") -> list[Finding]:
     lo, hi = float(px.min()), float(px.max())
     if lo < -1e-6 or hi > 1.0 + 1e-6:
         return [
-            Finding(
+            finding(
                 "error",
                 "maps.range",
                 f"{img.role} values span [{lo:.3g}, {hi:.3g}]; expected [0, 1]",
@@ -379,7 +379,7 @@ def check_garment_maps(folder: str | Path, sidecar: Sidecar, asset_id: str = "")
         try:
             images[role] = read_map(path, role, max_pixels=CHECK_MAX_PIXELS)
         except (UnreadableFile, BadImage) as exc:
-            findings.append(Finding("error", "maps.readable", exc.message, asset_id, path.name))
+            findings.append(finding("error", "maps.readable", exc.message, asset_id, path.name))
     findings += check_resolution(images, asset_id)
     for role, img in sorted(images.items()):
         own = check_channels(img, asset_id) + check_finite(img, asset_id)
@@ -404,7 +404,7 @@ def check_garment_maps(folder: str | Path, sidecar: Sidecar, asset_id: str = "")
     result.covered_share = float(mask.mean())
     if not mask.any():
         findings.append(
-            Finding(
+            finding(
                 "error",
                 "maps.coverage",
                 "coverage is empty: displacement equals the midlevel "

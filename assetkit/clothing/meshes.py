@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadMesh, UnreadableFile
-from .findings import Finding
+from .findings import Finding, finding
 
 MESH_NAMES = ("mesh.obj", "mesh.ply", "mesh.usd", "mesh.usda", "mesh.usdc")
 SIZE_RANGE_M = (0.02, 0.6)  # largest bounding-box side of a head accessory, metres
@@ -232,7 +232,7 @@ def check_size(mesh: MeshData, asset_id: str = "", file: str = "") -> list[Findi
     else:
         hint = "no head accessory is that size"
     return [
-        Finding(
+        finding(
             "error",
             "mesh.size",
             f"bounding box is {size:.4g} units across; expected {lo:g}-{hi:g} m for a head accessory: {hint}",
@@ -248,7 +248,7 @@ def check_mesh(mesh: MeshData, asset_id: str = "", file: str = "") -> list[Findi
     out: list[Finding] = []
 
     def add(sev, check, msg):
-        out.append(Finding(sev, check, msg, asset_id, file))
+        out.append(finding(sev, check, msg, asset_id, file))
 
     v, f = len(mesh.points), len(mesh.faces)
     add("info", "mesh.counts", f"{v} vertices, {f} faces")
@@ -288,7 +288,7 @@ def check_uv(mesh: MeshData, textures: dict[str, str], asset_id: str = "", file:
     """Material textures (role -> file) need texture coordinates to be bound."""
     if textures and mesh.uv is None:
         return [
-            Finding(
+            finding(
                 "warning",
                 "mesh.uv",
                 f"{', '.join(sorted(textures.values()))} cannot be bound: the mesh "
@@ -298,7 +298,7 @@ def check_uv(mesh: MeshData, textures: dict[str, str], asset_id: str = "", file:
             )
         ]
     if mesh.uv is not None and not np.isfinite(mesh.uv).all():
-        return [Finding("error", "mesh.uv", "texture coordinates hold NaN or Inf", asset_id, file)]
+        return [finding("error", "mesh.uv", "texture coordinates hold NaN or Inf", asset_id, file)]
     return []
 
 
@@ -308,11 +308,11 @@ def check_accessory_folder(folder: str | Path, asset_id: str = "") -> tuple[Mesh
     meshes = find_mesh(folder)
     if not meshes:
         return None, [
-            Finding("error", "mesh.present", f"no mesh file (expected one of {', '.join(MESH_NAMES)})", asset_id)
+            finding("error", "mesh.present", f"no mesh file (expected one of {', '.join(MESH_NAMES)})", asset_id)
         ]
     if len(meshes) > 1:
         return None, [
-            Finding(
+            finding(
                 "error",
                 "mesh.present",
                 f"{len(meshes)} mesh files ({', '.join(p.name for p in meshes)}); keep one",
@@ -322,5 +322,5 @@ def check_accessory_folder(folder: str | Path, asset_id: str = "") -> tuple[Mesh
     try:
         mesh = load_mesh(meshes[0])
     except (BadMesh, UnreadableFile) as exc:
-        return None, [Finding("error", "mesh.load", exc.message, asset_id, meshes[0].name)]
+        return None, [finding("error", "mesh.load", exc.message, asset_id, meshes[0].name)]
     return mesh, check_mesh(mesh, asset_id, meshes[0].name)

@@ -50,10 +50,8 @@ class ClothingChecksRule(Rule):
         with ctx.progress.task("check clothing", total=len(todo), unit="asset") as task:
             for e, findings in map(run, todo):
                 for f in findings:
-                    if f.severity == "info":
-                        continue  # measurements, not problems
-                    file = f"{e.data_dir}/files/{f.file}" if f.file else ""
-                    make = self.failed if f.severity == "error" else self.warning
-                    out.append(make(f.message, e.asset_id, file, check=f.check))
+                    judged = self.judge(f, e.asset_id, f"{e.data_dir}/files/{f.file}" if f.file else "")
+                    if judged is not None:
+                        out.append(judged)
                 task.advance()
         yield from out

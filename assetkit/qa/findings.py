@@ -7,55 +7,19 @@ As in USD's validation framework, a rule's result on an asset is kept apart in t
   message says why. It carries the rule's severity, so an unverifiable error rule still
   blocks a render at ``--fail-on error``;
 - ``warning``: the asset passes but something deserves a look (severity ``warning``).
+
+The type is the one :class:`assetkit.findings.Finding` that ingest's checks return too; a QA
+finding has ``catalog``, ``rule`` and ``outcome`` set.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from enum import Enum
+from ..findings import OUTCOMES, Finding, Outcome
 
-SEVERITIES = ("error", "warning")
+__all__ = ["LIBRARY", "OUTCOMES", "SEVERITIES", "CannotCheck", "Finding", "Outcome", "at_or_above", "summarise"]
+
+SEVERITIES = ("error", "warning")  # of a QA finding (and the --fail-on levels)
 LIBRARY = "library"  # the catalog of findings about the library as a whole (the root layer)
-
-
-class Outcome(str, Enum):
-    FAILED = "failed"
-    COULD_NOT_CHECK = "could-not-check"
-    WARNING = "warning"
-
-
-OUTCOMES = tuple(o.value for o in Outcome)
-
-
-@dataclass(frozen=True, order=True)
-class Finding:
-    """One QA result. Field order is the sort order of reports (stable, diffable).
-
-    ``catalog``: the catalog it concerns (``library`` for the root layer); ``rule``: the rule
-    id; ``asset``: asset id (sequence id, texture id, garment id, layer name) or ``""``;
-    ``file``: path relative to the library root or ``""``; ``check``: the finer check name
-    inside the rule (a USD validator's rule, a texture/clothing check id) or ``""``.
-    """
-
-    catalog: str
-    rule: str
-    asset: str
-    file: str
-    check: str
-    outcome: str
-    severity: str
-    message: str
-
-    def __post_init__(self):
-        if self.outcome not in OUTCOMES:
-            raise ValueError(f"outcome must be one of {OUTCOMES}, got {self.outcome!r}")
-        if self.severity not in SEVERITIES:
-            raise ValueError(f"severity must be one of {SEVERITIES}, got {self.severity!r}")
-        if not self.catalog:
-            raise ValueError("a finding names its catalog (a domain, or 'library')")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def at_or_above(finding: Finding, level: str) -> bool:

@@ -57,6 +57,16 @@ class Rule:
     ) -> Finding:
         return self._finding(Outcome.COULD_NOT_CHECK, self.severity, reason, asset, file, check, catalog)
 
+    def judge(self, found: Finding, asset: str, file: str) -> Finding | None:
+        """A check's finding (ingest's map or mesh checks re-run by this rule) as this rule's:
+        error → failed, warning → warning, info (a measurement) → ``None``. ``file``: the
+        finding's file relative to the library root."""
+        if found.severity == "info":
+            return None
+        if found.severity == "error":
+            return self.failed(found.message, asset, file, check=found.check)
+        return self.warning(found.message, asset, file, check=found.check)
+
     def run(self, ctx: QAContext) -> list[Finding]:
         """:meth:`check`, with library errors turned into one could-not-check finding."""
         try:

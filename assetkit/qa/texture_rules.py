@@ -70,8 +70,8 @@ class TextureMapsRule(Rule):
         ):
             for e, findings in pool.map(run, todo):
                 for f in findings:
-                    file = f.file.removeprefix(root)
-                    make = self.failed if f.severity == "error" else self.warning
-                    out.append(make(f.message, e.texture_id, file, check=f.code))
+                    judged = self.judge(f, e.texture_id, f.file.removeprefix(root))
+                    if judged is not None:
+                        out.append(judged)
                 task.advance()
         yield from out

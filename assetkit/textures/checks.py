@@ -14,20 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import AssetkitError, BadImage
+from ..findings import Finding, check_finding
 from . import imageio
 from .mask import default_mask, gutter_threshold, mask_from_map, resample_nearest
 from .skintone import SkinToneStats, encoded_to_linear, skin_tone_stats
-
-
-@dataclass(frozen=True)
-class Finding:
-    """One problem of a texture set. ``severity``: ``error`` | ``warning``."""
-
-    severity: str
-    code: str  # the error class name (errors) or a short warning id
-    message: str
-    asset_id: str = ""
-    file: str = ""
 
 
 @dataclass(frozen=True)
@@ -51,20 +41,20 @@ def check_headers(maps: dict[str, Path], asset_id: str = "") -> tuple[dict[str, 
             infos[role] = imageio.read_info(maps[role], role)
         except AssetkitError as exc:
             findings.append(
-                Finding("error", type(exc).__name__, f"{role} map: {exc.message}", asset_id, str(maps[role]))
+                check_finding("error", type(exc).__name__, f"{role} map: {exc.message}", asset_id, str(maps[role]))
             )
     albedo = infos.get("albedo")
     if albedo is not None and albedo.channels < 3:
         kind = "single-channel" if albedo.channels == 1 else f"{albedo.channels}-channel"
         findings.append(
-            Finding(
+            check_finding(
                 "error", "BadImage", f"albedo is {kind}; an RGB or RGBA albedo is required", asset_id, str(albedo.path)
             )
         )
     normal = infos.get("normal")
     if normal is not None and normal.channels < 3:
         findings.append(
-            Finding(
+            check_finding(
                 "error",
                 "BadImage",
                 f"normal map has {normal.channels} channel(s); 3 are required",
@@ -76,7 +66,7 @@ def check_headers(maps: dict[str, Path], asset_id: str = "") -> tuple[dict[str, 
         for role, info in sorted(infos.items()):
             if (info.width, info.height) != (albedo.width, albedo.height):
                 findings.append(
-                    Finding(
+                    check_finding(
                         "error",
                         "BadImage",
                         f"maps differ in resolution: albedo is {albedo.width}x{albedo.height}, "
@@ -88,7 +78,7 @@ def check_headers(maps: dict[str, Path], asset_id: str = "") -> tuple[dict[str, 
     disp = infos.get("displacement")
     if disp is not None and disp.bits == 8:
         findings.append(
-            Finding(
+            check_finding(
                 "warning",
                 "displacement-8bit",
                 "displacement map is 8-bit; heights are quantised to 256 levels (prefer 16-bit or float)",
@@ -157,12 +147,14 @@ def check_texture_set(
     """Every problem of a texture set as findings (header checks, then content if ``decode``)."""
     if "albedo" not in maps:
         return [
-            Finding("error", "BadImage", "texture set has no albedo map", asset_id, str(next(iter(maps.values()), "")))
+            check_finding(
+                "error", "BadImage", "texture set has no albedo map", asset_id, str(next(iter(maps.values()), ""))
+            )
         ]
     infos, findings = check_headers(maps, asset_id)
     if decode and not any(f.severity == "error" for f in findings):
         try:
             measure_set(maps, infos, region_mask)
         except AssetkitError as exc:
-            findings.append(Finding("error", type(exc).__name__, exc.message, asset_id, exc.path or ""))
+            findings.append(check_finding("error", type(exc).__name__, exc.message, asset_id, exc.path or ""))
     return findings

@@ -167,7 +167,7 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
         prep.warnings = [f.message for f in findings if f.severity == "warning"]
         if errors:
             more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
-            cls = getattr(errors_mod, errors[0].code, BadImage)  # keep the finding's error class
+            cls = getattr(errors_mod, errors[0].check, BadImage)  # keep the finding's error class
             raise cls(errors[0].message + more, path=errors[0].file or None)
         region_mask = masks[s.region].mask if ("mask" not in s.maps and s.region in masks) else None
         prep.measurement = measure_set(s.maps, infos, region_mask)
