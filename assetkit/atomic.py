@@ -1,8 +1,9 @@
-"""Atomic file writes: write a temp file in the target folder, fsync, then ``os.replace``.
+"""Atomic writes: write a temp file (or folder) beside the target, fsync, then ``os.replace``.
 
 A process killed at any moment leaves either the old file or the new one, never a half-written
-one. Temp names start with ``.tmp-`` so :func:`remove_stale_temps` can sweep what a killed
-writer left behind.
+one. Folders (a frame-store segment, a clothing version folder, pose classes, the default
+library) go the same way through :func:`atomic_folder` / :func:`commit_folder`. Temp names start
+with ``.tmp-`` so :func:`remove_stale_temps` can sweep what a killed writer left behind.
 """
 
 from __future__ import annotations
@@ -95,3 +96,56 @@ def remove_stale_temps(folder: str | Path) -> list[Path]:
                     entry.unlink()
             removed.append(entry)
     return removed
+
+
+def temp_folder(target: str | Path) -> Path:
+    """A new empty temp folder beside ``target`` (``.tmp-<name>-XXXX``), to fill and then
+    :func:`commit_folder`; :func:`remove_stale_temps` sweeps it if the writer is killed."""
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    return Path(tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{target.name}-", dir=target.parent))
+
+
+def commit_folder(tmp: str | Path, target: str | Path, *, replace: bool = False) -> None:
+    """Move the filled temp folder ``tmp`` to ``target`` atomically and durably.
+
+    Every file and folder inside is fsynced first, then one rename puts it in place and the
+    parent folder is fsynced, so after a crash ``target`` is either absent (or the old one) or
+    complete. ``replace``: an existing ``target`` is swapped out (renamed aside, then deleted;
+    readers see the old folder or the new, or for an instant none); otherwise an existing
+    ``target`` raises :class:`FileExistsError` and ``tmp`` is left for the caller.
+    """
+    tmp, target = Path(tmp), Path(target)
+    for dirpath, _, filenames in os.walk(tmp, topdown=False):
+        for name in filenames:
+            with open(Path(dirpath) / name, "rb") as fh:
+                os.fsync(fh.fileno())
+        _fsync_dir(Path(dirpath))
+    old = None
+    if target.exists():
+        if not replace:
+            raise FileExistsError(target)
+        old = Path(tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{target.name}-old-", dir=target.parent))
+        os.replace(target, old / target.name)
+    os.replace(tmp, target)
+    _fsync_dir(target.parent)
+    if old is not None:
+        import shutil
+
+        shutil.rmtree(old, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def atomic_folder(target: str | Path, *, replace: bool = False) -> Iterator[Path]:
+    """Yield a temp folder beside ``target``; on clean exit it becomes ``target`` by
+    :func:`commit_folder` (fsynced, one rename). On an exception the temp folder is removed and
+    ``target`` is untouched."""
+    import shutil
+
+    tmp = temp_folder(target)
+    try:
+        yield tmp
+        commit_folder(tmp, target, replace=replace)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -16,17 +16,17 @@ import contextlib
 import io
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from ..atomic import TEMP_PREFIX
+from ..atomic import atomic_folder
 from ..errors import AssetkitError, BadImage, BadMesh, BadSidecar, UnreadableFile
 from ..hashing import combine_hashes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
+from . import paths
 from .catalog import ClothingEntry, read_catalog, write_catalog
 from .categories import GARMENT, category_names
 from .findings import Finding, errors, finding
@@ -125,26 +125,16 @@ def _store(
     """Copy the asset into its version folder (built under a temp name, then renamed into
     place, so a killed ingest leaves no half folder). ``derive(tmp_dir)`` writes derived files.
     Returns (folder relative to the library root, absolute folder)."""
-    rel = f"data/{DATA}/{asset_id}/{source_sha.split(':')[1][:12]}"
+    rel = paths.version_dir(asset_id, source_sha)
     final = library.root / rel
     if final.is_dir():  # same content stored before: version folders are never modified
         return rel, final
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=TEMP_PREFIX, dir=final.parent))
-    try:
+    with atomic_folder(final) as tmp:
         for f in files:
-            dst = tmp / "files" / f
+            dst = tmp / paths.FILES / f
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(folder / f, dst)
         derive(tmp)
-        for dirpath, _, filenames in os.walk(tmp):
-            for name in filenames:
-                with open(Path(dirpath) / name, "rb+") as fh:
-                    os.fsync(fh.fileno())
-        os.replace(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return rel, final
 
 

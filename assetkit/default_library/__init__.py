@@ -16,7 +16,7 @@ import shutil
 from pathlib import Path
 
 from .. import __version__, domains
-from ..atomic import TEMP_PREFIX
+from ..atomic import commit_folder, remove_stale_temps, temp_folder
 from ..errors import LibraryError
 from ..library import ENV_LIBRARY, Library
 from ..lock import LibraryLock
@@ -82,11 +82,14 @@ def default_library(seed: int = DEFAULT_SEED) -> Library:
     root.mkdir(parents=True, exist_ok=True)
     with LibraryLock(root, timeout=600):
         if not (final / "catalogs" / "library.usda").is_file():
-            tmp = root / f"{TEMP_PREFIX}default-{key}"
-            if tmp.exists():
-                shutil.rmtree(tmp)
-            build_library(tmp, seed)
-            os.replace(tmp, final)
+            remove_stale_temps(root)  # a build killed earlier (we hold the lock: none is running)
+            tmp = temp_folder(final)
+            try:
+                build_library(tmp, seed)
+                commit_folder(tmp, final)
+            except BaseException:
+                shutil.rmtree(tmp, ignore_errors=True)
+                raise
     return Library(final, embedded=True)
 
 

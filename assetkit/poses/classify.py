@@ -16,14 +16,12 @@ counts). Arrays follow the global frame order of :class:`~assetkit.poses.frames.
 from __future__ import annotations
 
 import json
-import os
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..atomic import TEMP_PREFIX, _fsync_dir
+from ..atomic import atomic_folder
 from ..errors import BadArgument, LibraryError
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
@@ -164,26 +162,12 @@ def _initial_means(z: np.ndarray, tpose: np.ndarray, components: int, seed: int)
 
 def _write(folder: Path, meta: dict, model: dict, klass, tprob, interest) -> None:
     # The whole folder is replaced by one rename, so readers never see a mix of two fits.
-    parent = folder.parent
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = parent / f"{TEMP_PREFIX}classes"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    np.savez(tmp / "model.npz", **model)
-    np.save(tmp / "class.npy", klass)
-    np.save(tmp / "tpose_prob.npy", tprob)
-    np.save(tmp / "interest.npy", interest)
-    (tmp / "meta.json").write_text(json.dumps(meta, sort_keys=True, indent=1) + "\n")
-    _fsync_dir(tmp)
-    old = parent / f"{TEMP_PREFIX}classes-old"
-    if old.exists():
-        shutil.rmtree(old)
-    if folder.exists():
-        os.replace(folder, old)
-    os.replace(tmp, folder)
-    shutil.rmtree(old, ignore_errors=True)
-    _fsync_dir(parent)
+    with atomic_folder(folder, replace=True) as tmp:
+        np.savez(tmp / "model.npz", **model)
+        np.save(tmp / "class.npy", klass)
+        np.save(tmp / "tpose_prob.npy", tprob)
+        np.save(tmp / "interest.npy", interest)
+        (tmp / "meta.json").write_text(json.dumps(meta, sort_keys=True, indent=1) + "\n")
 
 
 def load_classes(library: Library) -> PoseClasses | None:

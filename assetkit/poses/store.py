@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import TEMP_PREFIX, _fsync_dir, remove_stale_temps
+from ..atomic import commit_folder, remove_stale_temps, temp_folder
 from ..errors import LibraryError
 from ..hashing import sha256_file
 from ..schema import STORE_READABLE, STORE_SCHEMA_VERSION, check_version
@@ -99,10 +99,7 @@ class SegmentWriter:
         self.store_dir = store_dir
         store_dir.mkdir(parents=True, exist_ok=True)
         self.name = _next_segment_name(store_dir)
-        self.tmp = store_dir / f"{TEMP_PREFIX}{self.name}"
-        if self.tmp.exists():
-            shutil.rmtree(self.tmp)
-        self.tmp.mkdir()
+        self.tmp = temp_folder(store_dir / self.name)
         self.cols = {name: _ColumnAppender(self.tmp / f"{name}.npy", dt, shp) for name, (dt, shp) in COLUMNS.items()}
         self.sequences: list[dict] = []
         self.rows = 0
@@ -140,9 +137,7 @@ class SegmentWriter:
             "sha256": hashes,
         }
         (self.tmp / "segment.json").write_text(json.dumps(meta, sort_keys=True, indent=1) + "\n")
-        _fsync_dir(self.tmp)
-        os.replace(self.tmp, self.store_dir / self.name)
-        _fsync_dir(self.store_dir)
+        commit_folder(self.tmp, self.store_dir / self.name)
         return self.name
 
     def abort(self) -> None:
