@@ -1,7 +1,10 @@
-"""Schema versions of every on-disk format assetkit writes.
+"""Schema versions of every on-disk format assetkit writes, one per format, all here.
 
 A reader accepts the versions listed in ``*_READABLE``; a file without a version is treated
-as unreadable (it was not written by assetkit) rather than guessed at.
+as unreadable (it was not written by assetkit) rather than guessed at. Caches (the pose
+catalog index, QA's hash and validation caches) are rebuilt, not refused, when their version
+differs: they hold nothing that cannot be recomputed. Bump a version when the meaning of what
+is written changes; ``tests/test_schema.py`` checks no module keeps a version of its own.
 """
 
 from __future__ import annotations
@@ -13,6 +16,9 @@ from .errors import SchemaVersionError
 # refused by readers, migrated in place by the next ingest: assetkit.usd.migrate_catalog_layer).
 CATALOG_SCHEMA_VERSION = 2
 CATALOG_READABLE = frozenset({2})
+# Catalog schema 1 put each domain's root at the top of its layer (/Poses beside /Library);
+# migrated in place by the next ingest (assetkit.usd.migrate_catalog_layer).
+CATALOG_MIGRATABLE_VERSION = 1
 
 # Frame store segments (data/poses/store/seg-*/segment.json).
 STORE_SCHEMA_VERSION = 1
@@ -22,6 +28,23 @@ STORE_READABLE = frozenset({1})
 IDENTITY_FIT_SCHEMA_VERSION = 1
 IDENTITY_FIT_READABLE = frozenset({1})
 
+# Pose classes (data/poses/classes/meta.json "schema_version"); other versions are refitted.
+POSE_CLASSES_SCHEMA_VERSION = 1
+
+# Cache: JSON index of poses.usda (data/poses/catalog-index.json "version"), keyed by its sha256.
+POSE_CATALOG_INDEX_VERSION = 1
+
+# Texture statistics: part of each texture set's content key, so a bump re-measures every set.
+TEXTURE_STATS_VERSION = 1
+
+# QA report (assetkit qa --json / the JSON file): "schema_version".
+QA_REPORT_SCHEMA_VERSION = 1
+
+# Caches of QA in data/qa/: file hashes (hash-cache.json) and USD validation results
+# (usd-cache.json), "version".
+QA_HASH_CACHE_VERSION = 1
+QA_USD_CACHE_VERSION = 1
+
 # Sampling tables: Parquet key-value metadata "assetkit" -> JSON with "schema_version".
 TABLE_SCHEMA_VERSIONS: dict[str, int] = {
     "poses": 1,
@@ -30,6 +53,11 @@ TABLE_SCHEMA_VERSIONS: dict[str, int] = {
     "recipes": 1,  # render-recipe shards and manifest.json (assetkit sample)
     "textures": 1,  # texture_stats (data/textures/stats-*.parquet) and texture_samples tables
 }
+
+
+def table_readable(kind: str) -> frozenset[int]:
+    """The schema versions of sampling table ``kind`` this assetkit reads (its current one)."""
+    return frozenset({TABLE_SCHEMA_VERSIONS[kind]})
 
 
 def check_version(found: object, readable: frozenset[int], what: str, path: str | None = None) -> int:

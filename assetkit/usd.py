@@ -24,12 +24,10 @@ from pathlib import Path
 from . import __version__
 from .atomic import atomic_path
 from .errors import LibraryError, SchemaVersionError
-from .schema import CATALOG_READABLE, CATALOG_SCHEMA_VERSION, check_version
+from .schema import CATALOG_MIGRATABLE_VERSION, CATALOG_READABLE, CATALOG_SCHEMA_VERSION, check_version
 
 NAMESPACE = "assetkit"
 LIBRARY_PRIM = "Library"  # the default prim of every catalog layer; domain roots are its children
-# Catalog schema 1 put each domain's root at the top of its layer (/Poses beside /Library).
-_SIBLING_ROOTS_VERSION = 1
 
 
 @functools.cache  # called per authored attribute: ~90,000 times for a 2M-frame catalog
@@ -87,7 +85,7 @@ def migrate_catalog_layer(path: str | Path, prim: str | None) -> bool:
     if old is None:
         raise LibraryError("catalog layer does not open as USD", path=path)
     meta = dict(dict(old.customLayerData).get(NAMESPACE, {}))
-    if meta.get("schemaVersion") != _SIBLING_ROOTS_VERSION:
+    if meta.get("schemaVersion") != CATALOG_MIGRATABLE_VERSION:
         open_layer(path)  # current: nothing to do; anything else: its version error
         return False
     domain = str(meta.get("domain", path.stem))
@@ -215,7 +213,7 @@ def open_layer(path: str | Path, data: bytes | None = None):
         raise LibraryError("catalog layer does not open as USD", path=path)
     meta = dict(layer.customLayerData).get(NAMESPACE, {})
     found = meta.get("schemaVersion") if meta else None
-    if found == _SIBLING_ROOTS_VERSION:
+    if found == CATALOG_MIGRATABLE_VERSION:
         raise SchemaVersionError(
             f"catalog layer has schema version {found} (domain roots beside /{LIBRARY_PRIM}); this assetkit "
             f"reads {sorted(CATALOG_READABLE)}. Migrate the library in place with `assetkit ingest --library "

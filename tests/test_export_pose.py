@@ -375,6 +375,26 @@ def test_missing_file_and_unreadable_table(tmp_path):
         read_pose_row(tmp_path, 0)
 
 
+@pytest.mark.parametrize("suffix", ["parquet", "csv"])
+def test_table_kind_and_schema_version_are_checked(tmp_path, suffix):
+    import pyarrow.parquet as pq
+
+    from assetkit.errors import SchemaVersionError
+
+    values = pose_values(2)
+    table = pose_table(values, ["female", "male"])
+    newer = write_table(tmp_path / f"newer.{suffix}", table, {**meta(), "schema_version": 99})
+    with pytest.raises(SchemaVersionError, match="schema version 99; this assetkit reads \\[1\\]"):
+        read_pose_row(newer, 0)
+    other = write_table(tmp_path / f"other.{suffix}", table, meta(table="identities"))
+    with pytest.raises(UnreadableFile, match="'identities' table, not a pose or recipe table"):
+        read_pose_row(other, 0)
+    bare = tmp_path / "bare.parquet"
+    pq.write_table(table, bare)  # the same columns, without assetkit's metadata
+    with pytest.raises(SchemaVersionError, match="no assetkit metadata"):
+        read_pose_row(bare, 0)
+
+
 def test_missing_columns(tmp_path):
     values = pose_values(2)
     table = pose_table(values, ["male", "male"]).drop_columns(["body_pose", "trans"])

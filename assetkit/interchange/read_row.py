@@ -10,6 +10,9 @@ Accepted inputs (``TABLE``):
 - a recipe output folder (or its ``manifest.json``) with shards, where ``row`` is the global
   row: the manifest's ``{"shards": [{"file", "rows": [start, stop)}, ...]}`` names the shard.
 
+The table must carry assetkit's metadata, naming its kind (``poses`` or ``recipes``) and a
+schema version this assetkit reads.
+
 Parquet is read one row group at a time (the one holding the row, only the needed columns);
 CSV and JSONL are streamed line by line up to the row. Values are returned as float32, the
 tables' precision, axis-angle radians relative to the parent joint, translation in metres.
@@ -141,6 +144,26 @@ def _read_file(path: Path, row: int, local: int) -> PoseRow:
     return _to_pose_row(record, meta, path, row, local)
 
 
+READABLE_TABLES = ("poses", "recipes")
+
+
+def _check_table(meta: dict, path: Path) -> None:
+    """The table is one assetkit wrote (its metadata names the kind) of a version this assetkit reads."""
+    from ..errors import SchemaVersionError
+    from ..schema import check_version, table_readable
+
+    kind = meta.get("table")
+    if not meta:
+        raise SchemaVersionError(
+            "table carries no assetkit metadata (Parquet key 'assetkit', or the .meta.json beside a "
+            "CSV/JSONL); it was not written by assetkit sample-poses / sample",
+            path=path,
+        )
+    if kind not in READABLE_TABLES:
+        raise UnreadableFile(f"table is a {kind!r} table, not a pose or recipe table", path=path)
+    check_version(meta.get("schema_version"), table_readable(kind), f"{kind} table", str(path))
+
+
 def _columns_wanted(names: list[str], path: Path) -> tuple[str, list[str]]:
     """(prefix, column names to read) from the table's column names; raises when pose columns are missing."""
     prefix = RECIPE_PREFIX if RECIPE_PREFIX + "root_orient" in names else ""
@@ -169,6 +192,7 @@ def _read_parquet_row(path: Path, local: int) -> tuple[dict, dict]:
     except Exception as exc:  # pyarrow raises ArrowInvalid / OSError variants for non-Parquet bytes
         raise UnreadableFile(f"not a readable Parquet table ({exc})", path=path) from None
     meta = _parquet_meta(pf)
+    _check_table(meta, path)
     _, columns = _columns_wanted(pf.schema_arrow.names, path)
     n = pf.metadata.num_rows
     if local >= n:
@@ -209,6 +233,7 @@ def _read_text_row(path: Path, local: int, suffix: str) -> tuple[dict, dict]:
             meta = json.loads(side.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError):
             meta = {}
+    _check_table(meta if isinstance(meta, dict) else {}, path)
     try:
         with open(path, encoding="utf-8", newline="") as fh:
             if suffix == ".csv":

@@ -27,6 +27,7 @@ from pathlib import Path
 from .. import usd
 from ..atomic import atomic_write_text
 from ..library import Library
+from ..schema import POSE_CATALOG_INDEX_VERSION
 from . import paths
 from .store import StoredRange
 
@@ -199,7 +200,6 @@ def write_catalog(library: Library, catalog: PoseCatalog) -> None:
 # Parsing a large poses.usda costs ~1 s per 10,000 sequences, so readers keep a JSON index of
 # it in data/poses/, keyed by the layer's sha256. The layer stays the only source of truth: an
 # index whose hash does not match is ignored and rebuilt.
-CACHE_VERSION = 1
 
 
 def _cache_path(library: Library) -> Path:
@@ -208,7 +208,7 @@ def _cache_path(library: Library) -> Path:
 
 def _write_cache(library: Library, digest: str, catalog: PoseCatalog) -> None:
     obj = {
-        "version": CACHE_VERSION,
+        "version": POSE_CATALOG_INDEX_VERSION,
         "catalog_sha256": digest,
         "sequences": [asdict(e) for e in catalog.sorted_sequences()],
         "libraries": [asdict(e) for e in catalog.sorted_libraries()],
@@ -224,7 +224,7 @@ def _read_cache(library: Library, digest: str) -> PoseCatalog | None:
         obj = json.loads(_cache_path(library).read_text())
     except (OSError, ValueError):
         return None
-    if obj.get("version") != CACHE_VERSION or obj.get("catalog_sha256") != digest:
+    if obj.get("version") != POSE_CATALOG_INDEX_VERSION or obj.get("catalog_sha256") != digest:
         return None
     catalog = PoseCatalog()
     try:

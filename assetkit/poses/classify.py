@@ -25,11 +25,11 @@ from ..atomic import atomic_folder
 from ..errors import BadArgument, LibraryError
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
+from ..schema import POSE_CLASSES_SCHEMA_VERSION
 from . import layout as L
 from .features import body_6d, mean_joint_angle, tpose_features
 from .frames import FrameIndex
 
-SCHEMA_VERSION = 1
 PCA_DIMS = 16  # a T-pose cluster separates in far fewer; EM cost grows with the square
 DEFAULT_COMPONENTS = 8
 DEFAULT_SUBSAMPLE = 200_000
@@ -118,7 +118,7 @@ def fit_classes(
             interest[sl] = mean_joint_angle(body)
             t.advance(rows.shape[0])
     meta = {
-        "schema_version": SCHEMA_VERSION,
+        "schema_version": POSE_CLASSES_SCHEMA_VERSION,
         "poses_content_hash": content,
         "components": components,
         "seed": seed,
@@ -177,7 +177,9 @@ def load_classes(library: Library) -> PoseClasses | None:
         meta = json.loads((folder / "meta.json").read_text())
     except (OSError, ValueError):
         return None
-    if meta.get("schema_version") != SCHEMA_VERSION or meta.get("poses_content_hash") != poses_hash(library):
+    if meta.get("schema_version") != POSE_CLASSES_SCHEMA_VERSION or meta.get("poses_content_hash") != poses_hash(
+        library
+    ):
         return None
     try:
         klass = np.load(folder / "class.npy", allow_pickle=False)

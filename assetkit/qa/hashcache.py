@@ -18,8 +18,8 @@ from ..atomic import atomic_write_text
 from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
+from ..schema import QA_HASH_CACHE_VERSION
 
-CACHE_VERSION = 1
 MISSING = "missing"
 
 
@@ -45,7 +45,7 @@ class HashCache:
             obj = json.loads(cache_path(self.library).read_text())
         except (OSError, ValueError):
             return {}
-        if not isinstance(obj, dict) or obj.get("version") != CACHE_VERSION:
+        if not isinstance(obj, dict) or obj.get("version") != QA_HASH_CACHE_VERSION:
             return {}
         entries = obj.get("files", {})
         return entries if isinstance(entries, dict) else {}
@@ -98,7 +98,7 @@ class HashCache:
         if not (self.use_cache and self._dirty):
             return
         entries = {k: v for k, v in self._entries.items() if self._known.get(k, v[2]) != MISSING}
-        text = json.dumps({"version": CACHE_VERSION, "files": entries}, sort_keys=True, separators=(",", ":"))
+        text = json.dumps({"version": QA_HASH_CACHE_VERSION, "files": entries}, sort_keys=True, separators=(",", ":"))
         try:
             atomic_write_text(cache_path(self.library), text)
         except OSError:

@@ -222,7 +222,7 @@ class StatsTableRule(Rule):
         import pyarrow.parquet as pq
 
         from ..errors import AssetkitError
-        from ..schema import TABLE_SCHEMA_VERSIONS, check_version
+        from ..schema import check_version, table_readable
         from ..tables import read_metadata
 
         catalog = ctx.textures
@@ -239,7 +239,7 @@ class StatsTableRule(Rule):
             meta = read_metadata(path)
             check_version(
                 meta.get("schema_version"),
-                frozenset({TABLE_SCHEMA_VERSIONS["textures"]}),
+                table_readable("textures"),
                 "texture stats table",
                 str(path),
             )

@@ -7,12 +7,13 @@ import json
 from pathlib import Path
 
 from ..atomic import atomic_write_text
-from .run import REPORT_SCHEMA_VERSION, QAReport
+from ..schema import QA_REPORT_SCHEMA_VERSION
+from .run import QAReport
 
 
 def report_to_dict(report: QAReport) -> dict:
     return {
-        "schema_version": REPORT_SCHEMA_VERSION,
+        "schema_version": QA_REPORT_SCHEMA_VERSION,
         "library": report.library,
         "library_content_hash": report.content_hash,
         "rules": sorted(report.rules, key=lambda r: r["id"]),

@@ -14,8 +14,6 @@ from .hashcache import HashCache
 from .rule import Rule
 from .rules import catalogs, select_rules
 
-REPORT_SCHEMA_VERSION = 1
-
 
 @dataclass
 class QAReport:

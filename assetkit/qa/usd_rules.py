@@ -33,6 +33,7 @@ from pathlib import Path
 
 from .. import domains
 from ..atomic import atomic_write_text
+from ..schema import QA_USD_CACHE_VERSION
 from .context import QAContext
 from .findings import CannotCheck, Finding
 from .rule import Rule, register
@@ -137,14 +138,16 @@ def _load_cache(ctx: QAContext) -> dict:
         obj = json.loads(_cache_file(ctx).read_text())
     except (OSError, ValueError):
         return {}
-    return obj.get("results", {}) if isinstance(obj, dict) and obj.get("version") == 1 else {}
+    return obj.get("results", {}) if isinstance(obj, dict) and obj.get("version") == QA_USD_CACHE_VERSION else {}
 
 
 def _save_cache(ctx: QAContext, cache: dict) -> None:
     if not ctx.hashes.use_cache:
         return
     try:
-        atomic_write_text(_cache_file(ctx), json.dumps({"version": 1, "results": cache}, sort_keys=True))
+        atomic_write_text(
+            _cache_file(ctx), json.dumps({"version": QA_USD_CACHE_VERSION, "results": cache}, sort_keys=True)
+        )
     except OSError:
         pass  # read-only library: validated again next time
 

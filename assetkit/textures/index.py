@@ -148,7 +148,7 @@ def load_index(library: Library) -> TextureIndex:
     """The index of ``library`` (reads the catalog and its stats table, no images)."""
     import pyarrow.parquet as pq
 
-    from ..schema import check_version
+    from ..schema import check_version, table_readable
     from ..tables import read_metadata
 
     catalog = read_catalog(library)
@@ -160,9 +160,7 @@ def load_index(library: Library) -> TextureIndex:
         )
     path = library.root / catalog.stats_table
     meta = read_metadata(path)
-    check_version(
-        meta.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS["textures"]}), "texture stats table", str(path)
-    )
+    check_version(meta.get("schema_version"), table_readable("textures"), "texture stats table", str(path))
     t = pq.read_table(str(path))
 
     def arr(name):

@@ -27,14 +27,13 @@ from ..hashing import combine_hashes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
+from ..schema import TEXTURE_STATS_VERSION
 from . import imageio
 from .catalog import MapRecord, TextureCatalog, TextureEntry, read_catalog, write_catalog
 from .checks import SetMeasurement, check_headers, measure_set
 from .index import remove_unreferenced, write_stats_table
 from .layout import MAP_ROLES, REGIONS, TextureSetSource, discover, is_texture_root, read_sidecar
 from .mask import mask_from_map
-
-STATS_VERSION = "1"  # bump when the statistics change meaning, so every set is re-measured
 
 
 def claims_directory(path: Path) -> bool:
@@ -157,7 +156,11 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
             prep.sidecar = read_sidecar(s.sidecar)
             prep.sidecar_sha = sha256_file(s.sidecar)
         parts = [(f"map:{r}", h) for r, h in prep.hashes.items()]
-        parts += [("sidecar", prep.sidecar_sha or "none"), ("mask", _mask_key(s, masks)), ("stats", STATS_VERSION)]
+        parts += [
+            ("sidecar", prep.sidecar_sha or "none"),
+            ("mask", _mask_key(s, masks)),
+            ("stats", str(TEXTURE_STATS_VERSION)),
+        ]
         prep.content_sha = combine_hashes(parts)
         if known.get(s.texture_id) == prep.content_sha:
             prep.unchanged = True
