@@ -33,6 +33,7 @@ if TYPE_CHECKING:
     from .library import Library
     from .progress import ProgressSink
 
+    FileRef = tuple[str, str, str | None]  # (asset, file relative to the library root, sha256)
     IngestRoots = Callable[[Library, list[Any], IngestOptions, ProgressSink], list[Outcome]]
 
 
@@ -65,6 +66,10 @@ class Domain:
 
     - ``read_catalog(library)``: the domain's catalog object (raises
       :class:`~assetkit.errors.AssetkitError` for an unreadable layer; QA reads it once per run).
+    - ``referenced_files(library, catalog)``: every file the catalog refers to, as
+      ``(asset, file relative to the library root, sha256)`` with sha256 ``None`` where the format
+      records none by design (presence is checked) and ``""`` where an older library lacks one;
+      QA checks they exist and still hash as recorded, and that nothing else sits in ``data/<name>/``.
     - ``summarise(library)``: the JSON-ready ``assetkit info`` section.
     - ``qa_rule_modules()``: the modules defining the domain's QA rules, in run order (their
       import registers the rules; see :mod:`assetkit.qa.rule`).
@@ -85,6 +90,7 @@ class Domain:
     ingest_flags: tuple[tuple[str, str], ...] = ()
     inputs: str = ""
     read_catalog: Callable[[Library], Any] | None = None
+    referenced_files: Callable[[Library, Any], list[FileRef]] | None = None
     summarise: Callable[[Library], dict] | None = None
     qa_rule_modules: Callable[[], Sequence[ModuleType]] | None = None
     default_part: Callable[[], ModuleType] | None = None

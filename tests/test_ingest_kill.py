@@ -23,7 +23,7 @@ import pytest
 from assetkit.ingest import IngestOptions, ingest
 from assetkit.library import Library
 from assetkit.poses.catalog import read_catalog
-from assetkit.poses.ingest import store_dir
+from assetkit.poses.paths import store_dir
 from assetkit.poses.store import FrameStore
 from tests.conftest import make_tree, smplh_npz
 from tests.pose_fixtures import npy_bytes

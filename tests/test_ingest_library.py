@@ -22,7 +22,8 @@ from assetkit.ingest import IngestOptions, ingest
 from assetkit.library import Library
 from assetkit.poses import layout as L
 from assetkit.poses.catalog import read_catalog
-from assetkit.poses.ingest import source_key, store_dir
+from assetkit.poses.ingest import source_key
+from assetkit.poses.paths import store_dir
 from assetkit.poses.resample import resample_indices
 from assetkit.poses.store import FrameStore, Segment
 from tests.conftest import make_tree, smplh_npz, smplx_npz

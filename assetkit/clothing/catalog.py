@@ -224,3 +224,8 @@ def read_catalog(library: Library) -> ClothingCatalog:
 def entry_path(library: Library, rel: str) -> Path:
     """Absolute path of a catalogued file (``rel`` relative to the library root)."""
     return library.root / rel
+
+
+def referenced_files(library: Library, catalog: ClothingCatalog) -> list[tuple[str, str, str | None]]:
+    """``(asset, file, sha256)`` of every stored file of every catalogued asset."""
+    return [(e.asset_id, rel, sha) for e in catalog.sorted_entries() for rel, sha in sorted(e.files.items())]

@@ -36,7 +36,6 @@ from .meshes import check_accessory_folder, check_uv
 from .payload import write_payload
 from .sidecar import SIDECAR_NAME, read_sidecar
 
-DATA = "clothing"
 MAX_MESSAGES = 4  # error messages quoted in a rejection; the rest are counted
 
 
@@ -348,14 +347,14 @@ def _ingested_message(e: ClothingEntry) -> str:
 def garbage_collect(library: Library, live: set[str]) -> list[Path]:
     """Remove version folders under ``data/clothing/`` that no catalog entry points to, and
     temp folders killed ingests left. Call under the library lock, after the catalog is written."""
-    base = library.domain_data(DATA)
+    base = library.path(paths.DATA)
     removed = []
     if not base.is_dir():
         return removed
     for cat_dir in sorted(p for p in base.iterdir() if p.is_dir()):
         for asset_dir in sorted(p for p in cat_dir.iterdir() if p.is_dir()):
             for ver in sorted(asset_dir.iterdir()):
-                rel = f"data/{DATA}/{cat_dir.name}/{asset_dir.name}/{ver.name}"
+                rel = f"{paths.DATA}/{cat_dir.name}/{asset_dir.name}/{ver.name}"
                 if rel not in live:
                     shutil.rmtree(ver, ignore_errors=True) if ver.is_dir() else ver.unlink(missing_ok=True)
                     removed.append(ver)

@@ -30,12 +30,13 @@ from ..errors import LibraryError, UnreadableFile
 from ..library import Library
 from ..schema import IDENTITY_FIT_READABLE, IDENTITY_FIT_SCHEMA_VERSION, check_version
 from ..tables import dumps_stable
+from . import paths
 from .body_transfer import GENDERED, BodyTransferFit, GenderTransfer
 from .face_gaussians import COMBINED, GENDER_FITS, FaceGaussians, GaussianFit
 
-DOMAIN = "identity"
-BODY_FILE = "body_transfer.npz"
-FACE_FILE = "face_gaussians.npz"
+DOMAIN = paths.NAME
+BODY_FILE = Path(paths.BODY_FIT).name
+FACE_FILE = Path(paths.FACE_FIT).name
 FACE_KEYS = (*GENDER_FITS, COMBINED)
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # the earliest zip date: no wall clock in the bytes
 
@@ -51,15 +52,15 @@ class Stored:
 
 
 def identity_dir(library: Library) -> Path:
-    return library.domain_data(DOMAIN)
+    return library.path(paths.DATA)
 
 
 def body_path(library: Library) -> Path:
-    return identity_dir(library) / BODY_FILE
+    return library.path(paths.BODY_FIT)
 
 
 def face_path(library: Library) -> Path:
-    return identity_dir(library) / FACE_FILE
+    return library.path(paths.FACE_FIT)
 
 
 # --- writing ---------------------------------------------------------------------------------

@@ -203,7 +203,7 @@ def write_catalog(library: Library, catalog: PoseCatalog) -> None:
 
 
 def _cache_path(library: Library) -> Path:
-    return library.domain_data("poses") / "catalog-index.json"
+    return paths.catalog_index(library)
 
 
 def _write_cache(library: Library, digest: str, catalog: PoseCatalog) -> None:
@@ -308,3 +308,27 @@ def read_catalog(library: Library) -> PoseCatalog:
             catalog.libraries[entry.library_id] = entry
     _write_cache(library, digest, catalog)
     return catalog
+
+
+def referenced_files(library: Library, catalog: PoseCatalog) -> list[tuple[str, str, str | None]]:
+    """``(asset, file, sha256)`` of every file the pose catalog refers to: hand and expression
+    libraries, and per frame-store segment its ``segment.json`` (no hash by design) and column
+    files with the hashes the segment records (``""`` for a segment without them, or whose
+    ``segment.json`` does not parse: integrity.store reports that)."""
+    import json
+
+    from .store import COLUMNS
+
+    refs: list[tuple[str, str, str | None]] = [
+        (e.library_id, e.data_path, e.data_sha256) for e in catalog.sorted_libraries()
+    ]
+    for segment in sorted({e.store.segment for e in catalog.sequences.values()}):
+        meta_rel = f"{paths.segment(segment)}/segment.json"
+        refs.append((segment, meta_rel, None))
+        try:
+            meta = json.loads(library.path(meta_rel).read_text())
+        except (OSError, ValueError):
+            continue
+        hashes = meta.get("sha256", {}) if isinstance(meta, dict) else {}
+        refs += [(segment, f"{paths.segment(segment)}/{c}.npy", hashes.get(c, "")) for c in COLUMNS]
+    return refs

@@ -27,6 +27,7 @@ from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..schema import POSE_CLASSES_SCHEMA_VERSION
 from . import layout as L
+from . import paths
 from .features import body_6d, mean_joint_angle, tpose_features
 from .frames import FrameIndex
 
@@ -55,7 +56,7 @@ class PoseClasses:
 
 
 def classes_dir(library: Library) -> Path:
-    return library.domain_data("poses") / "classes"
+    return paths.classes_dir(library)
 
 
 def poses_hash(library: Library) -> str:

@@ -30,6 +30,12 @@ def _read_catalog(library):
     return read_catalog(library)
 
 
+def _referenced_files(library, catalog):
+    from .catalog import referenced_files
+
+    return referenced_files(library, catalog)
+
+
 def _summarise(library) -> dict:
     from .info import summarise
 
@@ -55,6 +61,7 @@ DOMAIN = Domain(
     file_suffixes=paths.SOURCE_SUFFIXES,
     ingest_roots=_ingest,
     read_catalog=_read_catalog,
+    referenced_files=_referenced_files,
     summarise=_summarise,
     qa_rule_modules=_qa_rule_modules,
     default_part=_default_part,

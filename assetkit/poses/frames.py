@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import EmptyLibrary
 from ..library import Library
 from .catalog import PoseCatalog, SequenceEntry, read_catalog
-from .ingest import store_dir
+from .paths import store_dir
 from .store import COLUMNS, FrameStore
 
 GATHER_BLOCK = 1 << 14

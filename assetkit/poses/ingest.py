@@ -25,7 +25,9 @@ from ..ingest_types import IngestOptions, Outcome, SourceFile
 from ..library import Library
 from ..progress import ProgressSink
 from . import layout as L
+from . import paths
 from .catalog import PoseCatalog, PoseLibraryEntry, SequenceEntry, read_catalog, write_catalog
+from .paths import store_dir
 from .readers import read_source
 from .records import ExpressionLibrary, HandLibrary, Motion, SubjectShape
 from .resample import resample_indices
@@ -33,10 +35,6 @@ from .store import FrameStore, SegmentWriter
 
 HAND_CONSTANT_TOL = 1e-6  # radians; float64 peak-to-peak below this = hand pose constant over time
 MAX_FILE_BYTES = 8 << 30
-
-
-def store_dir(library: Library) -> Path:
-    return library.domain_data("poses") / "store"
 
 
 def source_key(sf: SourceFile, dataset_flag: str | None) -> tuple[str, str, str, str]:
@@ -153,7 +151,7 @@ def ingest_pose_files(
     catalog = read_catalog(library)
     store = FrameStore(store_dir(library))
     store.garbage_collect({e.store.segment for e in catalog.sequences.values()})
-    remove_stale_temps(library.domain_data("poses"))  # e.g. a catalog index a killed writer left
+    remove_stale_temps(library.path(paths.DATA))  # e.g. a catalog index a killed writer left
     keyed = [source_key(sf, options.dataset) for sf in files]
     known: dict[str, tuple[str, float | None, float | None]] = {
         k: (e.source_sha256, e.stored_fps, e.source_fps if e.fps_origin == "flag" else None)
@@ -327,10 +325,8 @@ def _store_motion(
 
 
 def _store_library(library: Library, rec, sf: SourceFile, key: str, name: str, sha: str) -> PoseLibraryEntry:
-    base = library.domain_data("poses")
-    token = sha.split(":")[1][:12]
     if isinstance(rec, HandLibrary):
-        rel = f"data/poses/hands/{_safe_file(key)}-{token}.npy"
+        rel = paths.hand_library(key, sha)
         _save_npy(library.root / rel, rec.poses.astype(np.float32))
         return PoseLibraryEntry(
             key,
@@ -345,13 +341,12 @@ def _store_library(library: Library, rec, sf: SourceFile, key: str, name: str, s
             data_sha256=sha256_file(library.root / rel),
         )
     assert isinstance(rec, ExpressionLibrary)
-    rel = f"data/poses/expressions/{_safe_file(key)}-{token}.npz"
+    rel = paths.expression_library(key, sha)
     arrays = {"weights": rec.weights.astype(np.float32)}
     if rec.eye_pose is not None:
         arrays["eye_pose"] = rec.eye_pose.astype(np.float32)
     if rec.jaw is not None:
         arrays["jaw"] = rec.jaw.astype(np.float32)
-    (base / "expressions").mkdir(parents=True, exist_ok=True)
     with atomic_path(library.root / rel) as tmp:
         with open(tmp, "wb") as fh:
             np.savez(fh, **arrays)
@@ -371,10 +366,6 @@ def _store_library(library: Library, rec, sf: SourceFile, key: str, name: str, s
     )
 
 
-def _safe_file(key: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in key)
-
-
 def _save_npy(path: Path, arr: np.ndarray) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     buf = io.BytesIO()
@@ -385,11 +376,11 @@ def _save_npy(path: Path, arr: np.ndarray) -> None:
 
 def _gc_libraries(library: Library, catalog: PoseCatalog) -> None:
     live = {e.data_path for e in catalog.libraries.values()}
-    for sub in ("hands", "expressions"):
-        folder = library.domain_data("poses") / sub
+    for sub in (paths.HANDS, paths.EXPRESSIONS):
+        folder = library.path(sub)
         if folder.is_dir():
             for f in folder.iterdir():
-                rel = f"data/poses/{sub}/{f.name}"
+                rel = f"{sub}/{f.name}"
                 if rel not in live:
                     try:
                         os.remove(f)

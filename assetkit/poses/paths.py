@@ -36,3 +36,23 @@ def classes_dir(library: Library) -> Path:
 
 def catalog_index(library: Library) -> Path:
     return library.root / CATALOG_INDEX
+
+
+def hand_library(key: str, sha256: str) -> str:
+    """A stored MANO hand library: ``data/poses/hands/<safe key>-<sha12>.npy``."""
+    return f"{HANDS}/{safe_file_name(key)}-{sha256.split(':', 1)[-1][:12]}.npy"
+
+
+def expression_library(key: str, sha256: str) -> str:
+    """A stored expression library: ``data/poses/expressions/<safe key>-<sha12>.npz``."""
+    return f"{EXPRESSIONS}/{safe_file_name(key)}-{sha256.split(':', 1)[-1][:12]}.npz"
+
+
+def segment(name: str) -> str:
+    """A frame-store segment folder, ``data/poses/store/<name>``."""
+    return f"{STORE}/{name}"
+
+
+def safe_file_name(key: str) -> str:
+    """``key`` (``dataset/subject/name``) as one file name: anything but ``[A-Za-z0-9_-]`` → ``_``."""
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in key)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+from ..clothing import paths as clothing_paths
 from .context import FileRef, QAContext
 from .findings import Finding
 from .rule import Rule, register
@@ -17,6 +18,7 @@ class ClothingChecksRule(Rule):
     catalog = "clothing"
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
+        from ..clothing.catalog import referenced_files
         from ..clothing.categories import GARMENT
         from ..clothing.maps import check_garment_maps
         from ..clothing.meshes import check_accessory_folder
@@ -25,7 +27,7 @@ class ClothingChecksRule(Rule):
         if catalog is None or not catalog.entries:
             return
         entries = catalog.sorted_entries()
-        refs = [FileRef("clothing", e.asset_id, rel, sha) for e in entries for rel, sha in e.files.items()]
+        refs = [FileRef("clothing", *ref) for ref in referenced_files(ctx.library, catalog)]
         status = ctx.file_status(refs)
         todo, out = [], []
         for e in entries:
@@ -40,7 +42,7 @@ class ClothingChecksRule(Rule):
                 todo.append(e)
 
         def run(e):
-            folder = ctx.library.root / e.data_dir / "files"
+            folder = ctx.library.path(clothing_paths.files_dir(e.data_dir))
             if e.kind == GARMENT:
                 return e, check_garment_maps(folder, e.sidecar, e.asset_id).findings
             return e, check_accessory_folder(folder, e.asset_id)[1]
@@ -50,7 +52,9 @@ class ClothingChecksRule(Rule):
         with ctx.progress.task("check clothing", total=len(todo), unit="asset") as task:
             for e, findings in map(run, todo):
                 for f in findings:
-                    judged = self.judge(f, e.asset_id, f"{e.data_dir}/files/{f.file}" if f.file else "")
+                    judged = self.judge(
+                        f, e.asset_id, f"{clothing_paths.files_dir(e.data_dir)}/{f.file}" if f.file else ""
+                    )
                     if judged is not None:
                         out.append(judged)
                 task.advance()

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..poses import paths as poses_paths
 from .context import QAContext
 from .findings import CannotCheck, Finding
 from .rule import Rule, register
@@ -289,7 +290,7 @@ class PoseBalanceRule(Rule):
             yield self.failed(
                 f"T-pose share is {s['tpose_share_after']:.1%} after weighting ({s['tpose_share_before']:.1%} before)",
                 "pose-classes",
-                "data/poses/classes",
+                poses_paths.CLASSES,
             )
 
 

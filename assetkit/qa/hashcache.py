@@ -19,12 +19,13 @@ from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..schema import QA_HASH_CACHE_VERSION
+from . import paths
 
 MISSING = "missing"
 
 
 def cache_path(library: Library) -> Path:
-    return library.data_dir / "qa" / "hash-cache.json"
+    return library.path(paths.HASH_CACHE)
 
 
 class HashCache:

@@ -4,77 +4,42 @@ catalog, and ``data/`` holds nothing no catalog refers to."""
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Iterator
 from pathlib import Path
 
 from .. import domains
+from ..identity import paths as identity_paths
 from ..layout import sublayer_paths
-from ..library import Library
+from ..poses import paths as poses_paths
+from . import paths as qa_paths
 from .context import FileRef, QAContext
 from .findings import CannotCheck, Finding
 from .rule import Rule, register
 
-STORE = "data/poses/store"
+STORE = poses_paths.STORE
 # Derived data that no catalog names but that is legitimately there (caches and fits).
-KNOWN_DERIVED = ("data/poses/catalog-index.json", "data/poses/classes/", "data/qa/", "data/identity/")
-
-
-def _segment_refs(library: Library, segment: str) -> tuple[list[FileRef], str | None]:
-    """Column files of one segment with the sha256 its ``segment.json`` records, or an error text."""
-    from ..poses.store import COLUMNS
-
-    meta_rel = f"{STORE}/{segment}/segment.json"
-    try:
-        meta = json.loads((library.root / meta_rel).read_text())
-    except (OSError, ValueError) as exc:
-        return [FileRef("poses", segment, meta_rel, None)], f"segment.json is unreadable ({exc})"
-    hashes = meta.get("sha256", {}) if isinstance(meta, dict) else {}
-    refs = [FileRef("poses", segment, meta_rel, None)]
-    refs += [FileRef("poses", segment, f"{STORE}/{segment}/{c}.npy", hashes.get(c, "")) for c in COLUMNS]
-    return refs, None
+KNOWN_DERIVED = (poses_paths.CATALOG_INDEX, poses_paths.CLASSES + "/", qa_paths.DATA + "/", identity_paths.DATA + "/")
 
 
 def referenced_files(ctx: QAContext) -> tuple[list[FileRef], list[CannotCheck]]:
-    """Every file the catalogs reference, and a CannotCheck per catalog that cannot be read."""
+    """Every file the catalogs reference (each domain's ``referenced_files``, registry order),
+    and a CannotCheck per catalog that cannot be read."""
     cached = ctx.memo.get("referenced_files")
     if cached is not None:
         return cached
     refs: list[FileRef] = []
     problems: list[CannotCheck] = []
-    try:
-        poses = ctx.poses
-    except CannotCheck as exc:
-        problems.append(exc)
-        poses = None
-    if poses is not None:
-        for e in poses.sorted_libraries():
-            refs.append(FileRef("poses", e.library_id, e.data_path, e.data_sha256))
-        for seg in sorted({e.store.segment for e in poses.sequences.values()}):
-            refs.extend(_segment_refs(ctx.library, seg)[0])
-    try:
-        textures = ctx.textures
-    except CannotCheck as exc:
-        problems.append(exc)
-        textures = None
-    if textures is not None:
-        for e in textures.sorted_entries():
-            for m in e.maps.values():
-                refs.append(FileRef("textures", e.texture_id, m.file, m.sha256))
-        for region, (file, sha) in sorted(textures.region_masks.items()):
-            refs.append(FileRef("textures", f"region-mask/{region}", file, sha))
-        if textures.stats_table:
-            refs.append(FileRef("textures", "stats-table", textures.stats_table, None))
-    try:
-        clothing = ctx.clothing
-    except CannotCheck as exc:
-        problems.append(exc)
-        clothing = None
-    if clothing is not None:
-        for e in clothing.sorted_entries():
-            for rel, sha in sorted(e.files.items()):
-                refs.append(FileRef("clothing", e.asset_id, rel, sha))
+    for domain in domains.DOMAINS:
+        if domain.referenced_files is None:
+            continue
+        try:
+            catalog = ctx.catalog(domain.name)
+        except CannotCheck as exc:
+            problems.append(exc)
+            continue
+        if catalog is not None:
+            refs += [FileRef(domain.name, *ref) for ref in domain.referenced_files(ctx.library, catalog)]
     ctx.memo["referenced_files"] = (refs, problems)
     return refs, problems
 
@@ -280,7 +245,9 @@ class OrphansRule(Rule):
         known = {r.file for r in refs}
         dead_segments: set[str] = set()
         for domain in (d.name for d in domains.with_catalog()):
-            for rel in _walk_files(ctx.library.root, f"data/{domain}"):
+            for rel in _walk_files(
+                ctx.library.root, ctx.library.domain_data(domain).relative_to(ctx.library.root).as_posix()
+            ):
                 if rel in known or rel.startswith(KNOWN_DERIVED):
                     continue
                 if rel.startswith(STORE + "/"):

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..poses import layout as L
+from ..poses import paths as poses_paths
 from .context import QAContext
 from .findings import Finding
 from .rule import Rule, register
@@ -90,7 +91,7 @@ def scan_store(ctx: QAContext) -> StoreScan | None:
     cached = ctx.memo.get("store_scan")
     if cached is not None:
         return cached
-    from ..poses.ingest import store_dir
+    from ..poses.paths import store_dir
     from ..poses.store import FrameStore
 
     poses = ctx.poses
@@ -147,7 +148,7 @@ def scan_store(ctx: QAContext) -> StoreScan | None:
 
 
 def _rel_segment(e) -> str:
-    return f"data/poses/store/{e.store.segment}"
+    return poses_paths.segment(e.store.segment)
 
 
 @register

@@ -35,13 +35,14 @@ class TextureMapsRule(Rule):
     catalog = "textures"
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
+        from ..textures.catalog import referenced_files
         from ..textures.checks import check_texture_set
 
         catalog = ctx.textures
         if catalog is None or not catalog.entries:
             return
         entries = catalog.sorted_entries()
-        refs = [FileRef("textures", e.texture_id, m.file, m.sha256) for e in entries for m in e.maps.values()]
+        refs = [FileRef("textures", *ref) for ref in referenced_files(ctx.library, catalog)]
         status = ctx.file_status(refs)
         masks = _region_masks(ctx, catalog)
         todo, out = [], []

@@ -34,6 +34,7 @@ from pathlib import Path
 from .. import domains
 from ..atomic import atomic_write_text
 from ..schema import QA_USD_CACHE_VERSION
+from . import paths as qa_paths
 from .context import QAContext
 from .findings import CannotCheck, Finding
 from .rule import Rule, register
@@ -128,7 +129,7 @@ def _nvidia_version() -> str:
 
 
 def _cache_file(ctx: QAContext) -> Path:
-    return ctx.library.data_dir / "qa" / "usd-cache.json"
+    return ctx.library.path(qa_paths.USD_CACHE)
 
 
 def _load_cache(ctx: QAContext) -> dict:

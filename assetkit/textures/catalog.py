@@ -303,3 +303,15 @@ def read_catalog(library: Library) -> TextureCatalog:
             )
             catalog.entries[e.texture_id] = e
     return catalog
+
+
+def referenced_files(library: Library, catalog: TextureCatalog) -> list[tuple[str, str, str | None]]:
+    """``(asset, file, sha256)`` of every file the texture catalog refers to: each set's maps,
+    the region masks and the stats table (content-named, so no recorded hash)."""
+    refs: list[tuple[str, str, str | None]] = []
+    for e in catalog.sorted_entries():
+        refs += [(e.texture_id, m.file, m.sha256) for m in e.maps.values()]
+    refs += [(f"region-mask/{region}", file, sha) for region, (file, sha) in sorted(catalog.region_masks.items())]
+    if catalog.stats_table:
+        refs.append(("stats-table", catalog.stats_table, None))
+    return refs

@@ -18,6 +18,7 @@ from ..errors import EmptyLibrary, LibraryError
 from ..hashing import sha256_bytes
 from ..library import Library
 from ..schema import TABLE_SCHEMA_VERSIONS
+from . import paths
 from .catalog import TextureCatalog, TextureEntry, read_catalog
 
 TABLE_KIND = "texture_stats"
@@ -77,7 +78,7 @@ def write_stats_table(library: Library, catalog: TextureCatalog) -> str:
 
     table = stats_table(list(catalog.entries.values()))
     rows_hash = sha256_bytes(dumps_stable(table.to_pylist()).encode("utf-8"))
-    rel = f"data/textures/stats-{rows_hash.split(':', 1)[1][:16]}.parquet"
+    rel = paths.stats_table(rows_hash)
     path = library.root / rel
     if not path.exists():
         meta = table_metadata(
@@ -98,7 +99,7 @@ def remove_unreferenced(library: Library, catalog: TextureCatalog) -> list[Path]
     the lock, after the catalog was written)."""
     keep = {catalog.stats_table} | {m.file for e in catalog.entries.values() for m in e.maps.values()}
     keep |= {f for f, _ in catalog.region_masks.values()}
-    base = library.domain_data("textures")
+    base = library.path(paths.DATA)
     removed: list[Path] = []
     if not base.is_dir():
         return removed

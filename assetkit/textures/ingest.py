@@ -28,7 +28,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..schema import TEXTURE_STATS_VERSION
-from . import imageio
+from . import imageio, paths
 from .catalog import MapRecord, TextureCatalog, TextureEntry, read_catalog, write_catalog
 from .checks import SetMeasurement, check_headers, measure_set
 from .index import remove_unreferenced, write_stats_table
@@ -94,7 +94,7 @@ def _region_masks(
                     )
                 )
             else:
-                rel = f"data/textures/masks/{region}-{sha.split(':')[1][:12]}{given.suffix.lower()}"
+                rel = paths.region_mask(region, sha, given.suffix.lower())
                 _store_file(library, given, rel)
                 if catalog.region_masks.get(region) != (rel, sha):
                     catalog.region_masks[region] = (rel, sha)
@@ -189,7 +189,7 @@ def _entry(library: Library, prep: _Prepared) -> TextureEntry:
             continue
         src = s.maps[role]
         sha = prep.hashes[role]
-        rel = f"data/textures/{s.region}/{s.name}/{role}-{sha.split(':')[1][:12]}{src.suffix.lower()}"
+        rel = paths.stored_map(s.region, s.name, role, sha, src.suffix.lower())
         _store_file(library, src, rel)
         info = m.infos[role]
         maps[role] = MapRecord(
