@@ -170,6 +170,7 @@ DISTRIBUTIONS = {
     "sklearn": "scikit-learn",
     "colour": "colour-science",
     "usd_validation_nvidia": "usd-validation-nvidia",
+    "PIL": "pillow",
 }
 
 
