@@ -59,6 +59,23 @@ LibraryOpt = Annotated[
     ),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")]
+WorkersOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        help="Run the work on a local Dask cluster of N worker processes (needs assetkit[dask]).",
+        show_default=False,
+    ),
+]
+SchedulerOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--scheduler",
+        help="Run the work on an existing Dask cluster, e.g. tcp://host:8786 (library, sources and output "
+        "on a shared filesystem).",
+        show_default=False,
+    ),
+]
 
 
 def err(message: str) -> None:

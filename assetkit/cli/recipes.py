@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
+from .app import JsonOpt, LibraryOpt, SchedulerOpt, WorkersOpt, command, emit_json, err, progress_sink
 from .poses import (
     BalanceOpt,
     ClassifySeedOpt,
@@ -42,6 +42,16 @@ def sample_cmd(
     outfit_per_frame: Annotated[bool, typer.Option(help="A new outfit for every row, not per identity.")] = False,
     body_sd: Annotated[float, typer.Option(help="Scale of the body-shape draws.")] = 1.0,
     usd: Annotated[bool, typer.Option("--usd", help="Also write a USD layer per shard.")] = False,
+    shard_index: Annotated[
+        int | None,
+        typer.Option(
+            help="Write shard I of --shards alone, with its part of the manifest (for a batch system's array "
+            "job); `assetkit merge-manifest OUT` then assembles manifest.json.",
+            show_default=False,
+        ),
+    ] = None,
+    workers: WorkersOpt = None,
+    scheduler: SchedulerOpt = None,
     tpose_weight: TposeWeightOpt = 0.05,
     interest_power: InterestPowerOpt = 1.0,
     balance: BalanceOpt = "none",
@@ -93,15 +103,25 @@ def sample_cmd(
             classify_subsample=classify_subsample,
         ),
     )
+    from ..cluster import check_cluster_options, dask_client
+
+    check_cluster_options(workers, scheduler)
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)
-        result = write_recipes(lib, params, out, usd=usd, progress=sink)
+        with dask_client(workers, scheduler) as client:
+            result = write_recipes(lib, params, out, usd=usd, progress=sink, client=client, shard_index=shard_index)
     for w in caught:
         if issubclass(w.category, AssetkitWarning):
             err(f"warning: {w.message}")
     m = result.manifest
     if json_out:
         emit_json(result.to_dict())
+        return
+    if shard_index is not None:
+        typer.echo(
+            f"wrote shard {shard_index} of {params.shards} ({m['shards'][0]['rows'][1] - m['shards'][0]['rows'][0]:,} "
+            f"rows) to {result.out_dir}; run `assetkit merge-manifest {result.out_dir}` once every shard is written"
+        )
         return
     typer.echo(
         f"wrote {m['rows']:,} rows ({m['identities']:,} identities) in {len(m['shards'])} shard(s) to {result.out_dir}"
@@ -111,3 +131,23 @@ def sample_cmd(
         f"identities: male {g['male']:,}, female {g['female']:,}, neutral {g['neutral']:,}; "
         f"skin within bound in {m['counts']['within_bound'] / m['rows']:.1%} of rows"
     )
+
+
+@command("merge-manifest")
+def merge_manifest_cmd(
+    out: Annotated[Path, typer.Argument(help="Recipe folder holding the shards written with --shard-index.")],
+    json_out: JsonOpt = False,
+) -> None:
+    """Assemble manifest.json from the shard manifests of `assetkit sample --shard-index` runs.
+
+    Example: `assetkit sample --n 1000 --shards 4 --shard-index 2 --out rec` for each of 0..3, then
+    `assetkit merge-manifest rec`. The result is byte-identical to one `assetkit sample --shards 4` run.
+    """
+    from ..recipes.shards import merge_manifest
+
+    result = merge_manifest(out)
+    if json_out:
+        emit_json(result.to_dict())
+        return
+    m = result.manifest
+    typer.echo(f"merged {len(m['shards'])} shards ({m['rows']:,} rows) into {result.out_dir / 'manifest.json'}")

@@ -35,6 +35,8 @@ from .params import RecipeParams
 
 CHUNK_ROWS = 1 << 15
 SHARD_NAME = re.compile(r"shard-\d+-of-\d+\.(parquet|usdc)")  # only files this module writes
+PART_SUFFIX = ".manifest.json"  # one shard's part of the manifest (sample --shard-index)
+PART_NAME = re.compile(r"shard-\d+-of-\d+\.manifest\.json")
 MANIFEST = "manifest.json"
 TABLE = "recipes"
 
@@ -57,6 +59,84 @@ class RecipeResult:
         return {"out_dir": str(self.out_dir), "manifest": self.manifest}
 
 
+@dataclass(frozen=True)
+class ShardJob:
+    """What a worker needs to write shard ``index``: plain values only (it is pickled)."""
+
+    library_root: str
+    embedded: bool
+    params: RecipeParams
+    out_dir: str
+    index: int
+    usd: bool
+    library_content_hash: str
+
+
+def shard_name(k: int, shards: int) -> str:
+    width = max(5, len(str(shards)))
+    return f"shard-{k:0{width}d}-of-{shards:0{width}d}"
+
+
+def _write_shard(job: ShardJob, sampler: RecipeSampler | None = None, task=None) -> tuple[dict, dict]:
+    """Write shard ``job.index`` (Parquet, atomically; its USD layer with ``job.usd``) and return
+    its manifest entry and its counts. ``sampler``: the committer's, when run in-process; a
+    worker builds its own from the library (the same rows: sampling is a function of the
+    library, the parameters and the row index)."""
+    params = job.params
+    library = Library(Path(job.library_root), embedded=job.embedded)
+    if sampler is None:
+        sampler = RecipeSampler(library, params, NULL_PROGRESS)
+    out_dir = Path(job.out_dir)
+    i0, i1, r0, r1 = plan_shards(params.identities, params.frames_per_identity, params.n, params.shards)[job.index]
+    name = shard_name(job.index, params.shards)
+    path = out_dir / f"{name}.parquet"
+    counts = _zero_counts()
+    with TableWriter(path, sampler.schema(), "parquet") as writer:
+        for a in range(r0, r1, CHUNK_ROWS):
+            table = sampler.rows(a, min(a + CHUNK_ROWS, r1))
+            _count(table, counts)
+            writer.write(table)
+            if task is not None:
+                task.advance(table.num_rows)
+        writer.finish(
+            table_metadata(
+                table=TABLE,
+                schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
+                parameters=params.to_dict(),
+                seed=params.seed,
+                library_content_hash=job.library_content_hash,
+                extra={
+                    "shard": {"index": job.index, "of": params.shards, "rows": [r0, r1], "identities": [i0, i1]},
+                    **sampler.metadata(),
+                },
+            )
+        )
+    entry = {
+        "file": path.name,
+        "rows": [r0, r1],
+        "identities": [i0, i1],
+        "sha256": sha256_file(path),
+        "bytes": path.stat().st_size,
+    }
+    if job.usd:
+        from .usd_shard import write_usd_shard
+
+        upath = out_dir / f"{name}.usdc"
+        write_usd_shard(library, path, upath)
+        entry["usd"] = {"file": upath.name, "sha256": sha256_file(upath)}
+    return entry, counts
+
+
+def _zero_counts() -> dict:
+    return {"gender": {g: 0 for g in ("male", "female", "neutral")}, "within_bound": 0}
+
+
+def _add_counts(total: dict, part: dict) -> None:
+    for g, v in part["gender"].items():
+        total["gender"][g] += v
+    total["within_bound"] += part["within_bound"]
+
+
 def write_recipes(
     library: Library,
     params: RecipeParams,
@@ -64,62 +144,48 @@ def write_recipes(
     *,
     usd: bool = False,
     progress: ProgressSink = NULL_PROGRESS,
+    client=None,
+    shard_index: int | None = None,
 ) -> RecipeResult:
-    """Sample ``params.n`` recipe rows into ``out_dir`` (shards + manifest); returns the manifest."""
+    """Sample ``params.n`` recipe rows into ``out_dir`` (shards + manifest); returns the manifest.
+
+    ``client``: a ``distributed.Client`` (:mod:`assetkit.cluster`): each shard is one task, the
+    workers write the shard files, this process writes the manifest. ``shard_index``: write
+    shard ``I`` of ``params.shards`` alone, with its part of the manifest
+    (``shard-I-of-K.manifest.json``) instead of ``manifest.json``; once every shard is written
+    (by a batch system's array job, say), :func:`merge_manifest` assembles the manifest. Every
+    way gives the same bytes.
+    """
+    from ..cluster import map_ordered
+
     params.validate()
+    if shard_index is not None and not 0 <= shard_index < params.shards:
+        from ..errors import BadArgument
+
+        raise BadArgument(
+            f"--shard-index must be in 0..{params.shards - 1} (--shards {params.shards}), got {shard_index}"
+        )
     out_dir = Path(out_dir)
     check_output_dir(out_dir)  # it receives the shards and manifest.json
     out_dir.mkdir(parents=True, exist_ok=True)
-    sampler = RecipeSampler(library, params, progress)
-    # An earlier run's manifest must not describe shards this run is about to overwrite: until
-    # the new manifest is written, the folder has none (and so reads as incomplete).
-    (out_dir / MANIFEST).unlink(missing_ok=True)
+    sampler = RecipeSampler(library, params, progress)  # fits pose classes here, once, if needed
+    if shard_index is None:
+        # An earlier run's manifest must not describe shards this run is about to overwrite:
+        # until the new manifest is written, the folder has none (and so reads as incomplete).
+        (out_dir / MANIFEST).unlink(missing_ok=True)
     for msg in sampler.pose.notes:
         warnings.warn(msg, AssetkitWarning, stacklevel=2)
-    schema = sampler.schema()
     lib_hash = library.content_hash()
-    extra = sampler.metadata()
-    plan = plan_shards(params.identities, params.frames_per_identity, params.n, params.shards)
-    width = max(5, len(str(params.shards)))
-    entries = []
-    counts = {"gender": {g: 0 for g in ("male", "female", "neutral")}, "within_bound": 0}
-    with progress.task("recipe rows", total=params.n, unit="rows") as task:
-        for k, (i0, i1, r0, r1) in enumerate(plan):
-            name = f"shard-{k:0{width}d}-of-{params.shards:0{width}d}"
-            path = out_dir / f"{name}.parquet"
-            with TableWriter(path, schema, "parquet") as writer:
-                for a in range(r0, r1, CHUNK_ROWS):
-                    table = sampler.rows(a, min(a + CHUNK_ROWS, r1))
-                    _count(table, counts)
-                    writer.write(table)
-                    task.advance(table.num_rows)
-                writer.finish(
-                    table_metadata(
-                        table=TABLE,
-                        schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
-                        parameters=params.to_dict(),
-                        seed=params.seed,
-                        library_content_hash=lib_hash,
-                        extra={
-                            "shard": {"index": k, "of": params.shards, "rows": [r0, r1], "identities": [i0, i1]},
-                            **extra,
-                        },
-                    )
-                )
-            entry = {
-                "file": path.name,
-                "rows": [r0, r1],
-                "identities": [i0, i1],
-                "sha256": sha256_file(path),
-                "bytes": path.stat().st_size,
-            }
-            if usd:
-                from .usd_shard import write_usd_shard
-
-                upath = out_dir / f"{name}.usdc"
-                write_usd_shard(library, path, upath)
-                entry["usd"] = {"file": upath.name, "sha256": sha256_file(upath)}
-            entries.append(entry)
+    indices = [shard_index] if shard_index is not None else list(range(params.shards))
+    jobs = [ShardJob(str(library.root), library.embedded, params, str(out_dir), k, usd, lib_hash) for k in indices]
+    if client is None:
+        with progress.task("recipe rows", total=params.n, unit="rows") as task:
+            results = [_write_shard(job, sampler, task) for job in jobs]
+    else:
+        results = map_ordered(client, _write_shard, jobs, progress=progress, what="recipe shards", unit="shard")
+    counts = _zero_counts()
+    for _, part in results:
+        _add_counts(counts, part)
     manifest = {
         "table": TABLE,
         "schema_version": TABLE_SCHEMA_VERSIONS[TABLE],
@@ -130,17 +196,94 @@ def write_recipes(
         "rows": params.n,
         "identities": params.identities,
         "frames_per_identity": params.frames_per_identity,
-        "columns": schema.names,
-        "metadata": extra,
+        "columns": sampler.schema().names,
+        "metadata": sampler.metadata(),
         "counts": counts,
-        "shards": entries,
+        "shards": [entry for entry, _ in results],
     }
-    atomic_write_text(out_dir / MANIFEST, json.dumps(manifest, sort_keys=True, indent=1, allow_nan=False) + "\n")
+    if shard_index is not None:
+        part_path = out_dir / f"{shard_name(shard_index, params.shards)}{PART_SUFFIX}"
+        atomic_write_text(part_path, _dumps(manifest))
+        return RecipeResult(out_dir, manifest)
+    _commit_manifest(out_dir, manifest)
+    return RecipeResult(out_dir, manifest)
+
+
+def _dumps(manifest: dict) -> str:
+    return json.dumps(manifest, sort_keys=True, indent=1, allow_nan=False) + "\n"
+
+
+def _commit_manifest(out_dir: Path, manifest: dict) -> None:
+    """Write ``manifest.json`` (the commit point), then remove shard files and shard manifests
+    of earlier runs that it does not list."""
+    entries = manifest["shards"]
+    atomic_write_text(out_dir / MANIFEST, _dumps(manifest))
     keep = {e["file"] for e in entries} | {e["usd"]["file"] for e in entries if "usd" in e}
     for stale in out_dir.iterdir():
-        if SHARD_NAME.fullmatch(stale.name) and stale.name not in keep:
+        if (SHARD_NAME.fullmatch(stale.name) and stale.name not in keep) or PART_NAME.fullmatch(stale.name):
             stale.unlink()
+
+
+def merge_manifest(out_dir: str | Path) -> RecipeResult:
+    """Assemble ``manifest.json`` from the shard manifests ``sample --shard-index`` wrote.
+
+    Every shard 0..K-1 must be there exactly once, written from the same library, parameters
+    and assetkit version; the result is byte-identical to a single run's manifest. Raises
+    :class:`~assetkit.errors.BadManifest` naming what is missing or disagrees.
+    """
+    from ..errors import BadManifest
+
+    out_dir = Path(out_dir)
+    parts = sorted(p for p in out_dir.iterdir() if PART_NAME.fullmatch(p.name)) if out_dir.is_dir() else []
+    if not parts:
+        raise BadManifest(
+            f"no shard manifests (*{PART_SUFFIX}) to merge; run `assetkit sample --shard-index`", path=out_dir
+        )
+    loaded = []
+    for p in parts:
+        m = read_manifest_file(p)
+        if len(m.get("shards") or []) != 1:
+            raise BadManifest("a shard manifest lists exactly one shard", path=p)
+        loaded.append((p, m))
+    first_path, first = loaded[0]
+    same = {k: v for k, v in first.items() if k not in ("shards", "counts")}
+    shards = first["parameters"].get("shards")
+    plan_index = {rows: k for k, rows in enumerate(_plans(first))}
+    by_index: dict[int, tuple[Path, dict]] = {}
+    for p, m in loaded:
+        diff = sorted(k for k in set(same) | set(m) if k not in ("shards", "counts") and m.get(k) != same.get(k))
+        if diff:
+            raise BadManifest(f"shard manifest disagrees with {first_path.name} on {', '.join(diff)}", path=p)
+        index = plan_index.get(tuple(m["shards"][0].get("rows") or ()))
+        if index is None:
+            raise BadManifest(f"shard rows {m['shards'][0].get('rows')} are not one of the {shards} planned", path=p)
+        if index in by_index:
+            raise BadManifest(f"shard {index} is there twice ({by_index[index][0].name})", path=p)
+        by_index[index] = (p, m)
+    missing = [k for k in range(shards) if k not in by_index]
+    if missing:
+        raise BadManifest(f"shards {missing} of {shards} are not written yet", path=out_dir)
+    counts = _zero_counts()
+    entries = []
+    for k in range(shards):
+        p, m = by_index[k]
+        entry = m["shards"][0]
+        if not (out_dir / entry["file"]).is_file() or sha256_file(out_dir / entry["file"]) != entry["sha256"]:
+            raise BadManifest(f"shard file {entry['file']} is missing or differs from its manifest", path=p)
+        _add_counts(counts, m["counts"])
+        entries.append(entry)
+    manifest = {**same, "counts": counts, "shards": entries}
+    _commit_manifest(out_dir, manifest)
     return RecipeResult(out_dir, manifest)
+
+
+def _plans(manifest: dict) -> list[tuple[int, int]]:
+    return [
+        (r0, r1)
+        for _, _, r0, r1 in plan_shards(
+            manifest["identities"], manifest["frames_per_identity"], manifest["rows"], manifest["parameters"]["shards"]
+        )
+    ]
 
 
 def _count(table, counts: dict) -> None:
@@ -153,10 +296,14 @@ def _count(table, counts: dict) -> None:
 
 def read_manifest(out_dir: str | Path) -> dict:
     """The manifest of a recipe folder (checks its table kind and schema version)."""
+    return read_manifest_file(Path(out_dir) / MANIFEST)
+
+
+def read_manifest_file(path: Path) -> dict:
+    """A manifest (or a shard's part of one), its table kind and schema version checked."""
     from ..errors import UnreadableFile
     from ..schema import check_version, table_readable
 
-    path = Path(out_dir) / MANIFEST
     try:
         manifest = json.loads(path.read_text())
     except FileNotFoundError:

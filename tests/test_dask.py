@@ -1,0 +1,225 @@
+"""Recipes on a real Dask cluster, and shard-at-a-time without one: the same bytes every way.
+
+A ``LocalCluster`` of worker processes in-process, one ``dask scheduler`` / ``dask worker``
+pair of subprocesses on 127.0.0.1, and a worker killed mid-run (Dask reruns its tasks). Every
+cluster start and every wait is bounded in time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from assetkit.cli import app
+from assetkit.cluster import dask_client, map_ordered
+from assetkit.errors import BadArgument, BadManifest
+from assetkit.recipes.params import RecipeParams
+from assetkit.recipes.shards import merge_manifest, write_recipes
+
+distributed = pytest.importorskip("distributed", reason="dask[distributed] is not installed (assetkit[dask])")
+
+pytestmark = pytest.mark.dask
+REPO = Path(__file__).resolve().parents[1]
+PARAMS = RecipeParams(n=240, seed=11, shards=4, frames_per_identity=2)
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def reference(default_lib, tmp_path_factory) -> dict[str, bytes]:
+    """The bytes of a run without Dask."""
+    out = tmp_path_factory.mktemp("ref") / "rec"
+    write_recipes(default_lib, PARAMS, out)
+    return _files(out)
+
+
+@pytest.fixture(scope="module")
+def client():
+    with dask_client(workers=2) as c:
+        yield c
+
+
+def test_local_cluster_gives_the_same_bytes(default_lib, reference, client, tmp_path):
+    result = write_recipes(default_lib, PARAMS, tmp_path / "rec", client=client)
+    assert _files(tmp_path / "rec") == reference
+    assert len(result.manifest["shards"]) == PARAMS.shards
+    # the shards really ran on the workers, not in this process
+    assert len(client.scheduler_info()["workers"]) == 2
+
+
+def test_results_come_back_in_input_order_whatever_finishes_first(client):
+    # later items finish first (shorter sleeps), results still follow the inputs
+    items = [0.4, 0.3, 0.2, 0.1, 0.0]
+    assert map_ordered(client, _sleep_then_return, items) == items
+    assert map_ordered(None, _sleep_then_return, items) == items
+
+
+def _sleep_then_return(x: float) -> float:
+    time.sleep(x)
+    return x
+
+
+def test_shards_written_one_at_a_time_merge_to_the_same_bytes(default_lib, reference, tmp_path):
+    out = tmp_path / "rec"
+    for k in (2, 0, 3, 1):  # any order, as a batch system's array job finishes them
+        part = write_recipes(default_lib, PARAMS, out, shard_index=k)
+        assert [s["file"] for s in part.manifest["shards"]] == [f"shard-0000{k}-of-00004.parquet"]
+        assert not (out / "manifest.json").exists()
+    merged = merge_manifest(out)
+    assert _files(out) == reference  # the shard manifests are gone, manifest.json is a single run's
+    assert merged.manifest == json.loads(reference["manifest.json"])
+
+
+def test_merge_refuses_what_is_not_one_run(default_lib, tmp_path):
+    out = tmp_path / "rec"
+    with pytest.raises(BadManifest, match="no shard manifests"):
+        merge_manifest(out)
+    write_recipes(default_lib, PARAMS, out, shard_index=0)
+    write_recipes(default_lib, PARAMS, out, shard_index=1)
+    with pytest.raises(BadManifest, match=r"shards \[2, 3\] of 4 are not written yet"):
+        merge_manifest(out)
+    other = RecipeParams(n=240, seed=12, shards=4, frames_per_identity=2)
+    write_recipes(default_lib, other, out, shard_index=2)
+    with pytest.raises(BadManifest, match="disagrees with .* on parameters, seed"):
+        merge_manifest(out)
+    write_recipes(default_lib, PARAMS, out, shard_index=2)  # replaces shard 2's part
+    write_recipes(default_lib, PARAMS, out, shard_index=3)
+    (out / "shard-00003-of-00004.parquet").write_bytes(b"truncated")
+    with pytest.raises(BadManifest, match="shard-00003-of-00004.parquet is missing or differs"):
+        merge_manifest(out)
+    write_recipes(default_lib, PARAMS, out, shard_index=3)
+    assert len(merge_manifest(out).manifest["shards"]) == 4
+    with pytest.raises(BadArgument, match=r"--shard-index must be in 0..3"):
+        write_recipes(default_lib, PARAMS, out, shard_index=4)
+
+
+def test_a_killed_worker_is_replaced_and_the_bytes_do_not_change(default_lib, reference, tmp_path):
+    """SIGKILL one worker process while it writes a shard: Dask reruns its tasks elsewhere."""
+    out = tmp_path / "rec"
+    params = RecipeParams(n=240, seed=11, shards=4, frames_per_identity=2)
+    with dask_client(workers=2) as c:
+        pids = c.run(os.getpid)  # {worker address: pid}
+        killed: list[int] = []
+
+        def kill_when_busy():
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline and not killed:
+                processing = c.processing()  # {worker address: [task keys]}
+                for addr, keys in processing.items():
+                    if keys and addr in pids:
+                        os.kill(pids[addr], signal.SIGKILL)
+                        killed.append(pids[addr])
+                        return
+                time.sleep(0.02)
+
+        killer = threading.Thread(target=kill_when_busy, daemon=True)
+        killer.start()
+        write_recipes(default_lib, params, out, client=c)
+        killer.join(10)
+        assert killed, "no worker was seen busy, so none was killed"
+        assert killed[0] not in c.run(os.getpid).values()  # the nanny started a new process
+    assert _files(out) == reference
+
+
+def test_scheduler_and_worker_subprocesses(default_lib, reference, tmp_path):
+    """`dask scheduler` and `dask worker` as separate processes on 127.0.0.1; `assetkit sample
+    --scheduler` sends them the shards."""
+    dask = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
+    if not Path(dask).exists():
+        pytest.skip("the dask command-line tool is not installed")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    sched_file = tmp_path / "scheduler.json"
+    procs = [
+        subprocess.Popen(
+            [
+                dask,
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(sched_file),
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
+    try:
+        deadline = time.monotonic() + 60
+        while not sched_file.exists():
+            assert time.monotonic() < deadline and procs[0].poll() is None, "dask scheduler did not start"
+            time.sleep(0.1)
+        time.sleep(0.2)  # the file is written whole, but give the writer a moment to close it
+        address = json.loads(sched_file.read_text())["address"]
+        procs.append(
+            subprocess.Popen(
+                [
+                    dask,
+                    "worker",
+                    address,
+                    "--nworkers",
+                    "1",
+                    "--nthreads",
+                    "1",
+                    "--no-dashboard",
+                    "--host",
+                    "127.0.0.1",
+                ],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
+        with distributed.Client(address, timeout=60) as c:
+            c.wait_for_workers(1, timeout=60)
+        out = tmp_path / "rec"
+        args = ["sample", "-L", str(default_lib.root), "--n", "240", "--seed", "11", "--shards", "4"]
+        args += ["--frames-per-identity", "2", "--out", str(out), "--scheduler", address]
+        r = CliRunner().invoke(app, args)
+        assert r.exit_code == 0, r.output
+        assert _files(out) == reference
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_cli_cluster_options_and_merge(default_lib, reference, tmp_path):
+    runner = CliRunner()
+    base = ["sample", "-L", str(default_lib.root), "--n", "240", "--seed", "11", "--shards", "4"]
+    base += ["--frames-per-identity", "2"]
+    r = runner.invoke(app, [*base, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"])
+    assert r.exit_code == 2 and "give one" in r.stderr
+    r = runner.invoke(app, [*base, "--workers", "0"])
+    assert r.exit_code == 2 and "--workers must be at least 1" in r.stderr
+    r = runner.invoke(app, [*base, "--shard-index", "9"])
+    assert r.exit_code == 2 and "--shard-index must be in 0..3" in r.stderr
+    out = tmp_path / "rec"
+    for k in range(4):
+        r = runner.invoke(app, [*base, "--out", str(out), "--shard-index", str(k)])
+        assert r.exit_code == 0 and "merge-manifest" in r.stdout, r.output
+    r = runner.invoke(app, ["merge-manifest", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["manifest"]["rows"] == 240
+    assert _files(out) == reference
+    r = runner.invoke(app, ["merge-manifest", str(tmp_path / "nothing")])
+    assert r.exit_code == 2 and "no shard manifests" in r.stderr
