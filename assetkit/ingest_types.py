@@ -9,11 +9,17 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 
 @dataclass
 class IngestOptions:
-    """Options of one ingest run (see ``assetkit ingest --help``)."""
+    """Options of one ingest run (see ``assetkit ingest --help``).
+
+    ``workers``: reader threads in this process. ``client``: a ``distributed.Client``
+    (:mod:`assetkit.cluster`) whose workers decode and measure texture sets; this process still
+    writes everything (the same bytes either way).
+    """
 
     fps: float = 30.0
     dataset: str | None = None
@@ -22,6 +28,7 @@ class IngestOptions:
     workers: int = 2
     face_mask: Path | None = None
     body_mask: Path | None = None
+    client: Any = field(default=None, repr=False, compare=False)
 
 
 @dataclass

@@ -223,3 +223,49 @@ def test_cli_cluster_options_and_merge(default_lib, reference, tmp_path):
     assert _files(out) == reference
     r = runner.invoke(app, ["merge-manifest", str(tmp_path / "nothing")])
     assert r.exit_code == 2 and "no shard manifests" in r.stderr
+
+
+def test_qa_hashes_on_the_cluster_give_the_same_report(default_lib, client, tmp_path):
+    from assetkit.library import Library
+    from assetkit.qa import run_qa
+    from assetkit.qa.report_json import report_to_json
+
+    lib = Library(tmp_path / "lib")
+    shutil.copytree(default_lib.root, lib.root, ignore=shutil.ignore_patterns("sources"))
+    rules = ["integrity", "clothing", "textures"]
+    alone = run_qa(lib, rules, use_hash_cache=False)
+    spread = run_qa(lib, rules, use_hash_cache=False, client=client)
+    assert report_to_json(spread) == report_to_json(alone)
+    assert spread.hashed_files == alone.hashed_files > 50
+    # a changed file is found the same way on the workers
+    target = next(p for p in sorted((lib.root / "data" / "textures").rglob("*.png")))
+    target.write_bytes(target.read_bytes()[:-1] + b"\0")
+    changed = run_qa(lib, ["integrity.sha256"], use_hash_cache=False, client=client)
+    assert [f.file for f in changed.findings if f.rule == "integrity.sha256"] == [
+        target.relative_to(lib.root).as_posix()
+    ]
+
+
+def test_texture_ingest_on_the_cluster_writes_the_same_catalog(client, tmp_path):
+    """Texture sets decoded and measured on the workers (a bad one rejected as without Dask):
+    the same catalog layer, stats table and outcomes."""
+    from assetkit.ingest import IngestOptions, ingest
+    from assetkit.library import Library
+    from tests.texture_fixtures import make_root
+
+    faces = {f"f{i}": ((150 + 9 * i, 110 + 5 * i, 90 + 4 * i), "female" if i % 2 else "male") for i in range(6)}
+    bodies = {f"b{i}": ((148 + 9 * i, 108 + 5 * i, 88 + 4 * i), "female" if i % 2 else "male") for i in range(6)}
+    root = make_root(tmp_path / "src", faces, bodies)
+    (root / "face" / "bad_albedo.png").write_bytes(b"\x89PNG not an image")
+    results = {}
+    for name, c in (("alone", None), ("spread", client)):
+        lib = Library(tmp_path / name)
+        report = ingest(lib, [root], IngestOptions(workers=1, client=c))
+        results[name] = (
+            lib.catalog("textures").read_bytes(),
+            sorted(p.relative_to(lib.root).as_posix() for p in (lib.root / "data").rglob("*") if p.is_file()),
+            [(o.path, o.status, o.error, o.message) for o in report.outcomes],
+        )
+    assert results["spread"] == results["alone"]
+    statuses = [o[1] for o in results["alone"][2]]
+    assert statuses.count("rejected") == 1 and statuses.count("ingested") == 12

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
+from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, SchedulerOpt, command, emit_json, err, progress_sink
 
 
 @command("ingest")
@@ -31,6 +31,15 @@ def ingest_cmd(
     body_mask: Annotated[Path | None, typer.Option(help="Skin mask image for body textures without their own.")] = None,
     lock_timeout: Annotated[float, typer.Option(help="Seconds to wait for another writer of the library.")] = 60.0,
     workers: Annotated[int, typer.Option(help="Reader threads.")] = 2,
+    dask_workers: Annotated[
+        int | None,
+        typer.Option(
+            "--dask-workers",
+            help="Decode and measure texture sets on a local Dask cluster of N worker processes (assetkit[dask]).",
+            show_default=False,
+        ),
+    ] = None,
+    scheduler: SchedulerOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Read source assets into the library's catalogs and frame store.
@@ -59,7 +68,11 @@ def ingest_cmd(
         face_mask=face_mask,
         body_mask=body_mask,
     )
-    with progress_sink() as sink:
+    from ..cluster import check_cluster_options, dask_client
+
+    check_cluster_options(dask_workers, scheduler)
+    with progress_sink() as sink, dask_client(dask_workers, scheduler) as client:
+        options.client = client
         report = ingest(lib, sources or [], options, sink)
     for o in report.rejected:
         err(f"rejected: {o.path}: {o.message}")

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import EXIT_OK, EXIT_REJECTED, LibraryOpt, command, err, progress_sink
+from .app import EXIT_OK, EXIT_REJECTED, LibraryOpt, SchedulerOpt, WorkersOpt, command, err, progress_sink
 
 
 def _split(value: str | None) -> list[str] | None:
@@ -86,6 +86,8 @@ def qa_cmd(
             "--no-fit-classes", help="Do not fit pose classes when missing (coverage.poses then could not check)."
         ),
     ] = False,
+    workers: WorkersOpt = None,
+    scheduler: SchedulerOpt = None,
 ) -> None:
     """Check every catalog of the library: files present and intact, USD valid, maps and poses
     sane, coverage of skin tones, genders and poses. Exit 0 clean, 1 findings at or above
@@ -103,9 +105,12 @@ def qa_cmd(
     if fail_on not in ("error", "warning"):
         raise BadArgument(f"--fail-on must be error or warning, got {fail_on!r}")
     select_rules(_split(rules), _split(skip))  # unknown names fail before any work
+    from ..cluster import check_cluster_options, dask_client
+
+    check_cluster_options(workers, scheduler)
     lib = resolve_library(library)
-    with progress_sink() as sink:
-        report = run_qa(lib, _split(rules), _split(skip), progress=sink, fit_classes=not no_fit_classes)
+    with progress_sink() as sink, dask_client(workers, scheduler) as client:
+        report = run_qa(lib, _split(rules), _split(skip), progress=sink, fit_classes=not no_fit_classes, client=client)
     if out is not None:
         write_html_report(report, out)
     if json_path is not None:

@@ -25,6 +25,22 @@ from . import paths
 MISSING = "missing"
 
 
+BATCH_BYTES = 256 << 20  # a cluster task hashes about this much (one file if it is larger)
+BATCH_FILES = 256
+
+
+def _hash_file(path: Path) -> str:
+    try:
+        return sha256_file(path)
+    except (OSError, NotAFile):  # a FIFO or device where a data file belongs is as good as missing
+        return MISSING
+
+
+def _hash_files(paths: list[str]) -> list[str]:
+    """Worker task: the digests of ``paths`` (absolute), in order."""
+    return [_hash_file(Path(p)) for p in paths]
+
+
 def cache_path(library: Library) -> Path:
     return library.path(paths.HASH_CACHE)
 
@@ -32,8 +48,9 @@ def cache_path(library: Library) -> Path:
 class HashCache:
     """``hashes(rels)`` -> ``{rel: "sha256:..." | "missing"}`` for paths relative to the library root."""
 
-    def __init__(self, library: Library, workers: int | None = None, use_cache: bool = True):
+    def __init__(self, library: Library, workers: int | None = None, use_cache: bool = True, client=None):
         self.library = library
+        self.client = client  # a distributed.Client: files are hashed on its workers
         self.workers = workers or min(8, os.cpu_count() or 1)
         self.use_cache = use_cache
         self._entries: dict[str, list] = self._load() if use_cache else {}
@@ -75,6 +92,9 @@ class HashCache:
         if todo:
             # Largest first, so one big column does not start last and leave the others idle.
             todo.sort(key=lambda t: -t[1])
+            if self.client is not None:
+                self._hash_on_cluster(todo, out, progress)
+                return out
             with (
                 progress.task("hash files", total=len(todo), unit="file") as task,
                 ThreadPoolExecutor(self.workers) as pool,
@@ -90,10 +110,35 @@ class HashCache:
         return out
 
     def _hash_one(self, rel: str) -> str:
-        try:
-            return sha256_file(self.library.root / rel)
-        except (OSError, NotAFile):  # a FIFO or device where a data file belongs is as good as missing
-            return MISSING
+        return _hash_file(self.library.root / rel)
+
+    def _hash_on_cluster(self, todo: list[tuple[str, int, int]], out: dict[str, str], progress: ProgressSink) -> None:
+        """One task per batch of about :data:`BATCH_BYTES` (largest files first, as above); the
+        digests come back in input order and are recorded exactly as in-process hashing does."""
+        from ..cluster import map_ordered
+
+        batches: list[list[str]] = []
+        size = BATCH_BYTES
+        for rel, n, _ in todo:
+            if size >= BATCH_BYTES or len(batches[-1]) >= BATCH_FILES:
+                batches.append([])
+                size = 0
+            batches[-1].append(str(self.library.root / rel))
+            size += n
+        digests = [
+            d
+            for batch in map_ordered(
+                self.client, _hash_files, batches, progress=progress, what="hash files", unit="batch"
+            )
+            for d in batch
+        ]
+        for (rel, n, mtime), digest in zip(todo, digests, strict=True):
+            out[rel] = self._known[rel] = digest
+            if digest != MISSING:
+                self._entries[rel] = [n, mtime, digest]
+                self._dirty = True
+                self.hashed_files += 1
+                self.hashed_bytes += n
 
     def save(self) -> None:
         """Write the cache (only entries of files that still exist)."""

@@ -89,11 +89,14 @@ def run_qa(
     fit_classes: bool = True,
     use_hash_cache: bool = True,
     workers: int | None = None,
+    client=None,
 ) -> QAReport:
     """Run QA over ``library``. ``rules``/``skip``: rule ids or group prefixes (``poses``).
 
     Pose classes are fitted (and stored, as ``classify-poses`` does) when missing and
     ``fit_classes``; file hashes are cached in ``data/qa/`` unless ``use_hash_cache`` is False.
+    ``client``: a ``distributed.Client`` (:mod:`assetkit.cluster`): files are hashed on its workers
+    (the report is the same bytes); ``workers``: threads for in-process hashing.
     Raises :class:`~assetkit.errors.LibraryError` when the folder is not a library and
     :class:`~assetkit.errors.BadArgument` for unknown rule names.
     """
@@ -101,7 +104,7 @@ def run_qa(
     selected: list[Rule] = select_rules(rules, skip)
     ctx = QAContext(
         library,
-        HashCache(library, workers=workers, use_cache=use_hash_cache),
+        HashCache(library, workers=workers, use_cache=use_hash_cache, client=client),
         progress,
         fit_classes,
         readers={d.name: d.read_catalog for d in domains.DOMAINS if d.read_catalog is not None},

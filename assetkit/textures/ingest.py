@@ -185,6 +185,11 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
     return prep
 
 
+def _prepare_shared(s: TextureSetSource, shared: tuple[dict[str, RegionMask], dict[str, str]]) -> _Prepared:
+    """Cluster task: :func:`_prepare` with the region masks and known hashes scattered once."""
+    return _prepare(s, *shared)
+
+
 def _entry(library: Library, prep: _Prepared) -> TextureEntry:
     s, m = prep.source, prep.measurement
     maps: dict[str, MapRecord] = {}
@@ -242,7 +247,15 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
         progress.task("texture sets", total=len(sets), unit="sets") as task,
         ThreadPoolExecutor(max_workers=max(1, int(options.workers))) as pool,
     ):
-        for prep in pool.map(lambda s: _prepare(s, masks, known), sets):
+        if options.client is not None:
+            # decoding and statistics on the cluster's workers; the region masks travel once per
+            # worker (scattered), each set's result (hashes, headers, statistics) comes back small
+            [shared] = options.client.scatter([(masks, known)], broadcast=True)
+            futures = options.client.map(_prepare_shared, sets, shared=shared, pure=False)
+            prepared = (f.result() for f in futures)  # in input order: the catalog does not depend on timing
+        else:
+            prepared = pool.map(lambda s: _prepare(s, masks, known), sets)
+        for prep in prepared:
             task.advance()
             s = prep.source
             where = show_path(s.maps.get("albedo") or (s.files() or [s.root / s.region])[0])
