@@ -269,3 +269,20 @@ def test_texture_ingest_on_the_cluster_writes_the_same_catalog(client, tmp_path)
     assert results["spread"] == results["alone"]
     statuses = [o[1] for o in results["alone"][2]]
     assert statuses.count("rejected") == 1 and statuses.count("ingested") == 12
+
+
+@pytest.mark.parametrize("fmt", ["parquet", "jsonl"])
+def test_pose_table_chunks_on_the_cluster_give_the_same_bytes(default_lib, client, tmp_path, monkeypatch, fmt):
+    """Chunks drawn on the workers (streams advanced to each chunk's first row) are the rows a
+    single process draws: the same table bytes, chunk boundaries included."""
+    import assetkit.poses.sample as ps
+
+    monkeypatch.setattr(ps, "CHUNK_ROWS", 700)  # several chunks, the last one short
+    params = ps.PoseSampleParams(n=2500, seed=4)
+    ps.sample_poses(default_lib, params, tmp_path / f"alone.{fmt}")
+    ps.sample_poses(default_lib, params, tmp_path / f"spread.{fmt}", client=client)
+    assert (tmp_path / f"spread.{fmt}").read_bytes() == (tmp_path / f"alone.{fmt}").read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [f"alone.{fmt}", f"spread.{fmt}"]
+        + ([f"alone.{fmt}.meta.json", f"spread.{fmt}.meta.json"] if fmt == "jsonl" else [])
+    )  # no staging folder left

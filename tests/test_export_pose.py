@@ -24,6 +24,7 @@ from assetkit.interchange import export_pose, read_pose_row
 from assetkit.interchange import skeleton as S
 from assetkit.poses.rotations import axis_angle_to_matrix, axis_angle_to_quaternion, quaternion_to_axis_angle
 from assetkit.poses.sample import pose_table_schema
+from assetkit.schema import TABLE_SCHEMA_VERSIONS
 from assetkit.tables import TableWriter, table_metadata, write_table
 from assetkit.usd import validate_usd
 
@@ -76,7 +77,7 @@ def pose_table(values: dict, genders: list[str]) -> pa.Table:
 def meta(table: str = "poses", **extra) -> dict:
     return table_metadata(
         table=table,
-        schema_version=1,
+        schema_version=TABLE_SCHEMA_VERSIONS[table],
         parameters={},
         seed=0,
         library_content_hash="sha256:0",
@@ -96,7 +97,7 @@ def recipe_meta(stored_fps) -> dict:
     """Recipe shards record the pose sampler's metadata under ``pose``."""
     return table_metadata(
         table="recipes",
-        schema_version=1,
+        schema_version=TABLE_SCHEMA_VERSIONS["recipes"],
         parameters={},
         seed=0,
         library_content_hash="sha256:0",
@@ -384,7 +385,7 @@ def test_table_kind_and_schema_version_are_checked(tmp_path, suffix):
     values = pose_values(2)
     table = pose_table(values, ["female", "male"])
     newer = write_table(tmp_path / f"newer.{suffix}", table, {**meta(), "schema_version": 99})
-    with pytest.raises(SchemaVersionError, match="schema version 99; this assetkit reads \\[1\\]"):
+    with pytest.raises(SchemaVersionError, match=r"schema version 99; this assetkit reads \[\d\]"):
         read_pose_row(newer, 0)
     other = write_table(tmp_path / f"other.{suffix}", table, meta(table="identities"))
     with pytest.raises(UnreadableFile, match="'identities' table, not a pose or recipe table"):

@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from ..poses.tpose import DEFAULT_TPOSE_THRESHOLD
-from .app import JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
+from .app import JsonOpt, LibraryOpt, SchedulerOpt, WorkersOpt, command, emit_json, err, progress_sink
 
 # Pose-sampler options, shared by `sample-poses` and `sample` (render recipes).
 TposeWeightOpt = Annotated[
@@ -93,6 +93,8 @@ def sample_poses_cmd(
     classify_seed: ClassifySeedOpt = 0,
     classify_subsample: ClassifySubsampleOpt = 200_000,
     tpose_threshold: TposeThresholdOpt = DEFAULT_TPOSE_THRESHOLD,
+    workers: WorkersOpt = None,
+    scheduler: SchedulerOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Write the pose sampling table: poses, hands, eyes and expressions, final values."""
@@ -115,9 +117,13 @@ def sample_poses_cmd(
         classify_subsample=classify_subsample,
         tpose_threshold=tpose_threshold,
     )
+    from ..cluster import check_cluster_options, dask_client
+
+    check_cluster_options(workers, scheduler)
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)
-        result = sample_poses(lib, params, out, fmt, progress=sink)
+        with dask_client(workers, scheduler) as client:
+            result = sample_poses(lib, params, out, fmt, progress=sink, client=client)
     for w in caught:
         if issubclass(w.category, AssetkitWarning):
             err(f"warning: {w.message}")

@@ -371,16 +371,67 @@ class PoseSampler:
         }
 
 
+def _streams(seed: int, start: int) -> list[np.random.Generator]:
+    """One independent stream per decision (so the table does not depend on the chunk size),
+    each advanced to row ``start``: a float64 draw consumes one 64-bit output of PCG64, so chunk
+    ``[start, start + c)`` reads the same numbers whether earlier chunks were drawn here or not."""
+    out = []
+    for s in np.random.SeedSequence(seed).spawn(N_UNIFORMS):
+        bits = np.random.PCG64(s)
+        bits.advance(start)
+        out.append(np.random.Generator(bits))
+    return out
+
+
+def _chunk(sampler: PoseSampler, params: PoseSampleParams, start: int, c: int):
+    """Rows ``[start, start + c)`` as a table, with the chunk's per-class and per-dataset counts."""
+    import pyarrow as pa
+
+    u = np.column_stack([g.random(c) for g in _streams(params.seed, start)])
+    d = sampler.draw(u)
+    kc = np.bincount(d["klass"], minlength=params.components)
+    dc = np.bincount(sampler.dataset_of_seq[d["seq"]], minlength=len(sampler.datasets))
+    cols = sampler.columns(d, np.arange(start, start + c))
+    return pa.Table.from_pydict(cols, schema=sampler.schema()), kc, dc
+
+
+@dataclass(frozen=True)
+class _ChunkJob:
+    library_root: str
+    embedded: bool
+    params: PoseSampleParams
+    start: int
+    count: int
+    staging: str
+
+
+def _chunk_task(job: _ChunkJob) -> tuple[str, np.ndarray, np.ndarray]:
+    """Cluster task: draw one chunk on a worker, write it as an Arrow file in the staging folder."""
+    import pyarrow.ipc as ipc
+
+    from ..atomic import atomic_path
+
+    sampler = PoseSampler(Library(Path(job.library_root), embedded=job.embedded), job.params)
+    table, kc, dc = _chunk(sampler, job.params, job.start, job.count)
+    path = Path(job.staging) / f"chunk-{job.start:012d}.arrow"
+    with atomic_path(path) as tmp, ipc.new_file(str(tmp), table.schema) as writer:
+        writer.write_table(table)
+    return str(path), kc, dc
+
+
 def sample_poses(
     library: Library,
     params: PoseSampleParams,
     out: str | Path,
     fmt: str | None = None,
     progress: ProgressSink = NULL_PROGRESS,
+    client=None,
 ) -> PoseSampleResult:
-    """Write the pose sampling table to ``out``; returns counts and the weight summary."""
-    import pyarrow as pa
+    """Write the pose sampling table to ``out``; returns counts and the weight summary.
 
+    ``client``: a ``distributed.Client`` (:mod:`assetkit.cluster`): each chunk of
+    :data:`CHUNK_ROWS` rows is drawn on a worker; the table is the same bytes.
+    """
     params.validate()
     out = Path(out)
     if out.is_dir():
@@ -389,23 +440,44 @@ def sample_poses(
     sampler = PoseSampler(library, params, progress)
     for msg in sampler.notes:
         warnings.warn(msg, AssetkitWarning, stacklevel=2)
-    # One independent stream per decision, so the table does not depend on the chunk size.
-    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(params.seed).spawn(N_UNIFORMS)]
     schema = sampler.schema()
     class_counts = np.zeros(params.components, dtype=np.int64)
     ds_counts = np.zeros(len(sampler.datasets), dtype=np.int64)
+    chunks = [(start, min(CHUNK_ROWS, params.n - start)) for start in range(0, params.n, CHUNK_ROWS)]
     with TableWriter(out, schema, fmt) as writer, progress.task("sample poses", total=params.n, unit="rows") as task:
-        done = 0
-        while done < params.n:
-            c = min(CHUNK_ROWS, params.n - done)
-            u = np.column_stack([g.random(c) for g in streams])
-            d = sampler.draw(u)
-            class_counts += np.bincount(d["klass"], minlength=params.components)
-            ds_counts += np.bincount(sampler.dataset_of_seq[d["seq"]], minlength=len(sampler.datasets))
-            cols = sampler.columns(d, np.arange(done, done + c))
-            writer.write(pa.Table.from_pydict(cols, schema=schema))
-            done += c
-            task.advance(c)
+        if client is None:
+            for start, count in chunks:
+                table, kc, dc = _chunk(sampler, params, start, count)
+                class_counts += kc
+                ds_counts += dc
+                writer.write(table)
+                task.advance(table.num_rows)
+        else:
+            # Chunks drawn on the workers travel as Arrow files in a staging folder beside the
+            # output, not through the scheduler; this process writes them in row order.
+            from ..atomic import temp_folder
+            from ..cluster import map_ordered
+
+            staging = temp_folder(out)
+            try:
+                jobs = [
+                    _ChunkJob(str(library.root), library.embedded, params, start, count, str(staging))
+                    for start, count in chunks
+                ]
+                for path, kc, dc in map_ordered(client, _chunk_task, jobs):
+                    import pyarrow.ipc as ipc
+
+                    with ipc.open_file(path) as f:
+                        table = f.read_all()
+                    class_counts += kc
+                    ds_counts += dc
+                    writer.write(table)
+                    task.advance(table.num_rows)
+                    Path(path).unlink()
+            finally:
+                import shutil
+
+                shutil.rmtree(staging, ignore_errors=True)
         result = PoseSampleResult(
             path=out,
             rows=params.n,
