@@ -25,6 +25,7 @@ def _current_umask() -> int:
 
 
 _FILE_MODE = 0o666 & ~_current_umask()
+_DIR_MODE = 0o777 & ~_current_umask()
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -107,7 +108,9 @@ def temp_folder(target: str | Path) -> Path:
     :func:`commit_folder`; :func:`remove_stale_temps` sweeps it if the writer is killed."""
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    return Path(tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{target.name}-", dir=target.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{target.name}-", dir=target.parent))
+    os.chmod(tmp, _DIR_MODE)  # mkdtemp makes 0700 folders; readers need more
+    return tmp
 
 
 def commit_folder(tmp: str | Path, target: str | Path, *, replace: bool = False) -> None:
@@ -153,3 +156,28 @@ def atomic_folder(target: str | Path, *, replace: bool = False) -> Iterator[Path
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def prune_versions(root: str | Path, base: str, live: set[str], depth: int) -> list[Path]:
+    """Remove version folders ``<root>/<base>/<d1>/.../<d_depth>/<version>`` whose path
+    relative to ``root`` (POSIX) is not in ``live``, then the parents left empty. Call under
+    the library's write lock, after the catalog that lists ``live`` is written."""
+    import shutil
+
+    root = Path(root)
+    removed: list[Path] = []
+
+    def sweep(folder: Path, level: int) -> None:
+        for entry in sorted(folder.iterdir()):
+            if level <= depth:
+                if entry.is_dir():
+                    sweep(entry, level + 1)
+                    with contextlib.suppress(OSError):
+                        entry.rmdir()  # only succeeds when empty
+            elif entry.relative_to(root).as_posix() not in live:
+                shutil.rmtree(entry, ignore_errors=True) if entry.is_dir() else entry.unlink(missing_ok=True)
+                removed.append(entry)
+
+    if (root / base).is_dir():
+        sweep(root / base, 1)
+    return removed

@@ -12,7 +12,6 @@ entry points to are removed.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import os
 import shutil
@@ -20,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_folder
+from ..atomic import atomic_folder, prune_versions
 from ..errors import AssetkitError, BadImage, BadMesh, BadSidecar, UnreadableFile
 from ..hashing import combine_hashes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
@@ -353,19 +352,4 @@ def _ingested_message(e: ClothingEntry) -> str:
 def garbage_collect(library: Library, live: set[str]) -> list[Path]:
     """Remove version folders under ``data/clothing/`` that no catalog entry points to, and
     temp folders killed ingests left. Call under the library lock, after the catalog is written."""
-    base = library.path(paths.DATA)
-    removed = []
-    if not base.is_dir():
-        return removed
-    for cat_dir in sorted(p for p in base.iterdir() if p.is_dir()):
-        for asset_dir in sorted(p for p in cat_dir.iterdir() if p.is_dir()):
-            for ver in sorted(asset_dir.iterdir()):
-                rel = f"{paths.DATA}/{cat_dir.name}/{asset_dir.name}/{ver.name}"
-                if rel not in live:
-                    shutil.rmtree(ver, ignore_errors=True) if ver.is_dir() else ver.unlink(missing_ok=True)
-                    removed.append(ver)
-            with contextlib.suppress(OSError):
-                asset_dir.rmdir()  # only succeeds when empty
-        with contextlib.suppress(OSError):
-            cat_dir.rmdir()
-    return removed
+    return prune_versions(library.root, paths.DATA, live, depth=2)
