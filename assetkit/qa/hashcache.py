@@ -99,15 +99,20 @@ class HashCache:
                 progress.task("hash files", total=len(todo), unit="file") as task,
                 ThreadPoolExecutor(self.workers) as pool,
             ):
-                for (rel, size, mtime), digest in zip(todo, pool.map(self._hash_one, [t[0] for t in todo])):
-                    out[rel] = self._known[rel] = digest
-                    if digest != MISSING:
-                        self._entries[rel] = [size, mtime, digest]
-                        self._dirty = True
-                        self.hashed_files += 1
-                        self.hashed_bytes += size
+                for item, digest in zip(todo, pool.map(self._hash_one, [t[0] for t in todo]), strict=True):
+                    self._record(item, digest, out)
                     task.advance()
         return out
+
+    def _record(self, item: tuple[str, int, int], digest: str, out: dict[str, str]) -> None:
+        """Keep ``digest`` of ``(rel, size, mtime)`` for this run and the cache."""
+        rel, size, mtime = item
+        out[rel] = self._known[rel] = digest
+        if digest != MISSING:
+            self._entries[rel] = [size, mtime, digest]
+            self._dirty = True
+            self.hashed_files += 1
+            self.hashed_bytes += size
 
     def _hash_one(self, rel: str) -> str:
         return _hash_file(self.library.root / rel)
@@ -132,13 +137,8 @@ class HashCache:
             )
             for d in batch
         ]
-        for (rel, n, mtime), digest in zip(todo, digests, strict=True):
-            out[rel] = self._known[rel] = digest
-            if digest != MISSING:
-                self._entries[rel] = [n, mtime, digest]
-                self._dirty = True
-                self.hashed_files += 1
-                self.hashed_bytes += n
+        for item, digest in zip(todo, digests, strict=True):
+            self._record(item, digest, out)
 
     def save(self) -> None:
         """Write the cache (only entries of files that still exist)."""
