@@ -129,7 +129,7 @@ class Library:
         if domains is None:
             layers = sorted(p.stem for p in self.catalogs_dir.glob("*.usda") if p.name != "library.usda")
             domains = (*layers, *UNCATALOGUED_CONTENT)
-        parts = []
+        parts: list[tuple[str, str]] = []
         for domain in domains:
             if domain in UNCATALOGUED_CONTENT:
                 folder = self.domain_data(domain)

@@ -14,6 +14,7 @@ hard-linked library copy behind its recorded sha256.
 from __future__ import annotations
 
 import shutil
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -252,7 +253,9 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
             # worker (scattered), each set's result (hashes, headers, statistics) comes back small
             [shared] = options.client.scatter([(masks, known)], broadcast=True)
             futures = options.client.map(_prepare_shared, sets, shared=shared, pure=False)
-            prepared = (f.result() for f in futures)  # in input order: the catalog does not depend on timing
+            prepared: Iterator[_Prepared] = (
+                f.result() for f in futures
+            )  # in input order: the catalog does not depend on timing
         else:
             prepared = pool.map(lambda s: _prepare(s, masks, known), sets)
         for prep in prepared:
