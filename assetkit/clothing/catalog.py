@@ -32,7 +32,8 @@ from .. import usd
 from ..library import Library
 from . import paths
 from .categories import ACCESSORY, GARMENT, category
-from .materials import author_preview_material
+from .maps import IMAGE_SUFFIXES
+from .materials import MATERIAL_ROLES, author_preview_material
 from .sidecar import Sidecar
 
 DOMAIN = paths.NAME
@@ -229,3 +230,27 @@ def entry_path(library: Library, rel: str) -> Path:
 def referenced_files(library: Library, catalog: ClothingCatalog) -> list[tuple[str, str, str | None]]:
     """``(asset, file, sha256)`` of every stored file of every catalogued asset."""
     return [(e.asset_id, rel, sha) for e in catalog.sorted_entries() for rel, sha in sorted(e.files.items())]
+
+
+# The files a renderer needs per asset, by role: a garment's maps (the material's textures); an
+# accessory's mesh payload and the textures its material binds (images named for a role beside
+# the mesh; displacement is never bound on a mesh).
+ACCESSORY_TEXTURE_ROLES = tuple(r for r in MATERIAL_ROLES if r != "displacement")
+RENDER_ROLES = {GARMENT: MATERIAL_ROLES, ACCESSORY: ("payload", *ACCESSORY_TEXTURE_ROLES)}
+
+
+def render_files(entry: ClothingEntry) -> dict[str, str]:
+    """``{role: stored path}`` (relative to the library root) of the files a renderer needs for
+    ``entry``; roles from :data:`RENDER_ROLES` of its kind. The payload's own texture paths are
+    relative to it, so the payload and these textures keep working when copied together."""
+    if entry.sidecar.kind == GARMENT:
+        return dict(sorted(entry.maps.items()))
+    out = {"payload": entry.payload}
+    folder = entry.payload.rpartition("/")[0] + "/files/"
+    for path in sorted(entry.files):  # the name order ingest's material_textures binds in
+        name = path[len(folder) :] if path.startswith(folder) else ""
+        stem, dot, suffix = name.rpartition(".")
+        if name and "/" not in name and dot and f".{suffix.lower()}" in IMAGE_SUFFIXES:
+            if stem.lower() in ACCESSORY_TEXTURE_ROLES:
+                out.setdefault(stem.lower(), path)
+    return out

@@ -432,6 +432,7 @@ def _read_parquet_range(path: Path, start: int, stop: int) -> tuple[list[dict], 
     except Exception as exc:  # pyarrow raises ArrowInvalid / OSError variants for non-Parquet bytes
         raise UnreadableFile(f"not a readable Parquet table ({exc})", path=path) from None
     meta = _parquet_meta(pf)
+    _check_table(meta, path)
     names = pf.schema_arrow.names
     _, columns = _columns_wanted(names, path)
     columns += [c for c in LABEL_COLUMNS if c in names and c not in columns]
@@ -466,6 +467,7 @@ def _read_text_range(path: Path, start: int, stop: int, suffix: str) -> tuple[li
             meta = json.loads(side.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError):
             meta = {}
+    _check_table(meta if isinstance(meta, dict) else {}, path)
     out: list[dict] = []
     count = 0
     try:

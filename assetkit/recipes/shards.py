@@ -7,8 +7,18 @@ Shards of an earlier run that the new manifest does not list are removed after i
 
 ``manifest.json`` (keys sorted): ``table``, ``schema_version``, ``assetkit_version``,
 ``library_content_hash``, ``parameters``, ``seed``, ``rows``, ``identities``,
-``frames_per_identity``, ``columns``, ``metadata`` (the samplers' provenance) and ``shards``:
-``[{file, rows: [start, stop), identities: [start, stop), sha256, bytes, usd?: {file, sha256}}]``.
+``frames_per_identity``, ``columns``, ``metadata`` (the samplers' provenance), ``asset_root``
+and ``path_columns`` (below) and ``shards``:
+``[{file, rows: [start, stop), identities: [start, stop), sha256, bytes, usd?: {file, sha256}}]``;
+with USD shards, ``assets.usda`` beside them is the layer their references go through
+(:func:`assetkit.recipes.usd_shard.write_assets_layer`).
+
+**Path columns** (``path_columns``: the columns declared with :func:`assetkit.tables.path_field`:
+``skin_{face,body}_{albedo,normal,displacement,bump,mask}``, ``outfit_<slot>_<role>``) hold, per
+row, a file a renderer needs, as a POSIX path relative to ``asset_root`` (null or ``""``: none).
+``asset_root`` is the library's absolute root for ``assetkit sample``'s output; a relative
+``asset_root`` (a bundle's ``".."``) is relative to the folder holding the manifest. So a path
+resolves as ``(manifest folder / asset_root / value)``; :func:`resolve_path` does exactly that.
 """
 
 from __future__ import annotations
@@ -28,8 +38,8 @@ from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..safe_io import check_output_dir
-from ..schema import TABLE_SCHEMA_VERSIONS
-from ..tables import TableWriter, table_metadata
+from ..schema import RECIPES_READABLE, TABLE_SCHEMA_VERSIONS
+from ..tables import TableWriter, path_columns, table_metadata
 from .compose import RecipeSampler
 from .params import RecipeParams
 
@@ -77,7 +87,7 @@ def shard_name(k: int, shards: int) -> str:
     return f"shard-{k:0{width}d}-of-{shards:0{width}d}"
 
 
-def _write_shard(job: ShardJob, sampler: RecipeSampler | None = None, task=None) -> tuple[dict, dict]:
+def _write_shard(job: ShardJob, sampler: RecipeSampler | None = None, task=None, prims=None) -> tuple[dict, dict]:
     """Write shard ``job.index`` (Parquet, atomically; its USD layer with ``job.usd``) and return
     its manifest entry and its counts. ``sampler``: the committer's, when run in-process; a
     worker builds its own from the library (the same rows: sampling is a function of the
@@ -119,10 +129,10 @@ def _write_shard(job: ShardJob, sampler: RecipeSampler | None = None, task=None)
         "bytes": path.stat().st_size,
     }
     if job.usd:
-        from .usd_shard import write_usd_shard
+        from .usd_shard import AssetPrims, write_usd_shard
 
         upath = out_dir / f"{name}.usdc"
-        write_usd_shard(library, path, upath)
+        write_usd_shard(library, path, upath, prims if prims is not None else AssetPrims(library))
         entry["usd"] = {"file": upath.name, "sha256": sha256_file(upath)}
     return entry, counts
 
@@ -178,9 +188,15 @@ def write_recipes(
     lib_hash = library.content_hash()
     indices = [shard_index] if shard_index is not None else list(range(params.shards))
     jobs = [ShardJob(str(library.root), library.embedded, params, str(out_dir), k, usd, lib_hash) for k in indices]
+    prims = None
+    if usd:
+        from .usd_shard import AssetPrims, write_assets_layer
+
+        prims = AssetPrims(library)
+        write_assets_layer(library, out_dir)  # the one layer every shard's USD references
     if client is None:
         with progress.task("recipe rows", total=params.n, unit="rows") as task:
-            results = [_write_shard(job, sampler, task) for job in jobs]
+            results = [_write_shard(job, sampler, task, prims) for job in jobs]
     else:
         results = map_ordered(client, _write_shard, jobs, progress=progress, what="recipe shards", unit="shard")
     counts = _zero_counts()
@@ -197,6 +213,8 @@ def write_recipes(
         "identities": params.identities,
         "frames_per_identity": params.frames_per_identity,
         "columns": sampler.schema().names,
+        "asset_root": str(library.root.absolute()),
+        "path_columns": path_columns(sampler.schema()),
         "metadata": sampler.metadata(),
         "counts": counts,
         "shards": [entry for entry, _ in results],
@@ -302,7 +320,7 @@ def read_manifest(out_dir: str | Path) -> dict:
 def read_manifest_file(path: Path) -> dict:
     """A manifest (or a shard's part of one), its table kind and schema version checked."""
     from ..errors import UnreadableFile
-    from ..schema import check_version, table_readable
+    from ..schema import check_version
 
     try:
         manifest = json.loads(path.read_text())
@@ -314,5 +332,16 @@ def read_manifest_file(path: Path) -> dict:
         raise UnreadableFile(f"manifest holds a JSON {type(manifest).__name__}, not an object", path=path)
     if manifest.get("table") != TABLE:
         raise UnreadableFile(f"manifest is of table {manifest.get('table')!r}, not {TABLE!r}", path=path)
-    check_version(manifest.get("schema_version"), table_readable(TABLE), "recipe manifest", str(path))
+    check_version(manifest.get("schema_version"), RECIPES_READABLE, "recipe manifest", str(path))
     return manifest
+
+
+def asset_root(out_dir: str | Path, manifest: dict) -> Path:
+    """The folder a recipe folder's path columns are relative to (see the module docstring)."""
+    root = Path(manifest["asset_root"])
+    return root if root.is_absolute() else Path(out_dir) / root
+
+
+def resolve_path(out_dir: str | Path, manifest: dict, value: str) -> Path:
+    """The file a path-column ``value`` of the recipes in ``out_dir`` names."""
+    return asset_root(out_dir, manifest) / value
