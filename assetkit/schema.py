@@ -66,8 +66,10 @@ TABLE_SCHEMA_VERSIONS: dict[str, int] = {
 RECIPES_READABLE = frozenset({1, 2})
 
 
-# Older table versions a reader still accepts, per kind (absent: the current one only).
-TABLE_READABLE: dict[str, frozenset[int]] = {"recipes": RECIPES_READABLE}
+# Older table versions a reader still accepts, per kind (absent: the current one only). Pose
+# tables 1 and 2 hold the same pose columns (2 changed is_tpose and the metadata), so their rows
+# are read alike (export-pose, preview).
+TABLE_READABLE: dict[str, frozenset[int]] = {"recipes": RECIPES_READABLE, "poses": frozenset({1, 2})}
 
 
 def table_readable(kind: str) -> frozenset[int]:

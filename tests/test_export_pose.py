@@ -385,7 +385,7 @@ def test_table_kind_and_schema_version_are_checked(tmp_path, suffix):
     values = pose_values(2)
     table = pose_table(values, ["female", "male"])
     newer = write_table(tmp_path / f"newer.{suffix}", table, {**meta(), "schema_version": 99})
-    with pytest.raises(SchemaVersionError, match=r"schema version 99; this assetkit reads \[\d\]"):
+    with pytest.raises(SchemaVersionError, match=r"schema version 99; this assetkit reads \[1, 2\]"):
         read_pose_row(newer, 0)
     other = write_table(tmp_path / f"other.{suffix}", table, meta(table="identities"))
     with pytest.raises(UnreadableFile, match="'identities' table, not a pose or recipe table"):

@@ -9,7 +9,7 @@ from PIL import Image, ImageSequence
 from typer.testing import CliRunner
 
 from assetkit.cli import app
-from assetkit.errors import BadArgument, MissingKey, UnreadableFile
+from assetkit.errors import BadArgument, MissingKey, SchemaVersionError, UnreadableFile
 from assetkit.interchange.read_row import read_pose_rows
 from assetkit.poses.mirror import mirror_pose
 from assetkit.poses.sample import pose_table_schema
@@ -108,9 +108,13 @@ def test_read_pose_rows_errors(tmp_path):
         read_pose_rows(table, 3, 3)
     with pytest.raises(UnreadableFile, match="does not exist"):
         read_pose_rows(tmp_path / "nope.parquet", 0, 1)
-    (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
+    (tmp_path / "bare.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(SchemaVersionError, match="no assetkit metadata"):
+        read_pose_rows(tmp_path / "bare.csv", 0, 1)
+    meta = table_metadata(table="poses", schema_version=2, parameters={}, seed=0, library_content_hash="sha256:0")
+    bad = write_table(tmp_path / "bad.csv", pa.table({"a": [1], "b": [2]}), meta)
     with pytest.raises(MissingKey, match="not a pose or recipe table"):
-        read_pose_rows(tmp_path / "bad.csv", 0, 1)
+        read_pose_rows(bad, 0, 1)
 
 
 @pytest.mark.parametrize("text, expected", [("0:64", (0, 64)), (":8", (0, 8)), ("12", (12, 13)), ("3:5", (3, 5))])

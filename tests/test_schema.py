@@ -50,4 +50,5 @@ def test_check_version_names_what_and_where():
         schema.check_version("one", frozenset({1}), "thing")
     with pytest.raises(SchemaVersionError, match=r"thing has schema version 3; this assetkit reads \[1\]"):
         schema.check_version(3, frozenset({1}), "thing")
-    assert schema.table_readable("poses") == frozenset({schema.TABLE_SCHEMA_VERSIONS["poses"]})
+    assert schema.table_readable("identities") == frozenset({schema.TABLE_SCHEMA_VERSIONS["identities"]})
+    assert schema.TABLE_SCHEMA_VERSIONS["poses"] in schema.table_readable("poses")
