@@ -11,6 +11,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .budgets import DEFAULT_MAX_FRAMES
+
 
 @dataclass
 class IngestOptions:
@@ -28,6 +30,7 @@ class IngestOptions:
     workers: int = 2
     face_mask: Path | None = None
     body_mask: Path | None = None
+    max_frames: int = DEFAULT_MAX_FRAMES  # stored frames per sequence after resampling
     client: Any = field(default=None, repr=False, compare=False)
 
 

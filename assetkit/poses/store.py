@@ -26,13 +26,14 @@ import io
 import json
 import mmap
 import os
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..atomic import commit_folder, remove_stale_temps, temp_folder
+from ..atomic import TEMP_PREFIX, commit_folder, remove_stale_temps, temp_folder
 from ..errors import LibraryError
 from ..hashing import sha256_file
 from ..schema import STORE_READABLE, STORE_SCHEMA_VERSION, check_version
@@ -95,10 +96,12 @@ class StoredRange:
 class SegmentWriter:
     """Writes one new segment. ``add`` a sequence's frames, then ``commit`` (or ``abort``)."""
 
-    def __init__(self, store_dir: Path):
+    def __init__(self, store_dir: Path, taken: set[str] | frozenset[str] = frozenset()):
+        """``taken``: segment names the catalog refers to, present on disk or not, so a lost
+        segment's name is never given to new frames (old entries would read them)."""
         self.store_dir = store_dir
         store_dir.mkdir(parents=True, exist_ok=True)
-        self.name = _next_segment_name(store_dir)
+        self.name = _next_segment_name(store_dir, taken)
         self.tmp = temp_folder(store_dir / self.name)
         self.cols = {name: _ColumnAppender(self.tmp / f"{name}.npy", dt, shp) for name, (dt, shp) in COLUMNS.items()}
         self.sequences: list[dict] = []
@@ -147,10 +150,35 @@ class SegmentWriter:
         shutil.rmtree(self.tmp, ignore_errors=True)
 
 
-def _next_segment_name(store_dir: Path) -> str:
-    # Sequential names keep catalogs deterministic for a given ingest history.
-    numbers = [int(p.name[4:]) for p in store_dir.glob("seg-*") if p.name[4:].isdigit()]
+_SEGMENT_NUMBER = re.compile(r"seg-(\d+)(?:-|$)")
+
+
+def _next_segment_name(store_dir: Path, taken: set[str] | frozenset[str] = frozenset()) -> str:
+    """One past the highest segment number on disk (temp folders of killed writers included)
+    or named by the catalog. Sequential names keep catalogs deterministic for a given ingest
+    history; counting the catalog's names too means a deleted segment's number is never
+    reused while anything still refers to it (it would silently alias the new frames)."""
+    names = [p.name.removeprefix(TEMP_PREFIX) for p in store_dir.glob("*seg-*")] + list(taken)
+    # a temp folder is named seg-NNNNNN-<random> (atomic.temp_folder): its number counts too
+    numbers = [int(m.group(1)) for m in map(_SEGMENT_NUMBER.match, names) if m]
     return f"seg-{max(numbers, default=0) + 1:06d}"
+
+
+def check_holds(segment: Segment, sequence_id: str, rng: StoredRange) -> None:
+    """Raise :class:`LibraryError` unless ``segment`` records ``sequence_id`` at ``rng``'s rows.
+
+    A catalog entry must never read rows that another sequence wrote (a segment lost and its
+    name reused, a store copied from another library)."""
+    for s in segment.meta.get("sequences", []):
+        if s.get("id") == sequence_id:
+            if (int(s["start"]), int(s["count"])) == (rng.start, rng.count):
+                return
+            break
+    raise LibraryError(
+        f"frame-store segment {rng.segment} does not hold sequence {sequence_id!r} at rows "
+        f"{rng.start}..{rng.start + rng.count} as the catalog says; run `assetkit qa` and re-ingest its source",
+        path=segment.path,
+    )
 
 
 class Segment:
