@@ -113,21 +113,20 @@ def temp_folder(target: str | Path) -> Path:
     return tmp
 
 
-def commit_folder(tmp: str | Path, target: str | Path, *, replace: bool = False) -> None:
+def commit_folder(tmp: str | Path, target: str | Path, *, replace: bool = False, sync: bool = True) -> None:
     """Move the filled temp folder ``tmp`` to ``target`` atomically and durably.
 
-    Every file and folder inside is fsynced first, then one rename puts it in place and the
-    parent folder is fsynced, so after a crash ``target`` is either absent (or the old one) or
-    complete. ``replace``: an existing ``target`` is swapped out (renamed aside, then deleted;
-    readers see the old folder or the new, or for an instant none); otherwise an existing
-    ``target`` raises :class:`FileExistsError` and ``tmp`` is left for the caller.
+    Every file and folder inside is fsynced first (:func:`fsync_tree`), then one rename puts it
+    in place and the parent folder is fsynced, so after a crash ``target`` is either absent (or
+    the old one) or complete. ``replace``: an existing ``target`` is swapped out (renamed aside,
+    then deleted; readers see the old folder or the new, or for an instant none); otherwise an
+    existing ``target`` raises :class:`FileExistsError` and ``tmp`` is left for the caller.
+    ``sync=False`` skips the fsyncs: the caller must :func:`fsync_tree` ``target`` before it
+    commits anything that refers to it (batching many folders' flushes).
     """
     tmp, target = Path(tmp), Path(target)
-    for dirpath, _, filenames in os.walk(tmp, topdown=False):
-        for name in filenames:
-            with open(Path(dirpath) / name, "rb") as fh:
-                os.fsync(fh.fileno())
-        _fsync_dir(Path(dirpath))
+    if sync:
+        fsync_tree(tmp, parent=False)
     old = None
     if target.exists():
         if not replace:
@@ -135,7 +134,8 @@ def commit_folder(tmp: str | Path, target: str | Path, *, replace: bool = False)
         old = Path(tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{target.name}-old-", dir=target.parent))
         os.replace(target, old / target.name)
     os.replace(tmp, target)
-    _fsync_dir(target.parent)
+    if sync:
+        _fsync_dir(target.parent)
     if old is not None:
         import shutil
 
@@ -143,19 +143,32 @@ def commit_folder(tmp: str | Path, target: str | Path, *, replace: bool = False)
 
 
 @contextlib.contextmanager
-def atomic_folder(target: str | Path, *, replace: bool = False) -> Iterator[Path]:
+def atomic_folder(target: str | Path, *, replace: bool = False, sync: bool = True) -> Iterator[Path]:
     """Yield a temp folder beside ``target``; on clean exit it becomes ``target`` by
-    :func:`commit_folder` (fsynced, one rename). On an exception the temp folder is removed and
-    ``target`` is untouched."""
+    :func:`commit_folder` (fsynced unless ``sync=False``, one rename). On an exception the temp
+    folder is removed and ``target`` is untouched."""
     import shutil
 
     tmp = temp_folder(target)
     try:
         yield tmp
-        commit_folder(tmp, target, replace=replace)
+        commit_folder(tmp, target, replace=replace, sync=sync)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def fsync_tree(folder: str | Path, *, parent: bool = True) -> None:
+    """fsync every file under ``folder``, every folder in it, ``folder`` itself and (``parent``)
+    its parent: durable before a catalog names it."""
+    folder = Path(folder)
+    for dirpath, _, filenames in os.walk(folder, topdown=False):
+        for name in filenames:
+            with open(Path(dirpath) / name, "rb") as fh:
+                os.fsync(fh.fileno())
+        _fsync_dir(Path(dirpath))
+    if parent:
+        _fsync_dir(folder.parent)
 
 
 def prune_versions(root: str | Path, base: str, live: set[str], depth: int) -> list[Path]:
