@@ -43,7 +43,7 @@ from ..budgets import (
     check_claim,
     check_pickle_arrays,
     check_stored_finite,
-    decompressed_budget,
+    check_zip_claims,
     npy_claim,
 )
 from ..errors import (
@@ -115,8 +115,7 @@ class _Members:
         self.data = data
         # A zip bomb (1.9 MB inflating to 1.9 GB) is refused from the central directory,
         # before any member is inflated.
-        claimed = sum(int(i.file_size) for i in self.npz.zip.infolist())
-        check_claim(claimed, decompressed_budget(len(data)), "the npz's members, uncompressed,", self.path)
+        check_zip_claims(self.npz.zip.infolist(), len(data), self.path)
 
     def __contains__(self, key: str) -> bool:
         return key in self.keys
