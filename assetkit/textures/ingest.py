@@ -14,6 +14,7 @@ hard-linked library copy behind its recorded sha256.
 from __future__ import annotations
 
 import shutil
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,14 +29,13 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import library_write_error, rejection, require_regular
-from . import imageio
+from ..schema import TEXTURE_STATS_VERSION
+from . import imageio, paths
 from .catalog import MapRecord, TextureCatalog, TextureEntry, read_catalog, write_catalog
 from .checks import SetMeasurement, check_headers, check_map_pixels, measure_set
 from .index import remove_unreferenced, write_stats_table
 from .layout import MAP_ROLES, REGIONS, TextureSetSource, discover, is_texture_root, read_sidecar
 from .mask import mask_from_map
-
-STATS_VERSION = "1"  # bump when the statistics change meaning, so every set is re-measured
 
 
 def claims_directory(path: Path) -> bool:
@@ -96,7 +96,7 @@ def _region_masks(
                     )
                 )
             else:
-                rel = f"data/textures/masks/{region}-{sha.split(':')[1][:12]}{given.suffix.lower()}"
+                rel = paths.region_mask(region, sha, given.suffix.lower())
                 _store_file(library, given, rel)
                 if catalog.region_masks.get(region) != (rel, sha):
                     catalog.region_masks[region] = (rel, sha)
@@ -160,7 +160,11 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
             prep.sidecar = read_sidecar(s.sidecar)
             prep.sidecar_sha = sha256_file(s.sidecar)
         parts = [(f"map:{r}", h) for r, h in prep.hashes.items()]
-        parts += [("sidecar", prep.sidecar_sha or "none"), ("mask", _mask_key(s, masks)), ("stats", STATS_VERSION)]
+        parts += [
+            ("sidecar", prep.sidecar_sha or "none"),
+            ("mask", _mask_key(s, masks)),
+            ("stats", str(TEXTURE_STATS_VERSION)),
+        ]
         prep.content_sha = combine_hashes(parts)
         if known.get(s.texture_id) == prep.content_sha:
             prep.unchanged = True
@@ -170,7 +174,7 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
         prep.warnings = [f.message for f in findings if f.severity == "warning"]
         if errors:
             more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
-            cls = getattr(errors_mod, errors[0].code, BadImage)  # keep the finding's error class
+            cls = getattr(errors_mod, errors[0].check, BadImage)  # keep the finding's error class
             raise cls(errors[0].message + more, path=errors[0].file or None)
         for role in sorted(s.maps):
             if role != "albedo":  # the albedo is decoded whole below; data maps were only header-read
@@ -185,6 +189,11 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
     return prep
 
 
+def _prepare_shared(s: TextureSetSource, shared: tuple[dict[str, RegionMask], dict[str, str]]) -> _Prepared:
+    """Cluster task: :func:`_prepare` with the region masks and known hashes scattered once."""
+    return _prepare(s, *shared)
+
+
 def _entry(library: Library, prep: _Prepared) -> TextureEntry:
     s, m = prep.source, prep.measurement
     if m is None:  # only measured sets reach the catalog
@@ -195,7 +204,7 @@ def _entry(library: Library, prep: _Prepared) -> TextureEntry:
             continue
         src = s.maps[role]
         sha = prep.hashes[role]
-        rel = f"data/textures/{s.region}/{s.name}/{role}-{sha.split(':')[1][:12]}{src.suffix.lower()}"
+        rel = paths.stored_map(s.region, s.name, role, sha, src.suffix.lower())
         _store_file(library, src, rel)
         info = m.infos[role]
         maps[role] = MapRecord(
@@ -254,7 +263,17 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
         progress.task("texture sets", total=len(sets), unit="sets") as task,
         ThreadPoolExecutor(max_workers=max(1, int(options.workers))) as pool,
     ):
-        for prep in pool.map(lambda s: _prepare(s, masks, known), sets):
+        if options.client is not None:
+            # decoding and statistics on the cluster's workers; the region masks travel once per
+            # worker (scattered), each set's result (hashes, headers, statistics) comes back small
+            [shared] = options.client.scatter([(masks, known)], broadcast=True)
+            futures = options.client.map(_prepare_shared, sets, shared=shared, pure=False)
+            prepared: Iterator[_Prepared] = (
+                f.result() for f in futures
+            )  # in input order: the catalog does not depend on timing
+        else:
+            prepared = pool.map(lambda s: _prepare(s, masks, known), sets)
+        for prep in prepared:
             task.advance()
             s = prep.source
             where = show_path(s.maps.get("albedo") or (s.files() or [s.root / s.region])[0])
