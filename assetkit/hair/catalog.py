@@ -129,3 +129,8 @@ def read_catalog(library: Library) -> HairCatalog:
         )
         catalog.entries[entry.asset_id] = entry
     return catalog
+
+
+def referenced_files(library: Library, catalog: HairCatalog) -> list[tuple[str, str, str | None]]:
+    """``(asset, file, sha256)`` of every stored file of every catalogued hair asset."""
+    return [(e.asset_id, rel, sha) for e in catalog.sorted_entries() for rel, sha in sorted(e.files.items())]

@@ -14,7 +14,7 @@ import os
 import shutil
 from pathlib import Path
 
-from ..atomic import atomic_dir, prune_versions
+from ..atomic import atomic_folder, prune_versions
 from ..errors import BadCurves, BadSidecar
 from ..hashing import combine_hashes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
@@ -85,7 +85,7 @@ def process_asset(library: Library, folder: Path, kind: str, name: str, files: l
     rel = version_dir(f"{kind}/{name}", source_sha)
     final = library.root / rel
     if not final.is_dir():  # same content stored before: version folders are never modified
-        with atomic_dir(final) as tmp:
+        with atomic_folder(final) as tmp:
             for f in files:
                 (tmp / "files" / f).parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(folder / f, tmp / "files" / f)

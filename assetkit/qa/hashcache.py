@@ -19,23 +19,49 @@ from ..errors import NotAFile
 from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
+from ..schema import QA_HASH_CACHE_VERSION
+from . import paths
 
-CACHE_VERSION = 1
 MISSING = "missing"
 
 
+BATCH_BYTES = 256 << 20  # a cluster task hashes about this much (one file if it is larger)
+BATCH_FILES = 256
+
+
+def _hash_file(path: Path) -> str:
+    try:
+        return sha256_file(path)
+    except (OSError, NotAFile):  # a FIFO or device where a data file belongs is as good as missing
+        return MISSING
+
+
+def _hash_files(paths: list[str]) -> list[str]:
+    """Worker task: the digests of ``paths`` (absolute), in order."""
+    return [_hash_file(Path(p)) for p in paths]
+
+
 def cache_path(library: Library) -> Path:
-    return library.data_dir / "qa" / "hash-cache.json"
+    return library.path(paths.HASH_CACHE)
 
 
 class HashCache:
     """``hashes(rels)`` -> ``{rel: "sha256:..." | "missing"}`` for paths relative to the library root."""
 
-    def __init__(self, library: Library, workers: int | None = None, use_cache: bool = True, rehash: bool = False):
+    def __init__(
+        self,
+        library: Library,
+        workers: int | None = None,
+        use_cache: bool = True,
+        rehash: bool = False,
+        client=None,
+    ):
         """``use_cache=False``: neither read nor write the cache. ``rehash=True``: hash every
         file again (bit rot keeps size and mtime, so the cache cannot see it) and write the
-        fresh digests as the new cache."""
+        fresh digests as the new cache. ``client``: a ``distributed.Client``; files are then
+        hashed on its workers."""
         self.library = library
+        self.client = client  # a distributed.Client: files are hashed on its workers
         self.workers = workers or min(8, os.cpu_count() or 1)
         self.use_cache = use_cache
         self._entries: dict[str, list] = self._load() if use_cache and not rehash else {}
@@ -50,7 +76,7 @@ class HashCache:
             obj = json.loads(cache_path(self.library).read_text())
         except (OSError, ValueError):
             return {}
-        if not isinstance(obj, dict) or obj.get("version") != CACHE_VERSION:
+        if not isinstance(obj, dict) or obj.get("version") != QA_HASH_CACHE_VERSION:
             return {}
         entries = obj.get("files", {})
         return entries if isinstance(entries, dict) else {}
@@ -79,32 +105,60 @@ class HashCache:
         if todo:
             # Largest first, so one big column does not start last and leave the others idle.
             todo.sort(key=lambda t: -t[1])
+            if self.client is not None:
+                self._hash_on_cluster(todo, out, progress)
+                return out
             with (
                 progress.task("hash files", total=len(todo), unit="file") as task,
                 ThreadPoolExecutor(self.workers) as pool,
             ):
-                for (rel, size, mtime), digest in zip(todo, pool.map(self._hash_one, [t[0] for t in todo])):
-                    out[rel] = self._known[rel] = digest
-                    if digest != MISSING:
-                        self._entries[rel] = [size, mtime, digest]
-                        self._dirty = True
-                        self.hashed_files += 1
-                        self.hashed_bytes += size
+                for item, digest in zip(todo, pool.map(self._hash_one, [t[0] for t in todo]), strict=True):
+                    self._record(item, digest, out)
                     task.advance()
         return out
 
+    def _record(self, item: tuple[str, int, int], digest: str, out: dict[str, str]) -> None:
+        """Keep ``digest`` of ``(rel, size, mtime)`` for this run and the cache."""
+        rel, size, mtime = item
+        out[rel] = self._known[rel] = digest
+        if digest != MISSING:
+            self._entries[rel] = [size, mtime, digest]
+            self._dirty = True
+            self.hashed_files += 1
+            self.hashed_bytes += size
+
     def _hash_one(self, rel: str) -> str:
-        try:
-            return sha256_file(self.library.root / rel)
-        except (OSError, NotAFile):  # a FIFO or device where a data file belongs is as good as missing
-            return MISSING
+        return _hash_file(self.library.root / rel)
+
+    def _hash_on_cluster(self, todo: list[tuple[str, int, int]], out: dict[str, str], progress: ProgressSink) -> None:
+        """One task per batch of about :data:`BATCH_BYTES` (largest files first, as above); the
+        digests come back in input order and are recorded exactly as in-process hashing does."""
+        from ..cluster import map_ordered
+
+        batches: list[list[str]] = []
+        size = BATCH_BYTES
+        for rel, n, _ in todo:
+            if size >= BATCH_BYTES or len(batches[-1]) >= BATCH_FILES:
+                batches.append([])
+                size = 0
+            batches[-1].append(str(self.library.root / rel))
+            size += n
+        digests = [
+            d
+            for batch in map_ordered(
+                self.client, _hash_files, batches, progress=progress, what="hash files", unit="batch"
+            )
+            for d in batch
+        ]
+        for item, digest in zip(todo, digests, strict=True):
+            self._record(item, digest, out)
 
     def save(self) -> None:
         """Write the cache (only entries of files that still exist)."""
         if not (self.use_cache and self._dirty):
             return
         entries = {k: v for k, v in self._entries.items() if self._known.get(k, v[2]) != MISSING}
-        text = json.dumps({"version": CACHE_VERSION, "files": entries}, sort_keys=True, separators=(",", ":"))
+        text = json.dumps({"version": QA_HASH_CACHE_VERSION, "files": entries}, sort_keys=True, separators=(",", ":"))
         try:
             atomic_write_text(cache_path(self.library), text)
         except OSError:
