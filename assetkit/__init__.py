@@ -1,11 +1,30 @@
 """assetkit: catalogs, QA reports and sampling tables for synthetic-human asset libraries.
 
-The package is library-first: every capability lives in a plain function that returns a
-result object and prints nothing (``assetkit.poses``, ``assetkit.textures``,
-``assetkit.clothing``, ``assetkit.qa``); ``assetkit.cli`` only parses options, shows
-progress and maps :class:`assetkit.errors.AssetkitError` to messages and exit codes.
+The public API (see ``docs/api.md``)::
+
+    import assetkit
+    lib = assetkit.open_library()            # None: the embedded default library
+    poses = lib.sample_poses(n=1000, seed=0)  # a pyarrow.Table (no out= given)
+
+:func:`open_library` returns an :class:`assetkit.api.Library` with domain accessors
+(``lib.poses.catalog``, ``lib.textures.summary()``, ...), ``ingest``, ``qa`` and the samplers;
+:class:`Recipes` regenerates any recipe row from a run's ``manifest.json``. The CLI
+(``assetkit.cli``) is a thin layer over these calls. Importing assetkit is light: pxr,
+scikit-learn, colour-science and OpenImageIO load only inside the calls that need them.
 """
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+from .api import DomainView, Library, Recipes, export_pose, open_library  # noqa: E402
+from .errors import AssetkitError, AssetkitWarning  # noqa: E402
+
+__all__ = [
+    "AssetkitError",
+    "AssetkitWarning",
+    "DomainView",
+    "Library",
+    "Recipes",
+    "__version__",
+    "export_pose",
+    "open_library",
+]

@@ -126,3 +126,7 @@ class BadArgument(AssetkitError):
 
 class InsufficientData(AssetkitError):
     """Too few rows, or too little variation (zero variance, rank-deficient basis), for a fit."""
+
+
+class ReadOnlyLibrary(LibraryError):
+    """A write (ingest, identity fits) was aimed at the embedded default library, a generated cache."""

@@ -21,12 +21,14 @@ IDENTITY_FIT_SCHEMA_VERSION = 1
 IDENTITY_FIT_READABLE = frozenset({1})
 
 # Sampling tables: Parquet key-value metadata "assetkit" -> JSON with "schema_version".
+# Version 2 of poses, recipes and texture samples: absent values are null (were "" / []).
 TABLE_SCHEMA_VERSIONS: dict[str, int] = {
-    "poses": 1,
+    "poses": 2,
     "clothing": 1,  # outfit samples (assetkit sample-clothing)
     "identities": 1,
-    "recipes": 1,  # render-recipe shards and manifest.json (assetkit sample)
-    "textures": 1,  # texture_stats (data/textures/stats-*.parquet) and texture_samples tables
+    "recipes": 2,  # render-recipe shards and manifest.json (assetkit sample)
+    "textures": 1,  # texture_stats (data/textures/stats-*.parquet)
+    "texture_samples": 2,  # assetkit sample-textures
 }
 
 

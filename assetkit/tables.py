@@ -1,9 +1,21 @@
 """Writing and reading assetkit tables (Parquet, CSV, JSON Lines) with their provenance.
 
-Every table records, under the Parquet key-value metadata key ``assetkit`` (a JSON object,
-keys sorted): ``table`` (its kind), ``schema_version``, ``assetkit_version``,
-``library_content_hash``, ``parameters``, ``seed`` and any extra summary the writer adds.
-CSV and JSONL tables carry the same object in a sidecar ``<file>.meta.json``.
+Every table records its provenance, a JSON object (keys sorted): ``table`` (its kind),
+``schema_version``, ``assetkit_version``, ``library_content_hash``, ``parameters``, ``seed``
+and any extra summary the writer adds. Where a reader finds it:
+
+- Parquet: in the Arrow schema's metadata, key ``assetkit`` (so
+  ``pyarrow.parquet.read_table(path).schema.metadata[b"assetkit"]`` and
+  ``pyarrow.parquet.read_metadata(path).metadata`` both see it), and as
+  ``pandas.read_parquet(path).attrs["assetkit"]`` (the ``PANDAS_ATTRS`` key pandas reads);
+- CSV and JSONL: a sidecar ``<file>.meta.json`` (the same object, plus ``columns``: each
+  column's name and Arrow type, in the table's order);
+- in memory (a sampler given no output path): the returned ``pyarrow.Table``'s schema
+  metadata, exactly as in Parquet.
+
+JSON Lines keep the table's column order, and an absent value is ``null`` in every table
+(never ``""`` or NaN). ``polars.read_ndjson`` types a column from its first rows, so a column
+that is null there needs its type given: :func:`polars_schema` reads it from the sidecar.
 
 Output is byte-stable: the same rows and metadata give the same bytes (fixed compression,
 no timestamps, sorted JSON).
@@ -11,15 +23,19 @@ no timestamps, sorted JSON).
 
 from __future__ import annotations
 
+import base64
 import io
 import json
 from pathlib import Path
+from typing import Any
 
 from . import __version__
 from .atomic import atomic_path, atomic_write_text
 from .errors import BadArgument, SchemaVersionError, UnreadableFile
 
 METADATA_KEY = b"assetkit"
+PANDAS_ATTRS_KEY = b"PANDAS_ATTRS"  # pandas.read_parquet restores DataFrame.attrs from it
+ARROW_SCHEMA_KEY = b"ARROW:schema"  # where Parquet files keep the Arrow schema (with its metadata)
 FORMATS = ("parquet", "csv", "jsonl")
 
 
@@ -54,6 +70,17 @@ def dumps_stable(obj) -> str:
     return json.dumps(obj, sort_keys=True, indent=None, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
 
 
+def provenance_metadata(metadata: dict) -> dict[bytes, bytes]:
+    """The Arrow schema metadata that carries ``metadata``: the ``assetkit`` key and pandas' attrs."""
+    text = dumps_stable(metadata)
+    return {METADATA_KEY: text.encode(), PANDAS_ATTRS_KEY: ('{"assetkit":' + text + "}").encode()}
+
+
+def with_provenance(table, metadata: dict):
+    """``table`` (a ``pyarrow.Table``) with ``metadata`` in its schema, as a Parquet file would carry it."""
+    return table.replace_schema_metadata({**(table.schema.metadata or {}), **provenance_metadata(metadata)})
+
+
 def format_from_path(path: str | Path, fmt: str | None) -> str:
     """The output format: ``fmt`` if given, else from the file suffix; validated."""
     if fmt is None:
@@ -72,20 +99,26 @@ class TableWriter:
     ``schema``: the ``pyarrow.Schema`` (fixed-size lists stay fixed-size in Parquet only when
     the schema says so). Use as a context manager; call :meth:`write` per batch and
     :meth:`finish` with the metadata once the summary is known (it may depend on all rows).
+    With ``path=None`` nothing is written: after the ``with`` block :attr:`table` holds the
+    rows as a ``pyarrow.Table`` with the metadata in its schema.
     """
 
-    def __init__(self, path: str | Path, schema, fmt: str = "parquet", row_group_size: int = 1 << 17):
-        self.path = Path(path)
+    def __init__(self, path: str | Path | None, schema, fmt: str | None = "parquet", row_group_size: int = 1 << 17):
+        self.path = None if path is None else Path(path)
         self.schema = schema
-        self.fmt = format_from_path(self.path, fmt)
+        self.fmt = "memory" if self.path is None else format_from_path(self.path, fmt)
         self.row_group_size = row_group_size
-        self._ctx = atomic_path(self.path)
+        self._ctx = None if self.path is None else atomic_path(self.path)
         self._tmp: Path | None = None
-        self._writer = None
-        self._fh = None
+        self._writer: Any = None
+        self._fh: Any = None
         self._meta: dict | None = None
+        self._batches: list = []
+        self.table: Any = None  # the pyarrow.Table of an in-memory writer, once the block ends
 
     def __enter__(self) -> TableWriter:
+        if self._ctx is None:
+            return self
         self._tmp = self._ctx.__enter__()
         if self.fmt == "parquet":
             # Metadata goes in at close (see finish); ParquetWriter writes the footer then.
@@ -122,7 +155,9 @@ class TableWriter:
         table = batch if isinstance(batch, pa.Table) else pa.Table.from_batches([batch])
         if not table.schema.equals(self.schema):
             table = table.cast(self.schema)
-        if self._writer is not None:
+        if self._ctx is None:
+            self._batches.append(table)
+        elif self._writer is not None:
             self._writer.write_table(table, row_group_size=self.row_group_size)
         else:
             if self.fmt == "csv":
@@ -145,7 +180,7 @@ class TableWriter:
             self._fh.write(text.getvalue().encode("utf-8"))
             return
         cols = []
-        for field, col in zip(table.schema, table.columns):
+        for field, col in zip(table.schema, table.columns, strict=True):
             if pa.types.is_list(field.type) or pa.types.is_fixed_size_list(field.type):
                 inner = field.type.value_type
                 as_list = pc.cast(col, pa.list_(inner)) if pa.types.is_fixed_size_list(field.type) else col
@@ -160,12 +195,28 @@ class TableWriter:
         self._meta = metadata
 
     def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None and self._meta is None:
+            raise RuntimeError("TableWriter.finish(metadata) was not called")
+        if self._ctx is None:
+            if exc_type is None:
+                import pyarrow as pa
+
+                rows = pa.concat_tables(self._batches) if self._batches else self.schema.empty_table()
+                self.table = with_provenance(rows, self._meta or {})
+            self._batches = []
+            return
         try:
-            if exc_type is None and self._meta is None:
-                raise RuntimeError("TableWriter.finish(metadata) was not called")
             if self._writer is not None:
                 if exc_type is None:
-                    self._writer.add_key_value_metadata({METADATA_KEY.decode(): dumps_stable(self._meta)})
+                    # The Arrow schema a Parquet file carries was serialised when the writer
+                    # opened, before the metadata was known; replace it with one that holds the
+                    # metadata, so pq.read_table(...).schema.metadata and pandas attrs see it.
+                    meta = provenance_metadata(self._meta or {})
+                    arrow_schema = self.schema.with_metadata({**(self.schema.metadata or {}), **meta})
+                    serialized = base64.b64encode(arrow_schema.serialize().to_pybytes())
+                    self._writer.add_key_value_metadata(
+                        {k.decode(): v.decode() for k, v in {**meta, ARROW_SCHEMA_KEY: serialized}.items()}
+                    )
                 self._writer.close()
             if self._fh is not None:
                 self._fh.close()
@@ -173,8 +224,9 @@ class TableWriter:
             self._ctx.__exit__(type(err), err, err.__traceback__)
             raise
         self._ctx.__exit__(exc_type, exc, tb)
-        if exc_type is None and self.fmt != "parquet":
-            atomic_write_text(meta_sidecar(self.path), dumps_stable(self._meta) + "\n")
+        if exc_type is None and self.fmt != "parquet" and self.path is not None:
+            sidecar = {**(self._meta or {}), "columns": [[f.name, str(f.type)] for f in self.schema]}
+            atomic_write_text(meta_sidecar(self.path), dumps_stable(sidecar) + "\n")
 
 
 def _json_values(field, col):
@@ -203,13 +255,13 @@ def _json_values(field, col):
 
 
 def _jsonl_lines(table) -> str:
-    """JSON Lines for a table, keys sorted as :func:`dumps_stable` sorts them, built by Arrow."""
+    """JSON Lines for a table, keys in the table's column order, built by Arrow."""
     import pyarrow.compute as pc
 
     if table.num_rows == 0:
         return ""
     parts = []
-    for i, name in enumerate(sorted(table.schema.names)):
+    for i, name in enumerate(table.schema.names):
         field = table.schema.field(name)
         parts += [("{" if i == 0 else ",") + json.dumps(name) + ":", _json_values(field, table.column(name))]
     lines = pc.binary_join_element_wise(*parts, "}\n", "")
@@ -222,7 +274,7 @@ def _arrow_csv_ok(table) -> bool:
     import pyarrow as pa
     import pyarrow.compute as pc
 
-    for field, col in zip(table.schema, table.columns):
+    for field, col in zip(table.schema, table.columns, strict=True):
         if pa.types.is_list(field.type) or pa.types.is_fixed_size_list(field.type):
             inner = field.type.value_type
             if not (pa.types.is_integer(inner) or pa.types.is_floating(inner)):
@@ -247,7 +299,8 @@ def _write_text_rows(fh, table, fmt: str) -> None:
     n = table.num_rows
     if fmt == "jsonl":
         for i in range(n):
-            fh.write(dumps_stable({k: _jsonable(columns[k][i]) for k in names}) + "\n")
+            row = {k: _jsonable(columns[k][i]) for k in names}  # the table's column order, not sorted
+            fh.write(json.dumps(row, separators=(",", ":"), ensure_ascii=False, allow_nan=False) + "\n")
     else:
         import csv
 
@@ -279,6 +332,32 @@ def write_table(path: str | Path, table, metadata: dict, fmt: str | None = None)
         writer.write(table)
         writer.finish(metadata)
     return Path(path)
+
+
+def polars_schema(path: str | Path) -> dict:
+    """Column name -> polars dtype of a CSV/JSONL table written by assetkit, in the table's
+    order, for ``polars.read_ndjson(path, schema=polars_schema(path))`` (needed when a column
+    is null in its first rows, which polars would otherwise type as Null)."""
+    import polars as pl
+    import pyarrow as pa
+
+    columns = read_metadata(path).get("columns")
+    if not columns:
+        raise SchemaVersionError("table sidecar lists no columns (written by an older assetkit)", path=path)
+    arrow = {
+        "int8": pa.int8(), "int16": pa.int16(), "int32": pa.int32(), "int64": pa.int64(),
+        "float": pa.float32(), "double": pa.float64(), "bool": pa.bool_(), "string": pa.string(),
+    }  # fmt: skip
+    out = {}
+    for name, type_text in columns:
+        t = arrow.get(type_text)
+        if t is None and type_text.startswith(("fixed_size_list<", "list<")):
+            inner = type_text.split(": ", 1)[1].split(">", 1)[0]
+            t = pa.list_(arrow[inner])  # read back as plain lists: JSON has no fixed width
+        if t is None:
+            raise SchemaVersionError(f"column {name!r} has a type polars_schema does not map: {type_text}", path=path)
+        out[name] = pl.from_arrow(pa.table({name: pa.array([], t)})).schema[name]
+    return out
 
 
 def read_metadata(path: str | Path) -> dict:

@@ -182,7 +182,7 @@ def test_schema_and_metadata(lib, tmp_path):
     assert t.column("sample_id").to_pylist() == list(range(100))
     assert set(t.column("source_file").to_pylist()) <= {e.source_file for e in FrameIndex.open(lib).sequences}
     meta = read_metadata(tmp_path / "t.parquet")
-    assert meta["table"] == "poses" and meta["schema_version"] == 1 and meta["seed"] == 3
+    assert meta["table"] == "poses" and meta["schema_version"] == 2 and meta["seed"] == 3
     assert meta["library_content_hash"] == lib.content_hash()
     assert meta["parameters"]["n"] == 100 and meta["parameters"]["mirror_prob"] == 0.5
     assert sum(meta["counts_per_class"].values()) == 100
@@ -318,7 +318,7 @@ def test_jsonl_values_round_trip(lib, tmp_path):
     sample_poses(lib, PoseSampleParams(n=40, components=6), tmp_path / "ref.parquet")
     ref = pq.read_table(tmp_path / "ref.parquet")
     rows = [json.loads(line) for line in out.read_text().splitlines()]
-    assert list(rows[0]) == sorted(rows[0])  # keys sorted, as every assetkit JSON
+    assert list(rows[0]) == ref.column_names  # the table's column order (what polars and pandas keep)
     for col in ("body_pose", "trans", "expression"):
         got = np.array([r[col] for r in rows], dtype=np.float32)
         assert np.array_equal(got, _arr(ref, col)), col  # shortest decimals round-trip float32 exactly

@@ -172,7 +172,7 @@ def test_write_samples_byte_identical_with_metadata(lib, tmp_path):
     write_samples(lib, tmp_path / "c.parquet", n=300, seed=10, max_delta=25)
     assert (tmp_path / "c.parquet").read_bytes() != p1.read_bytes()
     meta = read_metadata(p1)
-    assert meta["table"] == "texture_samples" and meta["seed"] == 9 and meta["schema_version"] == 1
+    assert meta["table"] == "texture_samples" and meta["seed"] == 9 and meta["schema_version"] == 2
     assert meta["parameters"]["max_delta"] == 25 and meta["library_content_hash"] == lib.content_hash()
     t = pq.read_table(p1)
     assert t.schema.field("adjust_scale").type == pa.list_(pa.float32(), 3)

@@ -61,6 +61,14 @@ LibraryOpt = Annotated[
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")]
 
 
+def open_lib(library: str | None, *, create: bool = False):
+    """The library a command works on (``--library``, else ``$ASSETKIT_LIBRARY`` through the
+    option's envvar, else the embedded default), as an :class:`assetkit.api.Library`."""
+    from ..api import open_library
+
+    return open_library(library, create=create)
+
+
 def err(message: str) -> None:
     """One line on stderr."""
     sys.stderr.write(message.rstrip("\n") + "\n")

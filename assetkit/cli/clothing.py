@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json
+from .app import JsonOpt, LibraryOpt, command, emit_json, open_lib
 
 
 def _parse_probs(items: list[str]) -> dict[str, float]:
@@ -66,19 +66,16 @@ def sample_clothing_cmd(
     item, no garments in UV coverage conflict, gender fit respected when --gender or
     --identities gives it.
     """
-    from ..clothing.outfits import OutfitConfig, write_outfit_table
-    from ..errors import BadArgument
-    from ..library import resolve_library
-
-    if n is not None and n < 0:
-        raise BadArgument(f"--n must be >= 0, got {n}")
-    if n is None and identities is None:
-        n = 100_000
-    cfg = OutfitConfig.from_file(config) if config is not None else OutfitConfig()
-    if prob:
-        cfg = cfg.with_overrides(_parse_probs(prob))
-    lib = resolve_library(library)
-    result = write_outfit_table(lib, n, seed, out, cfg, gender=gender, fmt=fmt, identities=identities)
+    result = open_lib(library).sample_clothing(
+        n,
+        seed,
+        out=out,
+        fmt=fmt,
+        probabilities=_parse_probs(prob) if prob else None,
+        config=config,
+        gender=gender,
+        identities=identities,
+    )
     if json_out:
         emit_json(
             {

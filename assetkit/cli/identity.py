@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, app, command, emit_json, handle_errors, progress_sink
+from .app import JsonOpt, LibraryOpt, app, command, emit_json, handle_errors, open_lib, progress_sink
 
 identity_app = typer.Typer(
     name="identity",
@@ -45,13 +45,7 @@ def fit_body_cmd(
     the fit residuals and, per gender, the RMS and max rest-pose vertex distance (mm) between
     the gendered shape and its neutral transfer.
     """
-    from ..identity.fits import fit_body_into
-    from ..library import resolve_library
-
-    lib = resolve_library(library)
-    stored = fit_body_into(
-        lib, {"male": male, "female": female, "neutral": neutral}, samples=samples, seed=seed, lock_timeout=lock_timeout
-    )
+    stored = open_lib(library).fit_body(male, female, neutral, samples=samples, seed=seed, lock_timeout=lock_timeout)
     if json_out:
         emit_json({"path": str(stored.path), "fit_hash": stored.fit_hash, **stored.fit.report()})
         return
@@ -96,8 +90,7 @@ def transfer_betas_cmd(
 ) -> None:
     """Convert gendered betas (for example an AMASS subject's) to neutral betas and print them."""
     from ..errors import BadArgument
-    from ..identity.fits import betas_from_file, to_neutral_betas
-    from ..library import resolve_library
+    from ..identity.fits import betas_from_file
 
     if from_file is not None:
         if betas:
@@ -108,7 +101,7 @@ def transfer_betas_cmd(
         raise BadArgument("no betas given: pass them as arguments or with --from-file")
     if gender is None:
         raise BadArgument("--gender is required (male, female or neutral)")
-    out = [float(x) for x in to_neutral_betas(resolve_library(library), gender, betas)]
+    out = open_lib(library).transfer_betas(gender, betas)
     if json_out:
         emit_json(out)
     else:
@@ -132,10 +125,7 @@ def fit_face_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Fit face identity Gaussians (mean, full covariance) for male, female and everyone."""
-    from ..identity.fits import fit_face_into
-    from ..library import resolve_library
-
-    stored = fit_face_into(resolve_library(library), table, shrinkage=shrinkage, lock_timeout=lock_timeout)
+    stored = open_lib(library).fit_face(table, shrinkage=shrinkage, lock_timeout=lock_timeout)
     if json_out:
         emit_json({"path": str(stored.path), "fit_hash": stored.fit_hash, **stored.fit.report()})
         return
@@ -168,14 +158,9 @@ def sample_identities_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Sample identities: gender, neutral-space body betas and a face identity per row."""
-    from ..identity.sample import write_identities
-    from ..library import resolve_library
-
-    lib = resolve_library(library)
+    lib = open_lib(library)
     with progress_sink() as sink:
-        result = write_identities(
-            lib, out, n, seed=seed, gender_mix=gender_mix, body_sd=body_sd, fmt=fmt, progress=sink
-        )
+        result = lib.sample_identities(n, seed, out=out, fmt=fmt, gender_mix=gender_mix, body_sd=body_sd, progress=sink)
     if json_out:
         emit_json(result.to_dict())
     else:

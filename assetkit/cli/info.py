@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json
+from .app import JsonOpt, LibraryOpt, command, emit_json, open_lib
 
 
 @command("info")
 def info_cmd(library: LibraryOpt = None, json_out: JsonOpt = False) -> None:
     """Summarise the library: sequences, frames, hours, datasets, hand coverage, libraries."""
-    from ..info import library_info
-    from ..library import resolve_library
-
-    info = library_info(resolve_library(library))
+    info = open_lib(library).info()
     if json_out:
         emit_json(info)
         return

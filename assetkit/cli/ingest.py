@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
+from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, open_lib, progress_sink
 
 
 @command("ingest")
@@ -37,29 +37,26 @@ def ingest_cmd(
     Each bad file gets a one-line error naming it; the others are ingested. Exits 1 when
     anything was rejected, 2 when the library itself could not be written.
     """
-    from ..errors import BadArgument
-    from ..ingest import IngestOptions, ingest
-    from ..library import resolve_library
+    if library is None:  # checked here too, before the default library is built only to be refused
+        from ..errors import ReadOnlyLibrary
 
-    if library is None:
-        # The embedded default library is a generated cache; ingesting into it would silently
-        # change what every other command sees as "the default".
-        raise BadArgument(
+        raise ReadOnlyLibrary(
             "ingest needs a target: pass --library DIR (or set $ASSETKIT_LIBRARY); the embedded "
             "default library is generated and read-only"
         )
-    lib = resolve_library(library, create=True)
-    options = IngestOptions(
-        fps=fps,
-        dataset=dataset,
-        source_fps=source_fps,
-        lock_timeout=lock_timeout,
-        workers=workers,
-        face_mask=face_mask,
-        body_mask=body_mask,
-    )
+    lib = open_lib(library, create=True)
     with progress_sink() as sink:
-        report = ingest(lib, sources, options, sink)
+        report = lib.ingest(
+            sources,
+            fps=fps,
+            dataset=dataset,
+            source_fps=source_fps,
+            face_mask=face_mask,
+            body_mask=body_mask,
+            lock_timeout=lock_timeout,
+            workers=workers,
+            progress=sink,
+        )
     for o in report.rejected:
         err(f"rejected: {o.path}: {o.message}")
     if json_out:

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
+from .app import JsonOpt, LibraryOpt, command, emit_json, err, open_lib, progress_sink
 
 # Pose-sampler options, shared by `sample-poses` and `sample` (render recipes).
 TposeWeightOpt = Annotated[float, typer.Option(help="Weight factor of frames in the T-pose class.")]
@@ -34,12 +34,11 @@ def classify_poses_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Fit pose classes (GMM over body-joint rotations) and find the T-pose class."""
-    from ..library import resolve_library
-    from ..poses.classify import fit_classes
-
-    lib = resolve_library(library)
-    with progress_sink() as sink, lib.lock(lock_timeout):
-        classes = fit_classes(lib, components=components, seed=seed, subsample=subsample, progress=sink)
+    lib = open_lib(library)
+    with progress_sink() as sink:
+        classes = lib.classify_poses(
+            components=components, seed=seed, subsample=subsample, lock_timeout=lock_timeout, progress=sink
+        )
     meta = classes.meta
     if json_out:
         emit_json(meta)
@@ -73,13 +72,9 @@ def sample_poses_cmd(
 ) -> None:
     """Write the pose sampling table: poses, hands, eyes and expressions, final values."""
     from ..errors import AssetkitWarning
-    from ..library import resolve_library
-    from ..poses.sample import PoseSampleParams, sample_poses
 
-    lib = resolve_library(library)
-    params = PoseSampleParams(
-        n=n,
-        seed=seed,
+    lib = open_lib(library)
+    options = dict(
         tpose_weight=tpose_weight,
         interest_power=interest_power,
         balance=balance,
@@ -92,7 +87,7 @@ def sample_poses_cmd(
     )
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)
-        result = sample_poses(lib, params, out, fmt, progress=sink)
+        result = lib.sample_poses(n, seed, out=out, fmt=fmt, progress=sink, **options)
     for w in caught:
         if issubclass(w.category, AssetkitWarning):
             err(f"warning: {w.message}")

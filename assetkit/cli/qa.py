@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import EXIT_OK, EXIT_REJECTED, LibraryOpt, command, err, progress_sink
+from .app import EXIT_OK, EXIT_REJECTED, LibraryOpt, command, err, open_lib, progress_sink
 
 
 def _split(value: str | None) -> list[str] | None:
@@ -90,11 +90,8 @@ def qa_cmd(
     sane, coverage of skin tones, genders and poses. Exit 0 clean, 1 findings at or above
     --fail-on, 2 the report could not be made."""
     from ..errors import BadArgument
-    from ..library import resolve_library
-    from ..qa.report_html import write_html_report
-    from ..qa.report_json import report_to_json, write_json_report
+    from ..qa.report_json import report_to_json
     from ..qa.rules import select_rules
-    from ..qa.run import run_qa
 
     if list_rules:
         _print_rules()
@@ -102,16 +99,19 @@ def qa_cmd(
     if fail_on not in ("error", "warning"):
         raise BadArgument(f"--fail-on must be error or warning, got {fail_on!r}")
     select_rules(_split(rules), _split(skip))  # unknown names fail before any work
-    lib = resolve_library(library)
+    lib = open_lib(library)
+    to_stdout = json_path is not None and str(json_path) == "-"
     with progress_sink() as sink:
-        report = run_qa(lib, _split(rules), _split(skip), progress=sink, fit_classes=not no_fit_classes)
-    if out is not None:
-        write_html_report(report, out)
-    if json_path is not None:
-        if str(json_path) == "-":
-            typer.echo(report_to_json(report), nl=False)
-        else:
-            write_json_report(report, json_path)
+        report = lib.qa(
+            _split(rules),
+            _split(skip),
+            fit_classes=not no_fit_classes,
+            html=out,
+            json=None if json_path is None or to_stdout else json_path,
+            progress=sink,
+        )
+    if to_stdout:
+        typer.echo(report_to_json(report), nl=False)
     if json_path is None or str(json_path) != "-":
         _print_summary(report)
         for label, path in (("HTML", out), ("JSON", json_path)):

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
+from .app import JsonOpt, LibraryOpt, command, emit_json, err, open_lib, progress_sink
 from .poses import (
     BalanceOpt,
     ClassifySeedOpt,
@@ -56,32 +56,25 @@ def sample_cmd(
     """One row per image: identity, skin textures and colour adjustment, outfit, pose, hands, expression."""
     from ..clothing.outfits import OutfitConfig
     from ..errors import AssetkitWarning
-    from ..identity.sample import parse_mix
-    from ..library import resolve_library
-    from ..poses.sample import PoseSampleParams
-    from ..recipes.params import RecipeParams
-    from ..recipes.shards import write_recipes
     from .clothing import _parse_probs
 
-    lib = resolve_library(library)
+    lib = open_lib(library)
     probs = None
     if outfit_config is not None or prob:
         cfg = OutfitConfig.from_file(outfit_config) if outfit_config is not None else OutfitConfig()
         if prob:
             cfg = cfg.with_overrides(_parse_probs(prob))
         probs = dict(cfg.probabilities)
-    params = RecipeParams(
-        n=n,
-        seed=seed,
+    options = dict(
         shards=shards,
         frames_per_identity=frames_per_identity,
-        gender_mix=tuple(float(x) for x in parse_mix(gender_mix)),
+        gender_mix=gender_mix,
         max_delta=max_delta,
         metric=metric,
         outfit_probabilities=probs,
         outfit_per_frame=outfit_per_frame,
         body_sd=body_sd,
-        pose=PoseSampleParams(
+        pose=dict(
             tpose_weight=tpose_weight,
             interest_power=interest_power,
             balance=balance,
@@ -95,7 +88,7 @@ def sample_cmd(
     )
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)
-        result = write_recipes(lib, params, out, usd=usd, progress=sink)
+        result = lib.sample_recipes(n, seed, out=out, usd=usd, progress=sink, **options)
     for w in caught:
         if issubclass(w.category, AssetkitWarning):
             err(f"warning: {w.message}")

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err
+from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, open_lib
 
 MaxDeltaOpt = Annotated[
     float | None,
@@ -30,11 +30,7 @@ def match_skin_cmd(
 
     Exits 1 when no body texture is within the bound (the nearest one is named).
     """
-    from ..library import resolve_library
-    from ..textures.index import load_index
-    from ..textures.match import match_skin
-
-    result = match_skin(load_index(resolve_library(library)), face_id, max_delta, metric)
+    result = open_lib(library).match_skin(face_id, max_delta=max_delta, metric=metric)
     if json_out:
         emit_json(result.to_dict())
     else:
@@ -71,10 +67,7 @@ def bake_skin_cmd(
 
     Exits 1 if the baked tone misses the target (mean within 1 ΔE2000, std within 5%).
     """
-    from ..library import resolve_library
-    from ..textures.bake import bake_skin
-
-    result = bake_skin(resolve_library(library), face_id, body_id, out)
+    result = open_lib(library).bake_skin(face_id, body_id, out)
     if json_out:
         emit_json(result.to_dict())
     else:
@@ -105,21 +98,8 @@ def sample_textures_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Write the texture sampling table: face, matched body, ΔC, adjustment and file paths per row."""
-    from ..errors import BadArgument
-    from ..library import resolve_library
-    from ..textures.sample import write_samples
-
-    if stratify not in ("none", "monk"):
-        raise BadArgument(f"--stratify must be none or monk, got {stratify!r}")
-    result = write_samples(
-        resolve_library(library),
-        out,
-        n=n,
-        seed=seed,
-        max_delta=max_delta,
-        metric=metric,
-        stratify=None if stratify == "none" else stratify,
-        fmt=fmt,
+    result = open_lib(library).sample_textures(
+        n, seed, out=out, fmt=fmt, max_delta=max_delta, metric=metric, stratify=stratify
     )
     if json_out:
         emit_json(result)

@@ -29,6 +29,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -340,10 +341,11 @@ def sample_outfits(
 class OutfitTableResult:
     """What :func:`write_outfit_table` wrote: path, rows, and how often each slot is filled."""
 
-    path: Path
+    path: Path | None  # None: not written, the rows are in ``table``
     rows: int
     slot_counts: dict[str, int]
     metadata: dict
+    table: Any = field(default=None, repr=False, compare=False)
 
 
 def read_identity_genders(path: str | os.PathLike) -> np.ndarray:
@@ -383,7 +385,7 @@ def write_outfit_table(
     library: Library,
     n: int | None,
     seed: int,
-    out: str | os.PathLike,
+    out: str | os.PathLike | None,
     config: OutfitConfig | None = None,
     gender: str | None = None,
     fmt: str | None = None,
@@ -395,7 +397,7 @@ def write_outfit_table(
     (``n`` must then be None or equal its row count; ``gender`` must be None)."""
     from ..hashing import sha256_file
     from ..schema import TABLE_SCHEMA_VERSIONS
-    from ..tables import table_metadata, write_table
+    from ..tables import table_metadata, with_provenance, write_table
 
     config = config or OutfitConfig()
     params: dict = {"gender": gender, "probabilities": dict(sorted(config.probabilities.items()))}
@@ -421,5 +423,7 @@ def write_outfit_table(
         library_content_hash=library.content_hash(),
         extra={"slot_counts": counts},
     )
+    if out is None:
+        return OutfitTableResult(None, table.num_rows, counts, meta, with_provenance(table, meta))
     path = write_table(out, table, meta, fmt)
     return OutfitTableResult(Path(path), table.num_rows, counts, meta)

@@ -19,8 +19,9 @@ writer (:class:`assetkit.tables.TableWriter`) the same bytes.
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -207,18 +208,20 @@ def sample_identities(library: Library, n: int, rng_or_seed=0, gender_mix=(1, 1,
 class SampleResult:
     """What :func:`write_identities` wrote: path, row counts per gender, the table's metadata."""
 
-    path: Path
+    path: Path | None  # None: not written, the rows are in ``table``
     rows: int
     counts: dict[str, int]
     metadata: dict
+    table: Any = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict:
-        return {"path": str(self.path), "rows": self.rows, "counts": self.counts, "metadata": self.metadata}
+        path = None if self.path is None else str(self.path)
+        return {"path": path, "rows": self.rows, "counts": self.counts, "metadata": self.metadata}
 
 
 def write_identities(
     library: Library,
-    out: str | Path,
+    out: str | Path | None,
     n: int,
     seed: int = 0,
     gender_mix=(1, 1, 1),
@@ -250,13 +253,13 @@ def write_identities(
             "gender_allocation": "largest remainder, then a seeded permutation",
         },
     )
-    out = Path(out)
+    out = None if out is None else Path(out)
     with (
-        TableWriter(out, sampler.schema(), format_from_path(out, fmt)) as writer,
+        TableWriter(out, sampler.schema(), None if out is None else format_from_path(out, fmt)) as writer,
         progress.task("identities", total=n, unit="row") as task,
     ):
         for batch in sampler.batches(n, rng, mix, body_sd):
             writer.write(batch)
             task.advance(batch.num_rows)
         writer.finish(meta)
-    return SampleResult(out, n, meta["counts"], meta)
+    return SampleResult(out, n, meta["counts"], meta, writer.table)

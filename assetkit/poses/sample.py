@@ -22,6 +22,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -94,7 +95,10 @@ class PoseSampleParams:
 
 @dataclass
 class PoseSampleResult:
-    path: Path
+    """What :func:`sample_poses` made: ``path`` (None for an in-memory table, then in ``table``),
+    row count, the weight summary and the per-class / per-dataset counts."""
+
+    path: Path | None
     rows: int
     weight_summary: dict
     class_counts_frames: dict[str, int]
@@ -103,10 +107,11 @@ class PoseSampleResult:
     tpose_class: int
     refitted: bool
     warnings: list[str] = field(default_factory=list)
+    table: Any = field(default=None, repr=False, compare=False)  # pyarrow.Table when path is None
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        d["path"] = str(self.path)
+        d = {k: v for k, v in asdict(self).items() if k != "table"}
+        d["path"] = None if self.path is None else str(self.path)
         return d
 
 
@@ -142,7 +147,7 @@ def pose_table_schema(n_expr: int):
             ("trans", vec(3)),
             ("left_hand_source", pa.string()),
             ("right_hand_source", pa.string()),
-            # Arrow has no zero-width fixed list: without an expression library the lists are empty.
+            # Arrow has no zero-width fixed list: without an expression library both are null.
             ("expression_id", pa.string()),
             ("expression", vec(n_expr) if n_expr else pa.list_(pa.float32())),
         ]
@@ -327,8 +332,9 @@ class PoseSampler:
             cols["expression_id"] = self.bank.ids(d["erows"])
             cols["expression"] = _fixed(self.bank.weights[d["erows"]], self.n_expr)
         else:
-            cols["expression_id"] = pa.array([""] * n)
-            cols["expression"] = pa.array([[]] * n, pa.list_(pa.float32()))
+            # Absent, so null (as every table marks an absent value), not "" and [].
+            cols["expression_id"] = pa.nulls(n, pa.string())
+            cols["expression"] = pa.nulls(n, pa.list_(pa.float32()))
         return {prefix + k: v for k, v in cols.items()}
 
     def metadata(self) -> dict:
@@ -365,18 +371,20 @@ class PoseSampler:
 def sample_poses(
     library: Library,
     params: PoseSampleParams,
-    out: str | Path,
+    out: str | Path | None,
     fmt: str | None = None,
     progress: ProgressSink = NULL_PROGRESS,
 ) -> PoseSampleResult:
-    """Write the pose sampling table to ``out``; returns counts and the weight summary."""
+    """Write the pose sampling table to ``out``; returns counts and the weight summary.
+    With ``out=None`` nothing is written and the result's ``table`` holds the rows."""
     import pyarrow as pa
 
     params.validate()
-    out = Path(out)
-    if out.is_dir():
-        raise BadArgument("--out is a folder; give a file name (e.g. poses.parquet)", path=out)
-    fmt = format_from_path(out, fmt)
+    if out is not None:
+        out = Path(out)
+        if out.is_dir():
+            raise BadArgument("--out is a folder; give a file name (e.g. poses.parquet)", path=out)
+        fmt = format_from_path(out, fmt)
     sampler = PoseSampler(library, params, progress)
     for msg in sampler.notes:
         warnings.warn(msg, AssetkitWarning, stacklevel=2)
@@ -403,7 +411,7 @@ def sample_poses(
             weight_summary=sampler.summary.to_dict(),
             class_counts_frames=sampler.classes.counts(),
             class_counts_samples={str(k): int(v) for k, v in enumerate(class_counts)},
-            dataset_counts_samples={d: int(v) for d, v in zip(sampler.datasets, ds_counts)},
+            dataset_counts_samples={d: int(v) for d, v in zip(sampler.datasets, ds_counts, strict=True)},
             tpose_class=sampler.classes.tpose_class,
             refitted=sampler.refitted,
             warnings=sampler.notes,
@@ -422,4 +430,5 @@ def sample_poses(
                 },
             )
         )
+    result.table = writer.table
     return result

@@ -133,6 +133,7 @@ class RecipeSampler:
 
         from ..clothing.outfits import SLOTS
         from ..poses.sample import N_UNIFORMS as POSE_U
+        from ..textures.sample import string_column
 
         p = self.params
         if not (
@@ -165,7 +166,7 @@ class RecipeSampler:
             if pa.types.is_fixed_size_list(f.type):
                 cols["skin_" + f.name] = _fixed(v)
             elif f.type == pa.string():
-                cols["skin_" + f.name] = pa.array(v.astype(str))
+                cols["skin_" + f.name] = string_column(v)
             else:
                 cols["skin_" + f.name] = pa.array(v, type=f.type)
         if p.outfit_per_frame:

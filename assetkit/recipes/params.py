@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
@@ -51,6 +51,24 @@ class RecipeParams:
             raise BadArgument(f"--body-sd must be a finite number >= 0, got {self.body_sd}")
         pose = PoseSampleParams(**{**asdict(self.pose), "n": 1, "seed": 0})
         pose.validate()
+
+    @classmethod
+    def from_dict(cls, d: dict) -> RecipeParams:
+        """The parameters :meth:`to_dict` recorded (a manifest's or a shard's ``parameters``).
+        Raises :class:`BadArgument` naming any key this assetkit does not know."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise BadArgument(f"unknown recipe parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        pose_d = dict(d.get("pose") or {})
+        pose_known = {f.name for f in fields(PoseSampleParams)} - {"n", "seed"}
+        pose_unknown = sorted(set(pose_d) - pose_known)
+        if pose_unknown:
+            raise BadArgument(f"unknown pose parameter(s) {', '.join(pose_unknown)}")
+        kw = {k: v for k, v in d.items() if k != "pose"}
+        if "gender_mix" in kw:
+            kw["gender_mix"] = tuple(float(x) for x in kw["gender_mix"])
+        return cls(**kw, pose=PoseSampleParams(**pose_d))
 
     def to_dict(self) -> dict:
         d = asdict(self)

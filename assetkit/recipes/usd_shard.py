@@ -90,7 +90,8 @@ def write_usd_shard(library: Library, table_path: Path, out: Path) -> Path:
     for i in range(table.num_rows):  # USD authoring is per prim; this is output, not a sampling hot path
         row = usd.define_prim(root, f"row_{cols['sample_id'][i]:09d}", "Xform", kind="group")
         for name, (attr, t) in _SCALARS.items():
-            usd.set_attr(row, attr, t, cols[name][i])
+            if cols[name][i] is not None:  # absent (null): no attribute
+                usd.set_attr(row, attr, t, cols[name][i])
         for name, (attr, t) in _POSE_VECTORS.items():
             v = vecs[name][i]
             usd.set_attr(row, attr, t, Gf.Vec3f(*map(float, v)) if t == "float3" else v)

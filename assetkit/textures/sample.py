@@ -205,6 +205,15 @@ def samples_schema():
     return pa.schema(fields)
 
 
+def string_column(values):
+    """A string column; an absent value ("" in the index, or None) becomes null, as in every table."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    arr = pa.array(np.asarray(values).astype(str), type=pa.string())
+    return pc.if_else(pc.equal(arr, ""), pa.scalar(None, pa.string()), arr)
+
+
 def samples_table(samples: dict):
     """The samples of :func:`sample_skin` as a ``pyarrow.Table`` (:func:`samples_schema`)."""
     import pyarrow as pa
@@ -217,7 +226,7 @@ def samples_table(samples: dict):
             flat = pa.array(np.ascontiguousarray(v, dtype=np.float32).reshape(-1), type=pa.float32())
             cols.append(pa.FixedSizeListArray.from_arrays(flat, 3))
         elif f.type == pa.string():
-            cols.append(pa.array(np.asarray(v).astype(str).tolist(), type=pa.string()))
+            cols.append(string_column(v))
         else:
             cols.append(pa.array(np.asarray(v), type=f.type))
     return pa.Table.from_arrays(cols, schema=schema)
@@ -231,7 +240,7 @@ def summarise_samples(samples: dict) -> dict:
         "rows": n,
         "within_bound": int(np.count_nonzero(samples["within_bound"])),
         "gender_match": int(np.count_nonzero(samples["gender_match"])),
-        "face_monk_counts": {str(int(m)): int(c) for m, c in zip(monk, counts)},
+        "face_monk_counts": {str(int(m)): int(c) for m, c in zip(monk, counts, strict=True)},
         "mean_delta_c": float(samples["delta_c"].mean()) if n else 0.0,
     }
 
@@ -250,10 +259,11 @@ def write_samples(
     """Sample ``n`` rows with ``seed`` and write them to ``out`` with provenance metadata.
 
     Same library, arguments and seed give byte-identical files. Returns the summary
-    (``path``, ``rows``, ``within_bound``, ... as recorded in the table's metadata).
+    (``path``, ``rows``, ``within_bound``, ... as recorded in the table's metadata). With
+    ``out=None`` nothing is written: ``path`` is None and ``table`` holds the ``pyarrow.Table``.
     """
     from ..schema import TABLE_SCHEMA_VERSIONS
-    from ..tables import table_metadata, write_table
+    from ..tables import table_metadata, with_provenance, write_table
 
     if n < 1:
         raise BadArgument(f"--n must be at least 1, got {n}")
@@ -272,11 +282,19 @@ def write_samples(
     }
     meta = table_metadata(
         table=TABLE_KIND,
-        schema_version=TABLE_SCHEMA_VERSIONS["textures"],
+        schema_version=TABLE_SCHEMA_VERSIONS["texture_samples"],
         parameters=params,
         seed=seed,
         library_content_hash=library.content_hash(),
         extra={"summary": summary},
     )
+    if out is None:
+        return {
+            "path": None,
+            **summary,
+            "parameters": params,
+            "seed": seed,
+            "table": with_provenance(samples_table(samples), meta),
+        }
     path = write_table(out, samples_table(samples), meta, fmt)
     return {"path": str(path), **summary, "parameters": params, "seed": seed}
