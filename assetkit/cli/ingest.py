@@ -13,12 +13,13 @@ from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, op
 @command("ingest")
 def ingest_cmd(
     sources: Annotated[
-        list[Path],
+        list[Path] | None,
         typer.Argument(
             help="Files or folders to ingest (AMASS/MoSh mocap, MANO hand "
-            "libraries, expression libraries, texture and clothing roots)."
+            "libraries, expression libraries, texture and clothing roots). None: only create the "
+            "library, or migrate an existing one to the current catalog schema."
         ),
-    ],
+    ] = None,
     library: LibraryOpt = None,
     fps: Annotated[float, typer.Option(help="Frame rate to store pose sequences at.")] = 30.0,
     dataset: Annotated[
@@ -47,7 +48,7 @@ def ingest_cmd(
     lib = open_lib(library, create=True)
     with progress_sink() as sink:
         report = lib.ingest(
-            sources,
+            sources or [],  # no sources: migrate the catalogs only
             fps=fps,
             dataset=dataset,
             source_fps=source_fps,
