@@ -32,6 +32,13 @@ TABLE_SCHEMA_VERSIONS: dict[str, int] = {
     "textures": 1,  # texture_stats (data/textures/stats-*.parquet)
     "texture_samples": 2,  # assetkit sample-textures
 }
+# Versions readers accept; 1 differs from 2 only in how an absent value is written ("" or [] then).
+TABLE_READABLE: dict[str, frozenset[int]] = {
+    **{kind: frozenset({version}) for kind, version in TABLE_SCHEMA_VERSIONS.items()},
+    "poses": frozenset({1, 2}),
+    "recipes": frozenset({1, 2}),
+    "texture_samples": frozenset({1, 2}),
+}
 
 
 def check_version(found: object, readable: frozenset[int], what: str, path: str | None = None) -> int:

@@ -154,7 +154,7 @@ def _count(table, counts: dict) -> None:
 def read_manifest(out_dir: str | Path) -> dict:
     """The manifest of a recipe folder (checks its table kind and schema version)."""
     from ..errors import UnreadableFile
-    from ..schema import check_version
+    from ..schema import TABLE_READABLE, check_version
 
     path = Path(out_dir) / MANIFEST
     try:
@@ -167,7 +167,5 @@ def read_manifest(out_dir: str | Path) -> dict:
         raise UnreadableFile(f"manifest holds a JSON {type(manifest).__name__}, not an object", path=path)
     if manifest.get("table") != TABLE:
         raise UnreadableFile(f"manifest is of table {manifest.get('table')!r}, not {TABLE!r}", path=path)
-    check_version(
-        manifest.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS[TABLE]}), "recipe manifest", str(path)
-    )
+    check_version(manifest.get("schema_version"), TABLE_READABLE[TABLE], "recipe manifest", str(path))
     return manifest
