@@ -13,10 +13,9 @@ The public API (see ``docs/api.md``)::
 scikit-learn, colour-science and OpenImageIO load only inside the calls that need them.
 """
 
-__version__ = "0.1.0"
-
 from .api import DomainView, Library, Recipes, export_pose, open_library  # noqa: E402
 from .errors import AssetkitError, AssetkitWarning  # noqa: E402
+from .version import __version__
 
 __all__ = [
     "AssetkitError",

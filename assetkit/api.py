@@ -4,12 +4,14 @@ Everything the ``assetkit`` command does is a call into this module (the CLI onl
 options, shows progress, prints and maps errors to exit codes), so a script gets the same
 results, the same errors (:class:`assetkit.errors.AssetkitError`) and the same safety:
 
-- the embedded default library is a generated cache, so :meth:`Library.ingest` and identity
-  fits from your own files refuse it (:class:`~assetkit.errors.ReadOnlyLibrary`); refitting it
-  from its own embedded sources (which reproduces its fits) and the derived caches the samplers
-  keep (pose classes, QA's hash cache) are allowed;
+- the embedded default library (``open_library()``) is a generated cache: ingest and identity
+  fits refuse it (:class:`~assetkit.errors.ReadOnlyLibrary`); derived data the samplers keep
+  (pose classes) may still be written there;
 - every write takes the library's lock (``lock_timeout`` seconds, then
   :class:`~assetkit.errors.LibraryLocked`).
+
+Both are :class:`assetkit.library.Library` policies (its ``lock``), so this module and every
+other writer obey the same rules.
 
 Samplers return a ``pyarrow.Table`` when given no output path (its schema metadata holds the
 provenance under ``b"assetkit"``, as a written Parquet file does), else the writer's result
@@ -26,12 +28,12 @@ OpenImageIO): each method imports what it needs.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .errors import BadArgument, LibraryError, ReadOnlyLibrary
+from .errors import BadArgument, LibraryError
 from .library import Library as LibraryFolder
 from .progress import NULL_PROGRESS, ProgressSink
 
@@ -46,60 +48,48 @@ if TYPE_CHECKING:
 PathLike = str | os.PathLike
 
 
-def _read_identity(folder: LibraryFolder) -> dict:
-    """The identity domain's "catalog": its stored fits (``None`` where not fitted yet)."""
-    from .identity.store import body_path, face_path, load_body_fit, load_face_fit
-
-    return {
-        "body": load_body_fit(folder) if body_path(folder).is_file() else None,
-        "face": load_face_fit(folder) if face_path(folder).is_file() else None,
-    }
-
-
-def _catalog_readers() -> dict[str, Callable[[LibraryFolder], Any]]:
-    """Domain name -> catalog reader."""
-    from .clothing.catalog import read_catalog as clothing
-    from .poses.catalog import read_catalog as poses
-    from .textures.catalog import read_catalog as textures
-
-    return {"poses": poses, "textures": textures, "clothing": clothing, "identity": _read_identity}
-
-
 @dataclass(frozen=True)
 class DomainView:
-    """One domain of a library: ``catalog`` (the domain's catalog object, read on access) and
-    :meth:`summary` (the ``assetkit info`` section)."""
+    """One domain of a library (as declared in :mod:`assetkit.domains`): ``catalog`` (the
+    domain's catalog object, read on access) and :meth:`summary` (its ``assetkit info`` section)."""
 
     library: Library
     name: str
 
     @property
     def catalog(self) -> Any:
-        return _catalog_readers()[self.name](self.library.folder)
+        read = _declaration(self.name).read_catalog
+        if read is None:
+            raise BadArgument(f"the {self.name} domain declares no catalog reader")
+        return read(self.library.folder)
 
     def summary(self) -> dict:
-        return self.library.info()[self.name]
+        summarise = _declaration(self.name).summarise
+        return {} if summarise is None else summarise(self.library.folder)
 
 
-def _is_default_folder(root: Path) -> bool:
-    """Whether ``root`` is a folder of the embedded default library's cache."""
-    from .default_library import cache_root
+def _declaration(name: str) -> Any:
+    from . import domains
 
-    return root.parent == cache_root() and root.name.startswith("default-")
+    return domains.get(name)
 
 
 class Library:
     """An assetkit library opened for use (see :func:`open_library`).
 
-    ``folder``: its :class:`assetkit.library.Library` (paths only); ``root``: its folder;
-    ``is_default``: whether it is the embedded default library (read-only for content).
-    Domain accessors: :attr:`poses`, :attr:`textures`, :attr:`clothing`, :attr:`identity`
-    (and :meth:`domain` by name), each a :class:`DomainView`.
+    ``folder``: its :class:`assetkit.library.Library` (paths and policies); ``root``: its
+    folder; ``is_default``: whether it is the embedded default library (read-only for content).
+    Domain accessors: :attr:`poses`, :attr:`textures`, :attr:`clothing`, :attr:`identity`, any
+    other registered domain as an attribute of its name, and :meth:`domain`; each a
+    :class:`DomainView`.
     """
 
-    def __init__(self, folder: LibraryFolder, *, is_default: bool = False):
+    def __init__(self, folder: LibraryFolder):
         self.folder = folder
-        self.is_default = is_default
+
+    @property
+    def is_default(self) -> bool:
+        return self.folder.embedded
 
     def __repr__(self) -> str:
         return f"assetkit.Library({str(self.root)!r}{', default' if self.is_default else ''})"
@@ -114,13 +104,20 @@ class Library:
 
     # --- reading --------------------------------------------------------------------------
     def domains(self) -> list[str]:
-        """Names of the domains a library holds."""
-        return list(_catalog_readers())
+        """Names of the registered domains (:mod:`assetkit.domains`), in registry order."""
+        from . import domains
+
+        return list(domains.names())
 
     def domain(self, name: str) -> DomainView:
-        """The :class:`DomainView` of domain ``name``."""
-        if name not in _catalog_readers():
-            raise BadArgument(f"unknown domain {name!r}; expected one of {', '.join(self.domains())}")
+        """The :class:`DomainView` of domain ``name`` (:class:`BadArgument` naming the known ones)."""
+        _declaration(name)
+        return DomainView(self, name)
+
+    def __getattr__(self, name: str) -> DomainView:
+        # A domain registered later (environments, hair, ...) is reachable as lib.<name> too.
+        if name.startswith("_") or name not in self.domains():
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
         return DomainView(self, name)
 
     @property
@@ -145,16 +142,7 @@ class Library:
 
         return library_info(self.folder)
 
-    # --- writing (policies live here: never the default library; always under the lock) ---
-    def _writable(self, what: str) -> LibraryFolder:
-        if self.is_default:
-            raise ReadOnlyLibrary(
-                f"{what} needs a library of your own: the embedded default library is generated and read-only; "
-                "pass --library DIR (or open_library(DIR, create=True))",
-                path=self.root,
-            )
-        return self.folder
-
+    # --- writing: the library folder's lock enforces the policies (see the module docstring) ---
     def ingest(
         self,
         sources: Sequence[PathLike],
@@ -172,7 +160,6 @@ class Library:
         one in the report, never raised. Raises for the default library or a held lock."""
         from .ingest import IngestOptions, ingest
 
-        folder = self._writable("ingest")
         options = IngestOptions(
             fps=fps,
             dataset=dataset,
@@ -182,7 +169,7 @@ class Library:
             face_mask=None if face_mask is None else Path(face_mask),
             body_mask=None if body_mask is None else Path(body_mask),
         )
-        return ingest(folder, [Path(s) for s in sources], options, progress)
+        return ingest(self.folder, [Path(s) for s in sources], options, progress)
 
     def fit_body(
         self,
@@ -200,10 +187,7 @@ class Library:
         files: dict[str, str | Path | None] = {
             g: None if p is None else Path(p) for g, p in (("male", male), ("female", female), ("neutral", neutral))
         }
-        # Without files the library's embedded models are used: that reproduces the default
-        # library's own fit, so only fits from your files need a library of your own.
-        folder = self.folder if not any(files.values()) else self._writable("identity fit-body from your model files")
-        return fit_body_into(folder, files, samples=samples, seed=seed, lock_timeout=lock_timeout)
+        return fit_body_into(self.folder, files, samples=samples, seed=seed, lock_timeout=lock_timeout)
 
     def fit_face(
         self, table: PathLike | None = None, *, shrinkage: str = "auto", lock_timeout: float | None = 60.0
@@ -211,8 +195,7 @@ class Library:
         """Fit and store the face identity Gaussians (``assetkit identity fit-face``)."""
         from .identity.fits import fit_face_into
 
-        folder = self.folder if table is None else self._writable("identity fit-face from your table")
-        return fit_face_into(folder, table, shrinkage=shrinkage, lock_timeout=lock_timeout)
+        return fit_face_into(self.folder, table, shrinkage=shrinkage, lock_timeout=lock_timeout)
 
     def classify_poses(
         self,
@@ -223,10 +206,10 @@ class Library:
         lock_timeout: float | None = 60.0,
         progress: ProgressSink = NULL_PROGRESS,
     ) -> Any:
-        """Fit and store the pose classes (a derived cache, allowed in the default library)."""
+        """Fit and store the pose classes (derived data, allowed in the default library)."""
         from .poses.classify import fit_classes
 
-        with self.folder.lock(lock_timeout):
+        with self.folder.lock(lock_timeout, derived=True):
             return fit_classes(self.folder, components=components, seed=seed, subsample=subsample, progress=progress)
 
     # --- checking ---------------------------------------------------------------------------
@@ -505,11 +488,11 @@ def open_library(path: PathLike | None = None, *, create: bool = False) -> Libra
     if path is None:
         from .default_library import default_library
 
-        return Library(default_library(), is_default=True)
+        return Library(default_library())
     folder = LibraryFolder(Path(path).expanduser().absolute())
     if not create:
         folder.require()
-    return Library(folder, is_default=_is_default_folder(folder.root))
+    return Library(folder)
 
 
 def export_pose(

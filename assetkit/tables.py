@@ -29,9 +29,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from . import __version__
 from .atomic import atomic_path, atomic_write_text
 from .errors import BadArgument, SchemaVersionError, UnreadableFile
+from .version import __version__
 
 METADATA_KEY = b"assetkit"
 PANDAS_ATTRS_KEY = b"PANDAS_ATTRS"  # pandas.read_parquet restores DataFrame.attrs from it

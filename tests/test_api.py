@@ -55,7 +55,13 @@ def api_lib(default_lib):
 
 
 def test_domain_accessors(api_lib, default_lib):
-    assert api_lib.domains() == ["poses", "textures", "clothing", "identity"]
+    from assetkit import domains
+
+    assert api_lib.domains() == list(domains.names()) and {"poses", "textures", "clothing", "identity"} <= set(
+        api_lib.domains()
+    )
+    for name in api_lib.domains():  # every registered domain, also as an attribute
+        assert getattr(api_lib, name).name == name and isinstance(getattr(api_lib, name).summary(), dict)
     poses = api_lib.poses.catalog
     assert len(poses.sorted_sequences()) == api_lib.poses.summary()["sequences"] == 36
     assert "face/f01_0" in {e.texture_id for e in api_lib.textures.catalog.entries.values()}
@@ -66,8 +72,10 @@ def test_domain_accessors(api_lib, default_lib):
     assert fits["body"].fit_hash.startswith("sha256:") and fits["face"].fit.dims == 48
     info = api_lib.info()
     assert info["content_hash"] == api_lib.content_hash() == default_lib.content_hash()
-    with pytest.raises(BadArgument, match="unknown domain 'hair'; expected one of poses"):
+    with pytest.raises(BadArgument, match="unknown domain 'hair'; assetkit knows poses"):
         api_lib.domain("hair")
+    with pytest.raises(AttributeError, match="no attribute 'hair'"):
+        api_lib.hair  # noqa: B018
 
 
 def test_open_library_errors(tmp_path):
@@ -157,17 +165,17 @@ def test_unknown_sampler_option_is_named(api_lib):
 
 
 def test_default_library_is_read_only(api_lib, default_lib, tmp_path):
+    """Content writes to the embedded default library are refused by the library itself, so the
+    API is as safe as the CLI; derived data (pose classes) may still be written."""
     before = default_lib.content_hash()
     src = build_sources(tmp_path / "src", expressions=False)
     with pytest.raises(ReadOnlyLibrary, match="embedded default library is generated and read-only"):
         api_lib.ingest([src / "amass"])
-    # Reached by its folder, too.
-    same = assetkit.open_library(default_lib.root)
-    assert same.is_default
     with pytest.raises(ReadOnlyLibrary):
-        same.ingest([src / "amass"])
-    with pytest.raises(ReadOnlyLibrary, match="fit-face from your table"):
-        same.fit_face(tmp_path / "faces.parquet")
+        api_lib.fit_face()
+    with pytest.raises(ReadOnlyLibrary):
+        api_lib.fit_body()
+    api_lib.classify_poses(components=8)  # derived: allowed
     assert default_lib.content_hash() == before
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from assetkit.ingest import IngestOptions, ingest
+from assetkit.layout import ensure_layout
 from assetkit.library import Library
 from assetkit.textures import imageio
 from assetkit.textures.catalog import read_catalog
@@ -378,7 +379,7 @@ def test_catalog_round_trip_with_awkward_names(tmp_path):
     from assetkit.textures.skintone import SkinToneStats
 
     lib = _lib(tmp_path)
-    lib.ensure_layout()
+    ensure_layout(lib)
     names = st.text(st.characters(blacklist_categories=("Cs", "Cc")), min_size=1, max_size=12)
 
     @settings(max_examples=25, deadline=None)

@@ -32,14 +32,15 @@ def _print_summary(report) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from ..qa.findings import CATALOGS, OUTCOMES
+    from ..qa.findings import OUTCOMES
+    from ..qa.rules import catalogs
 
     table = Table(title=f"QA of {report.library}")
     table.add_column("catalog")
     for o in OUTCOMES:
         table.add_column(o, justify="right")
     summary = report.summary
-    for cat in CATALOGS:
+    for cat in catalogs():
         table.add_row(cat, *[str(summary[cat][o]) if summary[cat][o] else "·" for o in OUTCOMES])
     console = Console(stderr=False)
     console.print(table)

@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
 from ..atomic import atomic_write_text
 from ..errors import AssetkitWarning, BadArgument
 from ..hashing import sha256_file
@@ -29,6 +28,7 @@ from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..schema import TABLE_SCHEMA_VERSIONS
 from ..tables import TableWriter, table_metadata
+from ..version import __version__
 from .compose import RecipeSampler
 from .params import RecipeParams
 
