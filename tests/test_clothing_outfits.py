@@ -360,14 +360,15 @@ def test_cli_sample_clothing(disk_lib, tmp_path):
         (["--prob", "gloves"], "--prob expects NAME=P"),
         (["--prob", "gloves=x"], "--prob expects NAME=P"),
         (["--prob", "scarf=0.1"], "unknown outfit probability 'scarf'"),
-        (["--gender", "robot"], "gender 'robot' is not one of"),
+        (["--gender", "robot"], "Invalid value for '--gender': Value error, 'robot' is not one of 'male'"),
         (["--n", "-3"], "--n must be >= 0"),
     ],
 )
 def test_cli_bad_arguments_exit_2(disk_lib, tmp_path, args, expect):
     result = run(["sample-clothing", "-L", disk_lib.root, "--out", tmp_path / "o.parquet", *args])
     assert result.exit_code == 2 and result.stdout == ""
-    assert result.stderr.startswith("error: ") and expect in result.stderr
+    # Values outside a choice are usage errors (click's "Error: Invalid value"), the others assetkit's.
+    assert result.stderr.startswith(("error: ", "Usage: ")) and expect in result.stderr
     assert not (tmp_path / "o.parquet").exists()
 
 

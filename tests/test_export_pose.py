@@ -452,7 +452,7 @@ def test_cli_errors_exit_2_with_the_file_on_stderr(poses, tmp_path):
     res = runner.invoke(app, ["export-pose", str(tmp_path / "gone.parquet"), "--row", "0", "--format", "usd"])
     assert res.exit_code == 2 and "gone.parquet: table does not exist" in res.stderr
     res = runner.invoke(app, ["export-pose", str(path), "--row", "0", "--format", "obj"])
-    assert res.exit_code == 2 and "expected one of smpl, usd" in res.stderr
+    assert res.exit_code == 2 and "'obj' is not one of 'smpl', 'usd'" in res.stderr
 
 
 def test_cli_help():

@@ -111,7 +111,7 @@ def test_cli_tables_refuse_special_out(default_lib, tmp_path, command, node):
 @pytest.mark.parametrize("node", ["fifo", "chardev"])
 def test_qa_json_and_html_refuse_special_out(default_lib, tmp_path, node):
     path = NODES[node](tmp_path)
-    for flag in ("--json", "--out"):
+    for flag in ("--json-out", "--out"):
         result = run(["qa", "-L", default_lib.root, flag, path])
         assert result.exit_code == 2, result.output
         assert KIND_WORD[node] in result.stderr and "Traceback" not in result.output

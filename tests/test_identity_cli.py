@@ -67,7 +67,7 @@ def test_transfer_betas_command(default_lib):
     plain = run(["identity", "transfer-betas", "--gender", "MALE", "1", "-L", default_lib.root])
     assert plain.exit_code == 0 and len(plain.stdout.split()) == 16
     bad = run(["identity", "transfer-betas", "--gender", "robot", "1", "-L", default_lib.root])
-    assert bad.exit_code == 2 and "expected one of male, female" in bad.stderr and bad.stdout == ""
+    assert bad.exit_code == 2 and "'robot' is not one of 'male', 'female', 'neutral'" in bad.stderr and bad.stdout == ""
     many = run(["identity", "transfer-betas", "--gender", "male", *["0"] * 17, "-L", default_lib.root])
     assert many.exit_code == 2 and "17 betas given" in many.stderr
 

@@ -43,7 +43,7 @@ def test_help():
 
 def test_clean_library_exit_codes_and_reports(clean, tmp_path):
     out, js = tmp_path / "r.html", tmp_path / "r.json"
-    r = run("-L", str(clean.root), "--out", str(out), "--json", str(js))
+    r = run("-L", str(clean.root), "--out", str(out), "--json-out", str(js))
     assert r.exit_code == 0, r.stdout + r.stderr
     assert "failed" in r.stdout and "could-not-check" in r.stdout  # the summary table
     obj = json.loads(js.read_text())
@@ -57,11 +57,13 @@ def test_clean_library_exit_codes_and_reports(clean, tmp_path):
 def test_findings_exit_1_and_json_to_stdout(clean, tmp_path):
     lib = copy_library(clean, tmp_path / "lib")
     next((lib.root / "data/poses/hands").glob("*.npy")).unlink()
-    r = run("-L", str(lib.root), "--skip", "usd,coverage", "--json", "-")
+    r = run("-L", str(lib.root), "--skip", "usd,coverage", "--json-out", "-")
     assert r.exit_code == 1
     obj = json.loads(r.stdout)
     assert [f["rule"] for f in obj["findings"] if f["outcome"] == "failed"] == ["integrity.present"]
     assert "finding(s) at or above --fail-on error" in r.stderr
+    flag = run("-L", str(lib.root), "--skip", "usd,coverage", "--json")  # the convention every command keeps
+    assert flag.exit_code == 1 and flag.stdout == r.stdout
 
 
 def test_could_not_make_report_exits_2(tmp_path):
@@ -141,11 +143,11 @@ def test_html_report_loads_in_chromium(clean, tmp_path):
     assert 'id="summary"' in dom and "could-not-check" in dom and "integrity.present" in dom
 
 
-def test_readme_lists_every_rule():
+def test_docs_list_every_rule():
     from assetkit.qa.rules import rules_markdown
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    assert rules_markdown() in readme
+    page = (Path(__file__).resolve().parents[1] / "docs" / "qa-rules.md").read_text()
+    assert rules_markdown() in page
 
 
 def test_html_is_self_contained_and_reproducible(clean, tmp_path):

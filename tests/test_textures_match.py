@@ -260,7 +260,7 @@ def test_cli_match_skin(lib):
     none = _run("match-skin", "fu", "--library", str(lib.root), "--max-delta", "0.5")
     assert none.exit_code == 1 and "nearest is body/bdark" in none.stderr
     bad = _run("match-skin", "fm", "--library", str(lib.root), "--metric", "nope")
-    assert bad.exit_code == 2 and "expected one of ciede2000, redmean" in bad.stderr
+    assert bad.exit_code == 2 and "'nope' is not one of 'redmean', 'ciede2000'" in bad.stderr
     missing = _run("match-skin", "zz", "--library", str(lib.root))
     assert missing.exit_code == 2 and "no texture" in missing.stderr
 

@@ -2,7 +2,15 @@
 progress display and the mapping of :class:`AssetkitError` to messages and exit codes.
 
 Exit codes: 0 success; 1 the command ran but some inputs were rejected (or findings reached
-the failure level); 2 the command could not run (bad arguments, unusable library).
+the failure level); 2 the command could not run (bad arguments, unusable library); 130
+interrupted (Ctrl-C).
+
+Conventions every command keeps (``tests/test_cli_conventions.py`` walks the app and checks
+them, so a new command is held to them without an edit there): a help text with one real
+example (ids that exist in the embedded default library), a ``--json`` flag, boolean options
+as flags, enumerated options as choices (``Literal`` types). Help is plain click formatting
+(``rich_markup_mode=None``), which shows flags without a value placeholder and choices as
+``<a|b>``, and is what ``docs/cli.md`` is generated from (``python -m assetkit.cli.docs``).
 """
 
 from __future__ import annotations
@@ -10,7 +18,7 @@ from __future__ import annotations
 import functools
 import json
 import sys
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import typer
 
@@ -20,14 +28,27 @@ EXIT_OK = 0
 EXIT_REJECTED = 1
 EXIT_FATAL = 2
 
-app = typer.Typer(
-    name="assetkit",
-    help="Catalogs, QA reports and sampling tables for synthetic-human asset libraries.",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    context_settings={"help_option_names": ["-h", "--help"]},
-)
+ROOT_HELP = """Catalogs, QA reports and sampling tables for synthetic-human asset libraries.
+
+Every command works on --library DIR (or $ASSETKIT_LIBRARY), else on the embedded default
+library, and prints its result as JSON with --json. `assetkit COMMAND --help` shows each
+command's options and an example.
+
+Exit codes: 0 success; 1 the command ran but some inputs were rejected (or QA findings reached
+--fail-on); 2 the command could not run (bad arguments, unusable library); 130 interrupted by
+Ctrl-C (what was being written is left as it was: catalogs and tables are replaced atomically).
+"""
+
+TYPER_SETTINGS: dict[str, Any] = {
+    # A bare group prints its help on stdout and exits 0 (help_when_bare), as before plain help:
+    # click's own no_args_is_help now writes it to stderr with exit 2.
+    "invoke_without_command": True,
+    "rich_markup_mode": None,  # plain click help: flags without "<bool>", choices as <a|b>
+    "pretty_exceptions_enable": False,
+    "context_settings": {"help_option_names": ["-h", "--help"]},
+}
+
+app = typer.Typer(name="assetkit", help=ROOT_HELP, add_completion=True, **TYPER_SETTINGS)
 
 
 def _print_version(value: bool) -> None:
@@ -38,15 +59,34 @@ def _print_version(value: bool) -> None:
         raise typer.Exit()
 
 
+def help_when_bare(ctx: typer.Context) -> None:
+    """A group called without a command prints its help (stdout, exit 0)."""
+    if ctx.invoked_subcommand is None:
+        typer.echo(ctx.get_help())
+        raise typer.Exit(EXIT_OK)
+
+
 @app.callback()
 def _root(
+    ctx: typer.Context,
     version: Annotated[
         bool,
         typer.Option("--version", callback=_print_version, is_eager=True, help="Print the assetkit version and exit."),
     ] = False,
 ) -> None:
     """Catalogs, QA reports and sampling tables for synthetic-human asset libraries."""
+    help_when_bare(ctx)
 
+
+# Enumerated option values: typer shows Literal types as choices and rejects anything else.
+TableFormat = Literal["parquet", "csv", "jsonl"]
+Metric = Literal["redmean", "ciede2000"]
+Gender = Literal["male", "female", "neutral"]
+
+FormatOpt = Annotated[
+    TableFormat | None,
+    typer.Option("--format", help="Table format (default: from the --out suffix, else parquet).", show_default=False),
+]
 
 LibraryOpt = Annotated[
     str | None,
@@ -59,6 +99,7 @@ LibraryOpt = Annotated[
     ),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")]
+EXAMPLE = "Example:"  # the heading every command's help carries above its example
 
 
 def open_lib(library: str | None, *, create: bool = False):

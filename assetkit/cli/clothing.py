@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json, open_lib
+from .app import FormatOpt, Gender, JsonOpt, LibraryOpt, command, emit_json, open_lib
 
 
 def _parse_probs(items: list[str]) -> dict[str, float]:
@@ -36,7 +36,7 @@ def sample_clothing_cmd(
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed: same library, options and seed give the same bytes.")] = 0,
     out: Annotated[Path, typer.Option(help="Output table.")] = Path("outfits.parquet"),
-    fmt: Annotated[str | None, typer.Option("--format", help="parquet | csv | jsonl (default: from --out).")] = None,
+    fmt: FormatOpt = None,
     config: Annotated[Path | None, typer.Option(help='JSON or TOML file: {"probabilities": {name: p}}.')] = None,
     prob: Annotated[
         list[str] | None,
@@ -47,9 +47,9 @@ def sample_clothing_cmd(
         ),
     ] = None,
     gender: Annotated[
-        str | None,
+        Gender | None,
         typer.Option(
-            help="Gender of every identity (male | female | neutral): only garments that fit it. Default: not given."
+            help="Gender of every identity: only garments that fit it. Default: not given.", show_default=False
         ),
     ] = None,
     identities: Annotated[
@@ -65,6 +65,11 @@ def sample_clothing_cmd(
     Rules: no ring or bracelet on a gloved hand, one watch per wrist at most, one facewear
     item, no garments in UV coverage conflict, gender fit respected when --gender or
     --identities gives it.
+
+    Example:
+
+    
+        assetkit sample-clothing --n 1000 --gender female --prob glasses=0.4 --out outfits.parquet
     """
     result = open_lib(library).sample_clothing(
         n,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
@@ -24,8 +24,13 @@ def export_pose_cmd(
         int, typer.Option("--row", help="Row to export (0-based; global across shards).", show_default=False)
     ],
     fmt: Annotated[
-        str,
-        typer.Option("--format", help="smpl (Meshcapade .smpl, SMPL-H) | usd (UsdSkel animation).", show_default=False),
+        Literal["smpl", "usd"],
+        typer.Option(
+            "--format",
+            help="smpl (Meshcapade .smpl, SMPL-H) or usd (UsdSkel animation).",
+            case_sensitive=False,
+            show_default=False,
+        ),
     ],
     out: Annotated[
         Path | None,
@@ -40,7 +45,13 @@ def export_pose_cmd(
     ] = False,
     json_out: JsonOpt = False,
 ) -> None:
-    """Write one sampled row as a .smpl file or a UsdSkel animation, to view it in existing tools."""
+    """Write one sampled row as a .smpl file or a UsdSkel animation, to view it in existing tools.
+
+    Example:
+
+    
+        assetkit export-pose poses.parquet --row 0 --format usd --out row0.usda
+    """
     from ..interchange import export_pose
 
     result = export_pose(table, row, fmt.lower(), out, eyes=eyes)

@@ -3,20 +3,39 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, app, command, emit_json, handle_errors, open_lib, progress_sink
+from .app import (
+    TYPER_SETTINGS,
+    FormatOpt,
+    Gender,
+    JsonOpt,
+    LibraryOpt,
+    app,
+    command,
+    emit_json,
+    handle_errors,
+    help_when_bare,
+    open_lib,
+    progress_sink,
+)
 
 identity_app = typer.Typer(
     name="identity",
     help="Fit and use identity models: gendered→neutral body shape transfer, face identity Gaussians.",
-    no_args_is_help=True,
     add_completion=False,
-    context_settings={"help_option_names": ["-h", "--help"]},
+    **TYPER_SETTINGS,
 )
 app.add_typer(identity_app, name="identity")
+
+
+@identity_app.callback()
+def _identity(ctx: typer.Context) -> None:
+    """Fit and use identity models: gendered→neutral body shape transfer, face identity Gaussians."""
+    help_when_bare(ctx)
+
 
 LockTimeoutOpt = Annotated[float, typer.Option(help="Seconds to wait for another writer of the library.")]
 
@@ -44,6 +63,11 @@ def fit_body_cmd(
     Without model files, the embedded default library's synthetic models are used. Reports
     the fit residuals and, per gender, the RMS and max rest-pose vertex distance (mm) between
     the gendered shape and its neutral transfer.
+
+    Example:
+
+    
+        assetkit identity fit-body --library mylib --male m.npz --female f.npz --neutral n.npz
     """
     stored = open_lib(library).fit_body(male, female, neutral, samples=samples, seed=seed, lock_timeout=lock_timeout)
     if json_out:
@@ -73,10 +97,11 @@ def transfer_betas_cmd(
         ),
     ] = None,
     gender: Annotated[
-        str | None,
+        Gender | None,
         typer.Option(
-            help="Gender of the betas: male, female or neutral (neutral "
-            "passes them through). Default: the --from-file's."
+            help="Gender of the betas (neutral passes them through). Default: the --from-file's.",
+            case_sensitive=False,
+            show_default=False,
         ),
     ] = None,
     from_file: Annotated[
@@ -88,7 +113,13 @@ def transfer_betas_cmd(
     library: LibraryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Convert gendered betas (for example an AMASS subject's) to neutral betas and print them."""
+    """Convert gendered betas (for example an AMASS subject's) to neutral betas and print them.
+
+    Example:
+
+    
+        assetkit identity transfer-betas --gender female 0.5 -1.2
+    """
     from ..errors import BadArgument
     from ..identity.fits import betas_from_file
 
@@ -118,13 +149,20 @@ def fit_face_cmd(
         ),
     ] = None,
     shrinkage: Annotated[
-        str, typer.Option(help="auto (Ledoit-Wolf when rows < 10 × dims), ledoit-wolf or none.")
+        Literal["auto", "ledoit-wolf", "none"],
+        typer.Option(help="Covariance shrinkage: auto (Ledoit-Wolf when rows < 10 × dims), ledoit-wolf or none."),
     ] = "auto",
     library: LibraryOpt = None,
     lock_timeout: LockTimeoutOpt = 60.0,
     json_out: JsonOpt = False,
 ) -> None:
-    """Fit face identity Gaussians (mean, full covariance) for male, female and everyone."""
+    """Fit face identity Gaussians (mean, full covariance) for male, female and everyone.
+
+    Example:
+
+    
+        assetkit identity fit-face faces.parquet --library mylib --shrinkage auto
+    """
     stored = open_lib(library).fit_face(table, shrinkage=shrinkage, lock_timeout=lock_timeout)
     if json_out:
         emit_json({"path": str(stored.path), "fit_hash": stored.fit_hash, **stored.fit.report()})
@@ -153,11 +191,17 @@ def sample_identities_cmd(
     ] = "1,1,1",
     body_sd: Annotated[float, typer.Option(help="Scale of the body shape draws β ~ N(0, sd² I).")] = 1.0,
     out: Annotated[Path, typer.Option(help="Output table (.parquet, .csv or .jsonl).")] = Path("identities.parquet"),
-    fmt: Annotated[str | None, typer.Option("--format", help="parquet, csv or jsonl (default: from --out).")] = None,
+    fmt: FormatOpt = None,
     library: LibraryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Sample identities: gender, neutral-space body betas and a face identity per row."""
+    """Sample identities: gender, neutral-space body betas and a face identity per row.
+
+    Example:
+
+    
+        assetkit sample-identities --n 300 --gender-mix 1,1,1 --out identities.parquet
+    """
     lib = open_lib(library)
     with progress_sink() as sink:
         result = lib.sample_identities(n, seed, out=out, fmt=fmt, gender_mix=gender_mix, body_sd=body_sd, progress=sink)

@@ -9,7 +9,13 @@ from .app import JsonOpt, LibraryOpt, command, emit_json, open_lib
 
 @command("info")
 def info_cmd(library: LibraryOpt = None, json_out: JsonOpt = False) -> None:
-    """Summarise the library: sequences, frames, hours, datasets, hand coverage, libraries."""
+    """Summarise the library: sequences, frames, hours, datasets, hand coverage, libraries.
+
+    Example:
+
+    
+        assetkit info --json
+    """
     info = open_lib(library).info()
     if json_out:
         emit_json(info)

@@ -37,6 +37,11 @@ def ingest_cmd(
 
     Each bad file gets a one-line error naming it; the others are ingested. Exits 1 when
     anything was rejected, 2 when the library itself could not be written.
+
+    Example:
+
+    
+        assetkit ingest ~/AMASS ~/mano ~/textures ~/clothing --library mylib --fps 30
     """
     if library is None:  # checked here too, before the default library is built only to be refused
         from ..errors import ReadOnlyLibrary

@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json, err, open_lib, progress_sink
+from .app import FormatOpt, JsonOpt, LibraryOpt, command, emit_json, err, open_lib, progress_sink
 
 # Pose-sampler options, shared by `sample-poses` and `sample` (render recipes).
 TposeWeightOpt = Annotated[float, typer.Option(help="Weight factor of frames in the T-pose class.")]
 InterestPowerOpt = Annotated[float, typer.Option(help="Power p of the mean joint angle in w = c * m^p.")]
-BalanceOpt = Annotated[str, typer.Option(help="none | dataset (equal total weight per dataset).")]
+BalanceOpt = Annotated[
+    Literal["none", "dataset"], typer.Option(help="Dataset balance: none, or dataset (equal total weight per dataset).")
+]
 MirrorProbOpt = Annotated[float, typer.Option(help="Probability of mirroring a row left/right.")]
 HandSpliceProbOpt = Annotated[float, typer.Option(help="Probability of splicing MANO hands over captured ones.")]
 ExpressionPowerOpt = Annotated[float, typer.Option(help="Power of mean blendshape activation in expression weights.")]
@@ -33,7 +35,13 @@ def classify_poses_cmd(
     lock_timeout: Annotated[float, typer.Option(help="Seconds to wait for another writer.")] = 60.0,
     json_out: JsonOpt = False,
 ) -> None:
-    """Fit pose classes (GMM over body-joint rotations) and find the T-pose class."""
+    """Fit pose classes (GMM over body-joint rotations) and find the T-pose class.
+
+    Example:
+
+    
+        assetkit classify-poses --components 8 --seed 0
+    """
     lib = open_lib(library)
     with progress_sink() as sink:
         classes = lib.classify_poses(
@@ -58,7 +66,7 @@ def sample_poses_cmd(
     n: Annotated[int, typer.Option("--n", help="Rows (images) to sample.")] = 100_000,
     seed: Annotated[int, typer.Option(help="Seed: same library, options and seed give the same bytes.")] = 0,
     out: Annotated[Path, typer.Option(help="Output table.")] = Path("pose_samples.parquet"),
-    fmt: Annotated[str | None, typer.Option("--format", help="parquet | csv | jsonl (default: from --out).")] = None,
+    fmt: FormatOpt = None,
     tpose_weight: TposeWeightOpt = 0.05,
     interest_power: InterestPowerOpt = 1.0,
     balance: BalanceOpt = "none",
@@ -70,7 +78,13 @@ def sample_poses_cmd(
     classify_subsample: ClassifySubsampleOpt = 200_000,
     json_out: JsonOpt = False,
 ) -> None:
-    """Write the pose sampling table: poses, hands, eyes and expressions, final values."""
+    """Write the pose sampling table: poses, hands, eyes and expressions, final values.
+
+    Example:
+
+    
+        assetkit sample-poses --n 1000 --seed 0 --mirror-prob 0.5 --out poses.parquet
+    """
     from ..errors import AssetkitWarning
 
     lib = open_lib(library)

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
-from .app import EXIT_OK, EXIT_REJECTED, LibraryOpt, command, err, open_lib, progress_sink
+from .app import EXIT_OK, EXIT_REJECTED, JsonOpt, LibraryOpt, command, err, open_lib, progress_sink
 
 
 def _split(value: str | None) -> list[str] | None:
@@ -68,17 +68,16 @@ def qa_cmd(
         str | None, typer.Option("--skip", help="Skip these rules (ids or groups, comma-separated).")
     ] = None,
     fail_on: Annotated[
-        str,
+        Literal["error", "warning"],
         typer.Option(
             "--fail-on",
-            help="Exit 1 when a finding reaches this level: error "
-            "(failed, or could not check an error rule) | warning "
-            "(any finding).",
+            help="Exit 1 when a finding reaches this level: error (failed, or could not check an error rule), "
+            "or warning (any finding).",
         ),
     ] = "error",
     out: Annotated[Path | None, typer.Option("--out", help="Write the self-contained HTML report here.")] = None,
     json_path: Annotated[
-        Path | None, typer.Option("--json", help="Write the JSON report here ('-' for stdout).")
+        Path | None, typer.Option("--json-out", help="Write the JSON report to this file ('-' for stdout).")
     ] = None,
     no_fit_classes: Annotated[
         bool,
@@ -86,10 +85,18 @@ def qa_cmd(
             "--no-fit-classes", help="Do not fit pose classes when missing (coverage.poses then could not check)."
         ),
     ] = False,
+    json_stdout: JsonOpt = False,
 ) -> None:
     """Check every catalog of the library: files present and intact, USD valid, maps and poses
     sane, coverage of skin tones, genders and poses. Exit 0 clean, 1 findings at or above
-    --fail-on, 2 the report could not be made."""
+    --fail-on, 2 the report could not be made. --json prints the JSON report on stdout
+    (the summary table then goes nowhere).
+
+    Example:
+
+    
+        assetkit qa --out report.html --json-out report.json --fail-on error
+    """
     from ..errors import BadArgument
     from ..qa.report_json import report_to_json
     from ..qa.rules import select_rules
@@ -101,19 +108,19 @@ def qa_cmd(
         raise BadArgument(f"--fail-on must be error or warning, got {fail_on!r}")
     select_rules(_split(rules), _split(skip))  # unknown names fail before any work
     lib = open_lib(library)
-    to_stdout = json_path is not None and str(json_path) == "-"
+    to_stdout = json_stdout or (json_path is not None and str(json_path) == "-")
     with progress_sink() as sink:
         report = lib.qa(
             _split(rules),
             _split(skip),
             fit_classes=not no_fit_classes,
             html=out,
-            json=None if json_path is None or to_stdout else json_path,
+            json=None if json_path is None or str(json_path) == "-" else json_path,
             progress=sink,
         )
     if to_stdout:
         typer.echo(report_to_json(report), nl=False)
-    if json_path is None or str(json_path) != "-":
+    if not to_stdout:
         _print_summary(report)
         for label, path in (("HTML", out), ("JSON", json_path)):
             if path is not None:

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json, err, open_lib, progress_sink
+from .app import JsonOpt, LibraryOpt, Metric, command, emit_json, err, open_lib, progress_sink
 from .poses import (
     BalanceOpt,
     ClassifySeedOpt,
@@ -34,7 +34,7 @@ def sample_cmd(
     max_delta: Annotated[
         float | None, typer.Option(help="Skin-tone bound for face/body matching (default: the metric's).")
     ] = None,
-    metric: Annotated[str, typer.Option(help="redmean | ciede2000.")] = "redmean",
+    metric: Annotated[Metric, typer.Option(help="Skin-tone difference: redmean ΔC or ciede2000 ΔE00.")] = "redmean",
     outfit_config: Annotated[Path | None, typer.Option(help="Outfit probabilities file (JSON/TOML).")] = None,
     prob: Annotated[
         list[str] | None, typer.Option("--prob", help="Outfit probability override NAME=P (repeatable).")
@@ -53,7 +53,13 @@ def sample_cmd(
     classify_subsample: ClassifySubsampleOpt = 200_000,
     json_out: JsonOpt = False,
 ) -> None:
-    """One row per image: identity, skin textures and colour adjustment, outfit, pose, hands, expression."""
+    """One row per image: identity, skin textures and colour adjustment, outfit, pose, hands, expression.
+
+    Example:
+
+    
+        assetkit sample --n 1000 --seed 0 --shards 2 --frames-per-identity 4 --out recipes
+    """
     from ..clothing.outfits import OutfitConfig
     from ..errors import AssetkitWarning
     from .clothing import _parse_probs

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
-from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, open_lib
+from .app import EXIT_REJECTED, FormatOpt, JsonOpt, LibraryOpt, Metric, command, emit_json, err, open_lib
 
 MaxDeltaOpt = Annotated[
     float | None,
@@ -15,7 +15,10 @@ MaxDeltaOpt = Annotated[
         "--max-delta", help="Largest colour difference accepted (default: redmean 20, ciede2000 3).", show_default=False
     ),
 ]
-MetricOpt = Annotated[str, typer.Option("--metric", help="redmean (ΔC on 8-bit sRGB) | ciede2000 (ΔE00 on CIELAB).")]
+MetricOpt = Annotated[
+    Metric,
+    typer.Option("--metric", help="Skin-tone difference: redmean (ΔC on 8-bit sRGB) or ciede2000 (ΔE00 on CIELAB)."),
+]
 
 
 @command("match-skin")
@@ -29,6 +32,11 @@ def match_skin_cmd(
     """List body textures within --max-delta of a face texture's skin tone, nearest first.
 
     Exits 1 when no body texture is within the bound (the nearest one is named).
+
+    Example:
+
+    
+        assetkit match-skin face/f01_0 --max-delta 20
     """
     result = open_lib(library).match_skin(face_id, max_delta=max_delta, metric=metric)
     if json_out:
@@ -66,6 +74,11 @@ def bake_skin_cmd(
     """Write the body albedo adjusted (CIELAB mean/std transfer) to the face's skin tone.
 
     Exits 1 if the baked tone misses the target (mean within 1 ΔE2000, std within 5%).
+
+    Example:
+
+    
+        assetkit bake-skin face/f01_0 body/b01_0 --out baked_albedo.png
     """
     result = open_lib(library).bake_skin(face_id, body_id, out)
     if json_out:
@@ -92,12 +105,21 @@ def sample_textures_cmd(
     seed: Annotated[int, typer.Option(help="Seed: same library, options and seed give the same bytes.")] = 0,
     max_delta: MaxDeltaOpt = None,
     metric: MetricOpt = "redmean",
-    stratify: Annotated[str, typer.Option(help="none | monk (Monk bucket uniformly, then a face in it).")] = "none",
+    stratify: Annotated[
+        Literal["none", "monk"],
+        typer.Option(help="Face draw: none, or monk (a Monk bucket uniformly, then a face in it)."),
+    ] = "none",
     out: Annotated[Path, typer.Option(help="Output table.")] = Path("texture_samples.parquet"),
-    fmt: Annotated[str | None, typer.Option("--format", help="parquet | csv | jsonl (default: from --out).")] = None,
+    fmt: FormatOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Write the texture sampling table: face, matched body, ΔC, adjustment and file paths per row."""
+    """Write the texture sampling table: face, matched body, ΔC, adjustment and file paths per row.
+
+    Example:
+
+    
+        assetkit sample-textures --n 1000 --stratify monk --out skins.parquet
+    """
     result = open_lib(library).sample_textures(
         n, seed, out=out, fmt=fmt, max_delta=max_delta, metric=metric, stratify=stratify
     )
