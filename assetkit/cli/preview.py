@@ -7,16 +7,22 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, app, emit_json, err, handle_errors
+from .app import TYPER_SETTINGS, JsonOpt, LibraryOpt, app, emit_json, err, handle_errors, help_when_bare
 
 preview_app = typer.Typer(
     name="preview",
     help="Look at poses: stick-figure contact sheets of table rows, animated sequences.",
-    no_args_is_help=True,
     add_completion=False,
-    context_settings={"help_option_names": ["-h", "--help"]},
+    **TYPER_SETTINGS,
 )
 app.add_typer(preview_app, name="preview")
+
+
+@preview_app.callback()
+def _preview(ctx: typer.Context) -> None:
+    """Look at poses: stick-figure contact sheets of table rows, animated sequences."""
+    help_when_bare(ctx)
+
 
 BodyModelOpt = Annotated[
     Path | None,
@@ -51,7 +57,14 @@ def poses_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Draw table rows as stick figures (front and side) on a contact sheet, each labelled with
-    sample id, dataset, pose class and whether it was mirrored; T-pose rows are tinted."""
+    sample id, dataset, pose class and whether it was mirrored; T-pose rows are tinted.
+
+    Example:
+
+    \b
+        assetkit sample-poses --n 64 --out poses.parquet
+        assetkit preview poses poses.parquet --rows 0:16 --out sheet.png
+    """
     from ..library import Library
     from ..preview.sheet import parse_rows, pose_sheet
 
@@ -78,7 +91,13 @@ def sequence_cmd(
     library: LibraryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Animate one stored sequence as stick figures (front and side), as an animated GIF."""
+    """Animate one stored sequence as stick figures (front and side), as an animated GIF.
+
+    Example:
+
+    \b
+        assetkit preview sequence SynthWalk/S001/S001_reach01_poses --fps 10 --max-frames 20 --out clip.gif
+    """
     from ..default_library import resolve_library
     from ..preview.clip import sequence_clip
 
