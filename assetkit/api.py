@@ -27,7 +27,6 @@ OpenImageIO): each method imports what it needs.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,7 +44,7 @@ if TYPE_CHECKING:
     from .recipes.params import RecipeParams
     from .recipes.shards import RecipeResult
 
-PathLike = str | os.PathLike
+PathLike = str | Path  # what the layers below take
 
 
 @dataclass(frozen=True)
@@ -448,30 +447,9 @@ class Recipes:
 
     def table(self, progress: ProgressSink = NULL_PROGRESS) -> pa.Table:
         """All ``n`` rows in one ``pyarrow.Table``, provenance in its schema metadata."""
-        from .recipes.shards import CHUNK_ROWS, TABLE
-        from .schema import TABLE_SCHEMA_VERSIONS
-        from .tables import TableWriter, table_metadata
+        from .recipes.shards import recipes_table
 
-        n = self.params.n
-        with (
-            TableWriter(None, self.sampler.schema()) as writer,
-            progress.task("recipe rows", total=n, unit="rows") as task,
-        ):
-            for a in range(0, n, CHUNK_ROWS):
-                part = self.rows(a, min(a + CHUNK_ROWS, n))
-                writer.write(part)
-                task.advance(part.num_rows)
-            writer.finish(
-                table_metadata(
-                    table=TABLE,
-                    schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
-                    parameters=self.params.to_dict(),
-                    seed=self.params.seed,
-                    library_content_hash=self.library.content_hash(),
-                    extra=self.sampler.metadata(),
-                )
-            )
-        return writer.table
+        return recipes_table(self.library.folder, self.params, self.sampler, progress)
 
     def write(self, out: PathLike, *, usd: bool = False, progress: ProgressSink = NULL_PROGRESS) -> RecipeResult:
         """Write the shards and ``manifest.json`` into the folder ``out``."""

@@ -356,7 +356,7 @@ def polars_schema(path: str | Path) -> dict:
             t = pa.list_(arrow[inner])  # read back as plain lists: JSON has no fixed width
         if t is None:
             raise SchemaVersionError(f"column {name!r} has a type polars_schema does not map: {type_text}", path=path)
-        out[name] = pl.from_arrow(pa.table({name: pa.array([], t)})).schema[name]
+        out[name] = pl.DataFrame(pa.table({name: pa.array([], t)})).schema[name]
     return out
 
 

@@ -123,16 +123,18 @@ def transfer_betas_cmd(
     from ..errors import BadArgument
     from ..identity.fits import betas_from_file
 
+    values: list[float] | None = betas
+    given: str | None = gender
     if from_file is not None:
         if betas:
             raise BadArgument("give betas either on the command line or with --from-file, not both")
-        betas, file_gender = betas_from_file(from_file)
-        gender = gender or file_gender
-    if betas is None or len(betas) == 0:
+        from_betas, file_gender = betas_from_file(from_file)
+        values, given = [float(x) for x in from_betas], gender or file_gender
+    if values is None or len(values) == 0:
         raise BadArgument("no betas given: pass them as arguments or with --from-file")
-    if gender is None:
+    if given is None:
         raise BadArgument("--gender is required (male, female or neutral)")
-    out = open_lib(library).transfer_betas(gender, betas)
+    out = open_lib(library).transfer_betas(given, values)
     if json_out:
         emit_json(out)
     else:

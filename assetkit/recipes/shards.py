@@ -88,24 +88,9 @@ def write_recipes(
             name = f"shard-{k:0{width}d}-of-{params.shards:0{width}d}"
             path = out_dir / f"{name}.parquet"
             with TableWriter(path, schema, "parquet") as writer:
-                for a in range(r0, r1, CHUNK_ROWS):
-                    table = sampler.rows(a, min(a + CHUNK_ROWS, r1))
-                    _count(table, counts)
-                    writer.write(table)
-                    task.advance(table.num_rows)
-                writer.finish(
-                    table_metadata(
-                        table=TABLE,
-                        schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
-                        parameters=params.to_dict(),
-                        seed=params.seed,
-                        library_content_hash=lib_hash,
-                        extra={
-                            "shard": {"index": k, "of": params.shards, "rows": [r0, r1], "identities": [i0, i1]},
-                            **extra,
-                        },
-                    )
-                )
+                _write_rows(writer, sampler, r0, r1, task, counts)
+                shard = {"index": k, "of": params.shards, "rows": [r0, r1], "identities": [i0, i1]}
+                writer.finish(_metadata(params, lib_hash, {"shard": shard, **extra}))
             entry = {
                 "file": path.name,
                 "rows": [r0, r1],
@@ -141,6 +126,46 @@ def write_recipes(
         if SHARD_NAME.fullmatch(stale.name) and stale.name not in keep:
             stale.unlink()
     return RecipeResult(out_dir, manifest)
+
+
+def recipes_table(
+    library: Library, params: RecipeParams, sampler: RecipeSampler | None = None, progress: ProgressSink | None = None
+):
+    """All ``params.n`` rows in one ``pyarrow.Table`` (the shards' columns), provenance in its
+    schema metadata as a shard carries it, without the ``shard`` entry."""
+    params.validate()
+    sampler = sampler or RecipeSampler(library, params)
+    progress = progress or NULL_PROGRESS
+    with (
+        TableWriter(None, sampler.schema()) as writer,
+        progress.task("recipe rows", total=params.n, unit="rows") as task,
+    ):
+        _write_rows(writer, sampler, 0, params.n, task)
+        writer.finish(_metadata(params, library.content_hash(), sampler.metadata()))
+    return writer.table
+
+
+def _write_rows(
+    writer: TableWriter, sampler: RecipeSampler, r0: int, r1: int, task, counts: dict | None = None
+) -> None:
+    """Rows ``[r0, r1)`` into ``writer`` in chunks of :data:`CHUNK_ROWS` (bounded memory)."""
+    for a in range(r0, r1, CHUNK_ROWS):
+        table = sampler.rows(a, min(a + CHUNK_ROWS, r1))
+        if counts is not None:
+            _count(table, counts)
+        writer.write(table)
+        task.advance(table.num_rows)
+
+
+def _metadata(params: RecipeParams, lib_hash: str, extra: dict) -> dict:
+    return table_metadata(
+        table=TABLE,
+        schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
+        parameters=params.to_dict(),
+        seed=params.seed,
+        library_content_hash=lib_hash,
+        extra=extra,
+    )
 
 
 def _count(table, counts: dict) -> None:
