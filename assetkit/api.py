@@ -202,14 +202,25 @@ class Library:
         components: int = 8,
         seed: int = 0,
         subsample: int = 200_000,
+        tpose_threshold: float | None = None,
         lock_timeout: float | None = 60.0,
         progress: ProgressSink = NULL_PROGRESS,
     ) -> Any:
-        """Fit and store the pose classes (derived data, allowed in the default library)."""
+        """Fit and store the pose classes (derived data, allowed in the default library);
+        ``tpose_threshold`` (radians) None: the default of :mod:`assetkit.poses.tpose`."""
         from .poses.classify import fit_classes
+        from .poses.tpose import DEFAULT_TPOSE_THRESHOLD
 
+        threshold = DEFAULT_TPOSE_THRESHOLD if tpose_threshold is None else tpose_threshold
         with self.folder.lock(lock_timeout, derived=True):
-            return fit_classes(self.folder, components=components, seed=seed, subsample=subsample, progress=progress)
+            return fit_classes(
+                self.folder,
+                components=components,
+                seed=seed,
+                subsample=subsample,
+                tpose_threshold=threshold,
+                progress=progress,
+            )
 
     # --- checking ---------------------------------------------------------------------------
     def qa(

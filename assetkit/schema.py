@@ -18,24 +18,32 @@ CATALOG_READABLE = frozenset({2})
 STORE_SCHEMA_VERSION = 1
 STORE_READABLE = frozenset({1})
 
+# Pose classes (data/poses/classes/meta.json "schema_version"). 2: T-pose components chosen by
+# their distance from the rest pose (1 had one T-pose class, the zero pose's); 1 is refitted.
+POSE_CLASSES_SCHEMA_VERSION = 2
+POSE_CLASSES_READABLE = frozenset({2})
+
 # Identity fits (data/identity/*.npz): the "meta" member's JSON "schema_version".
 IDENTITY_FIT_SCHEMA_VERSION = 1
 IDENTITY_FIT_READABLE = frozenset({1})
 
 # Sampling tables: Parquet key-value metadata "assetkit" -> JSON with "schema_version".
-# Version 2 of poses, recipes and texture samples: absent values are null (were "" / []).
+# Recipes 2 and texture samples 2: absent values are null (were "" / []), as poses 3.
 TABLE_SCHEMA_VERSIONS: dict[str, int] = {
-    "poses": 2,
+    # 2: is_tpose = tpose_prob >= 0.5 over all T-pose components; metadata tpose_classes.
+    # 3: absent values are null (expression_id / expression without an expression library; were "" / []).
+    "poses": 3,
     "clothing": 1,  # outfit samples (assetkit sample-clothing)
     "identities": 1,
     "recipes": 2,  # render-recipe shards and manifest.json (assetkit sample)
     "textures": 1,  # texture_stats (data/textures/stats-*.parquet)
     "texture_samples": 2,  # assetkit sample-textures
 }
-# Versions readers accept; 1 differs from 2 only in how an absent value is written ("" or [] then).
+# Versions readers accept (older ones differ in how an absent value is written, "" or [] then,
+# and for poses 1 in how is_tpose is decided).
 TABLE_READABLE: dict[str, frozenset[int]] = {
     **{kind: frozenset({version}) for kind, version in TABLE_SCHEMA_VERSIONS.items()},
-    "poses": frozenset({1, 2}),
+    "poses": frozenset({1, 2, 3}),
     "recipes": frozenset({1, 2}),
     "texture_samples": frozenset({1, 2}),
 }

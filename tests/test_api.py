@@ -72,10 +72,10 @@ def test_domain_accessors(api_lib, default_lib):
     assert fits["body"].fit_hash.startswith("sha256:") and fits["face"].fit.dims == 48
     info = api_lib.info()
     assert info["content_hash"] == api_lib.content_hash() == default_lib.content_hash()
-    with pytest.raises(BadArgument, match="unknown domain 'hair'; assetkit knows poses"):
-        api_lib.domain("hair")
-    with pytest.raises(AttributeError, match="no attribute 'hair'"):
-        api_lib.hair  # noqa: B018
+    with pytest.raises(BadArgument, match="unknown domain 'wardrobe'; assetkit knows poses"):
+        api_lib.domain("wardrobe")
+    with pytest.raises(AttributeError, match="no attribute 'wardrobe'"):
+        api_lib.wardrobe  # noqa: B018
 
 
 def test_open_library_errors(tmp_path):
@@ -150,7 +150,7 @@ def test_recipe_params_from_dict_round_trip_and_errors():
     params = RecipeParams(n=9, seed=2, gender_mix=(1.0, 0.0, 2.0), outfit_probabilities={"gloves": 0.1})
     params.pose.mirror_prob = 0.25
     back = RecipeParams.from_dict(json.loads(json.dumps(params.to_dict())))
-    assert back == RecipeParams(**{**params.__dict__, "pose": back.pose}) and back.pose.mirror_prob == 0.25
+    assert back.to_dict() == params.to_dict() and back.pose.mirror_prob == 0.25 and back.gender_mix == (1.0, 0.0, 2.0)
     with pytest.raises(BadArgument, match="unknown recipe parameter.*colour"):
         RecipeParams.from_dict({"n": 3, "colour": "red"})
     with pytest.raises(BadArgument, match="unknown pose parameter.*warp"):

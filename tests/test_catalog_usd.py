@@ -145,7 +145,7 @@ def test_layer_metadata(awkward_lib):
         if domain != "library":
             assert usd.domain_root(layer, ROOT_PRIMS[domain]) is not None
     root = Sdf.Layer.OpenAsAnonymous(str(awkward_lib.root_layer))
-    assert list(root.subLayerPaths) == ["./poses.usda", "./textures.usda", "./clothing.usda"]
+    assert list(root.subLayerPaths) == [f"./{d}.usda" for d in DOMAINS]
 
 
 def test_composed_stage_and_attribute_types(awkward_lib):

@@ -189,6 +189,10 @@ def test_schema_and_metadata(lib, tmp_path):
     assert sum(meta["counts_per_class"].values()) == 100
     assert sum(meta["counts_per_dataset"].values()) == 100
     assert set(meta["counts_per_dataset"]) == {"DSA", "DSB"}
+    pc = meta["pose_classes"]
+    assert pc["tpose_classes"] and pc["tpose_threshold"] == 0.75
+    assert {c["class"] for c in pc["tpose_components"]} == set(pc["tpose_classes"])
+    assert all(c["rest_distance"] <= 0.75 for c in pc["tpose_components"])
     w = np.asarray(t.column("weight"))
     assert (w > 0).all() and (w < 1).all()
 

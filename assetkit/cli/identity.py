@@ -16,6 +16,7 @@ from .app import (
     app,
     command,
     emit_json,
+    err,
     handle_errors,
     help_when_bare,
     open_lib,
@@ -121,7 +122,7 @@ def transfer_betas_cmd(
         assetkit identity transfer-betas --gender female 0.5 -1.2
     """
     from ..errors import BadArgument
-    from ..identity.fits import betas_from_file
+    from ..identity.fits import betas_from_file, betas_length_note
 
     values: list[float] | None = betas
     given: str | None = gender
@@ -134,7 +135,11 @@ def transfer_betas_cmd(
         raise BadArgument("no betas given: pass them as arguments or with --from-file")
     if given is None:
         raise BadArgument("--gender is required (male, female or neutral)")
-    out = open_lib(library).transfer_betas(given, values)
+    lib = open_lib(library)
+    note = betas_length_note(lib.folder, given, values)
+    if note:
+        err(f"note: {note}")
+    out = lib.transfer_betas(given, values)
     if json_out:
         emit_json(out)
     else:

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
+from ..poses.tpose import DEFAULT_TPOSE_THRESHOLD
 from .app import JsonOpt, LibraryOpt, Metric, command, emit_json, err, open_lib, progress_sink
 from .poses import (
     BalanceOpt,
@@ -18,6 +19,7 @@ from .poses import (
     HandSpliceProbOpt,
     InterestPowerOpt,
     MirrorProbOpt,
+    TposeThresholdOpt,
     TposeWeightOpt,
 )
 
@@ -42,6 +44,19 @@ def sample_cmd(
     outfit_per_frame: Annotated[bool, typer.Option(help="A new outfit for every row, not per identity.")] = False,
     body_sd: Annotated[float, typer.Option(help="Scale of the body-shape draws.")] = 1.0,
     usd: Annotated[bool, typer.Option("--usd", help="Also write a USD layer per shard.")] = False,
+    scene_config: Annotated[
+        Path | None,
+        typer.Option(help="Environment/camera/hair distributions file (JSON/TOML; docs/environments-hair.md)."),
+    ] = None,
+    framing: Annotated[
+        Literal["body", "face", "hands"] | None,
+        typer.Option(help="What the camera frames: body (pelvis), face (head) or hands.", show_default=False),
+    ] = None,
+    image_width: Annotated[int | None, typer.Option(help="Image width in pixels (default 256).")] = None,
+    image_height: Annotated[int | None, typer.Option(help="Image height in pixels (default 256).")] = None,
+    scene: Annotated[
+        bool, typer.Option("--scene/--no-scene", help="Environment, camera and hair columns (on by default).")
+    ] = True,
     tpose_weight: TposeWeightOpt = 0.05,
     interest_power: InterestPowerOpt = 1.0,
     balance: BalanceOpt = "none",
@@ -51,17 +66,19 @@ def sample_cmd(
     components: ComponentsOpt = 8,
     classify_seed: ClassifySeedOpt = 0,
     classify_subsample: ClassifySubsampleOpt = 200_000,
+    tpose_threshold: TposeThresholdOpt = DEFAULT_TPOSE_THRESHOLD,
     json_out: JsonOpt = False,
 ) -> None:
-    """One row per image: identity, skin textures and colour adjustment, outfit, pose, hands, expression.
+    """One row per image: identity, skin, outfit, hair, pose, hands, expression, environment and camera.
 
     Example:
 
     
-        assetkit sample --n 1000 --seed 0 --shards 2 --frames-per-identity 4 --out recipes
+        assetkit sample --n 1000 --seed 0 --shards 2 --frames-per-identity 4 --framing face --out recipes
     """
     from ..clothing.outfits import OutfitConfig
     from ..errors import AssetkitWarning
+    from ..recipes.scene import SceneConfig
     from .clothing import _parse_probs
 
     lib = open_lib(library)
@@ -71,6 +88,10 @@ def sample_cmd(
         if prob:
             cfg = cfg.with_overrides(_parse_probs(prob))
         probs = dict(cfg.probabilities)
+    scene_cfg = SceneConfig.from_file(scene_config) if scene_config is not None else SceneConfig()
+    scene_cfg = scene_cfg.with_overrides(
+        {"camera": {"framing": framing, "image_width": image_width, "image_height": image_height}}
+    )
     options = dict(
         shards=shards,
         frames_per_identity=frames_per_identity,
@@ -80,6 +101,8 @@ def sample_cmd(
         outfit_probabilities=probs,
         outfit_per_frame=outfit_per_frame,
         body_sd=body_sd,
+        scene=scene_cfg,
+        scene_columns=scene,
         pose=dict(
             tpose_weight=tpose_weight,
             interest_power=interest_power,
@@ -90,6 +113,7 @@ def sample_cmd(
             components=components,
             classify_seed=classify_seed,
             classify_subsample=classify_subsample,
+            tpose_threshold=tpose_threshold,
         ),
     )
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:

@@ -75,6 +75,24 @@ def referenced_files(ctx: QAContext) -> tuple[list[FileRef], list[CannotCheck]]:
         for e in clothing.sorted_entries():
             for rel, sha in sorted(e.files.items()):
                 refs.append(FileRef("clothing", e.asset_id, rel, sha))
+    try:
+        environments = ctx.catalog("environments")
+    except CannotCheck as exc:
+        problems.append(exc)
+        environments = None
+    if environments is not None:
+        for env in environments.sorted_entries():
+            for rel, sha in sorted(env.files.items()):
+                refs.append(FileRef("environments", env.env_id, rel, sha))
+    try:
+        hair = ctx.catalog("hair")
+    except CannotCheck as exc:
+        problems.append(exc)
+        hair = None
+    if hair is not None:
+        for h in hair.sorted_entries():
+            for rel, sha in sorted(h.files.items()):
+                refs.append(FileRef("hair", h.asset_id, rel, sha))
     ctx.memo["referenced_files"] = (refs, problems)
     return refs, problems
 
