@@ -21,6 +21,7 @@ from assetkit.poses.features import mean_joint_angle
 from assetkit.poses.frames import FrameIndex
 from assetkit.poses.mirror import mirror_hand, mirror_pose
 from assetkit.poses.sample import PoseSampleParams, sample_poses
+from assetkit.schema import TABLE_SCHEMA_VERSIONS
 from assetkit.tables import read_metadata
 from tests.sampling_fixtures import build_library, expression_library, known_tpose_mask, left_bank, right_bank
 
@@ -183,7 +184,8 @@ def test_schema_and_metadata(lib, tmp_path):
     assert t.column("sample_id").to_pylist() == list(range(100))
     assert set(t.column("source_file").to_pylist()) <= {e.source_file for e in FrameIndex.open(lib).sequences}
     meta = read_metadata(tmp_path / "t.parquet")
-    assert meta["table"] == "poses" and meta["schema_version"] == 2 and meta["seed"] == 3
+    assert meta["table"] == "poses" and meta["schema_version"] == TABLE_SCHEMA_VERSIONS["poses"] == 3
+    assert meta["seed"] == 3
     assert meta["library_content_hash"] == lib.content_hash()
     assert meta["parameters"]["n"] == 100 and meta["parameters"]["mirror_prob"] == 0.5
     assert sum(meta["counts_per_class"].values()) == 100
