@@ -13,7 +13,7 @@ The public API (see ``docs/api.md``)::
 scikit-learn, colour-science and OpenImageIO load only inside the calls that need them.
 """
 
-from .api import DomainView, Library, Recipes, export_pose, open_library  # noqa: E402
+from .api import DomainView, Library, Recipes, bundle, export_pose, open_library, verify  # noqa: E402
 from .errors import AssetkitError, AssetkitWarning  # noqa: E402
 from .version import __version__
 
@@ -24,6 +24,8 @@ __all__ = [
     "Library",
     "Recipes",
     "__version__",
+    "bundle",
     "export_pose",
     "open_library",
+    "verify",
 ]

@@ -491,3 +491,27 @@ def export_pose(
     from .interchange import export_pose as _export
 
     return _export(table, row, fmt, out, eyes=eyes)
+
+
+def bundle(
+    recipes: PathLike,
+    out: PathLike,
+    *,
+    library: Library | PathLike | None = None,
+    copy: bool = False,
+    progress: ProgressSink = NULL_PROGRESS,
+) -> Any:
+    """Gather a recipe folder and exactly the library files it references into ``out``, a
+    folder that opens anywhere (``assetkit bundle``; layout in ``docs/bundles.md``). ``library``:
+    default the manifest's ``asset_root``; files are hard-linked unless ``copy``."""
+    from .recipes.bundle import make_bundle
+
+    lib = library.folder if isinstance(library, Library) else None if library is None else open_library(library).folder
+    return make_bundle(recipes, out, library=lib, link=not copy, progress=progress)
+
+
+def verify(bundle_dir: PathLike, progress: ProgressSink = NULL_PROGRESS) -> Any:
+    """Recheck every file of a bundle against its ``bundle.json`` (``assetkit verify``)."""
+    from .recipes.bundle import verify_bundle
+
+    return verify_bundle(bundle_dir, progress)

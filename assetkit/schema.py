@@ -27,15 +27,21 @@ POSE_CLASSES_READABLE = frozenset({2})
 IDENTITY_FIT_SCHEMA_VERSION = 1
 IDENTITY_FIT_READABLE = frozenset({1})
 
+# Render bundles (assetkit bundle): bundle.json "schema_version" (layout in docs/bundles.md).
+BUNDLE_SCHEMA_VERSION = 1
+BUNDLE_READABLE = frozenset({1})
+
 # Sampling tables: Parquet key-value metadata "assetkit" -> JSON with "schema_version".
-# Recipes 2 and texture samples 2: absent values are null (were "" / []), as poses 3.
+# Recipes 3, texture samples 2 and poses 3: absent values are null (were "" / []).
 TABLE_SCHEMA_VERSIONS: dict[str, int] = {
     # 2: is_tpose = tpose_prob >= 0.5 over all T-pose components; metadata tpose_classes.
     # 3: absent values are null (expression_id / expression without an expression library; were "" / []).
     "poses": 3,
     "clothing": 1,  # outfit samples (assetkit sample-clothing)
     "identities": 1,
-    "recipes": 2,  # render-recipe shards and manifest.json (assetkit sample)
+    # render-recipe shards and manifest.json (assetkit sample); 2: path columns (tables.path_field)
+    # for every file a renderer needs, relative to the manifest's asset_root; 3: absent values null
+    "recipes": 3,
     "textures": 1,  # texture_stats (data/textures/stats-*.parquet)
     "texture_samples": 2,  # assetkit sample-textures
 }
@@ -44,9 +50,13 @@ TABLE_SCHEMA_VERSIONS: dict[str, int] = {
 TABLE_READABLE: dict[str, frozenset[int]] = {
     **{kind: frozenset({version}) for kind, version in TABLE_SCHEMA_VERSIONS.items()},
     "poses": frozenset({1, 2, 3}),
-    "recipes": frozenset({1, 2}),
+    "recipes": frozenset({1, 2, 3}),
     "texture_samples": frozenset({1, 2}),
 }
+# Recipe folders readers accept: 1 (no path columns) still gives its rows (export-pose); bundles
+# need the path columns of 2 and later (assetkit.recipes.bundle refuses 1, saying to sample again).
+RECIPES_READABLE = TABLE_READABLE["recipes"]
+RECIPES_WITH_PATHS = 2  # the first recipes version with path columns
 
 
 def check_version(found: object, readable: frozenset[int], what: str, path: str | None = None) -> int:

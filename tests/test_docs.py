@@ -35,9 +35,12 @@ def test_api_examples_run(default_lib, tmp_path, monkeypatch):
 def test_formats_names_every_column_and_version(default_lib):
     text = (DOCS / "formats.md").read_text(encoding="utf-8")
     lib = assetkit.open_library()
+    names = set(re.findall(r"`([a-z0-9_<>]+)`", text))
+    # A documented pattern such as `outfit_<slot>_<role>` covers the columns it spells out.
+    patterns = [re.compile(re.sub(r"<[a-z_]+>", "[a-z0-9_]+", n)) for n in names if "<" in n]
     for method in SAMPLERS:
         table = getattr(lib, method)(n=2)
-        missing = [c for c in table.column_names if f"`{c}`" not in text]
+        missing = [c for c in table.column_names if c not in names and not any(p.fullmatch(c) for p in patterns)]
         assert not missing, f"docs/formats.md does not document {method}'s columns {missing}"
     rows = dict(re.findall(r"\| [^|]*\(`?(?:table = )?\"?(\w+)\"?`?\)[^|]*\| [^|]* \| (\d+) \|", text))
     for kind, version in TABLE_SCHEMA_VERSIONS.items():
