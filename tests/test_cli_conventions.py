@@ -32,7 +32,7 @@ def parse(line: str) -> typer.Context:
     without running it; raises typer's usage errors (:class:`typer.TyperException`)."""
     from assetkit.cli.docs import click_root
 
-    words = shlex.split(line)[1:]
+    words = shlex.split(line, comments=True)[1:]  # a trailing "# ..." is a shell comment
     node = click_root()
     name = "assetkit"
     while isinstance(node, TyperGroup):
@@ -121,5 +121,5 @@ def test_help_examples_run_on_the_default_library(default_lib, tmp_path, monkeyp
     lines = sorted((line for line in lines if not any(s in line for s in SLOW_OR_OWN)), key=lambda s: "export" in s)
     assert len(lines) >= 8
     for line in lines:
-        result = CliRunner().invoke(app, shlex.split(line)[1:])
+        result = CliRunner().invoke(app, shlex.split(line, comments=True)[1:])
         assert result.exit_code == 0, f"{line}: exit {result.exit_code}\n{result.output}"
