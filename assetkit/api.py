@@ -149,6 +149,7 @@ class Library:
         fps: float = 30.0,
         dataset: str | None = None,
         source_fps: float | None = None,
+        max_frames: int | None = None,
         face_mask: PathLike | None = None,
         body_mask: PathLike | None = None,
         lock_timeout: float | None = 60.0,
@@ -157,12 +158,14 @@ class Library:
     ) -> IngestReport:
         """Ingest source files and folders (``assetkit ingest``); bad files are rejected one by
         one in the report, never raised. Raises for the default library or a held lock."""
+        from .budgets import DEFAULT_MAX_FRAMES
         from .ingest import IngestOptions, ingest
 
         options = IngestOptions(
             fps=fps,
             dataset=dataset,
             source_fps=source_fps,
+            max_frames=DEFAULT_MAX_FRAMES if max_frames is None else max_frames,
             lock_timeout=lock_timeout,
             workers=workers,
             face_mask=None if face_mask is None else Path(face_mask),
@@ -229,12 +232,14 @@ class Library:
         skip: Sequence[str] | None = None,
         *,
         fit_classes: bool = True,
+        rehash: bool = False,
         html: PathLike | None = None,
         json: PathLike | None = None,
         progress: ProgressSink = NULL_PROGRESS,
     ) -> QAReport:
         """Run the QA rules (ids or groups; ``None`` = all) and return the report; ``html`` /
-        ``json`` also write it there. Findings never raise: inspect ``report.findings``."""
+        ``json`` also write it there; ``rehash`` ignores the size+mtime hash cache. Findings never
+        raise: inspect ``report.findings``."""
         from .qa.report_html import write_html_report
         from .qa.report_json import write_json_report
         from .qa.rules import select_rules
@@ -242,7 +247,7 @@ class Library:
 
         rules_l, skip_l = (None if r is None else list(r) for r in (rules, skip))
         select_rules(rules_l, skip_l)  # unknown names fail before any work
-        report = run_qa(self.folder, rules_l, skip_l, progress=progress, fit_classes=fit_classes)
+        report = run_qa(self.folder, rules_l, skip_l, progress=progress, fit_classes=fit_classes, rehash=rehash)
         if html is not None:
             write_html_report(report, html)
         if json is not None:

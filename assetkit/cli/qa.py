@@ -85,6 +85,14 @@ def qa_cmd(
             "--no-fit-classes", help="Do not fit pose classes when missing (coverage.poses then could not check)."
         ),
     ] = False,
+    rehash: Annotated[
+        bool,
+        typer.Option(
+            "--rehash",
+            help="Hash every file again, ignoring the size+mtime cache (finds bit rot; schedule it, see "
+            "docs/robustness.md).",
+        ),
+    ] = False,
     json_stdout: JsonOpt = False,
 ) -> None:
     """Check every catalog of the library: files present and intact, USD valid, maps and poses
@@ -114,6 +122,7 @@ def qa_cmd(
             _split(rules),
             _split(skip),
             fit_classes=not no_fit_classes,
+            rehash=rehash,
             html=out,
             json=None if json_path is None or str(json_path) == "-" else json_path,
             progress=sink,
@@ -122,6 +131,10 @@ def qa_cmd(
         typer.echo(report_to_json(report), nl=False)
     if not to_stdout:
         _print_summary(report)
+        typer.echo(
+            f"file hashes: {report.hashed_files} computed, {report.cached_hashes} from the size+mtime cache"
+            + ("" if rehash or not report.cached_hashes else " (--rehash recomputes them)")
+        )
         for label, path in (("HTML", out), ("JSON", json_path)):
             if path is not None:
                 typer.echo(f"{label} report: {path}")
