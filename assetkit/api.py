@@ -476,15 +476,18 @@ class Recipes:
 
 def open_library(path: PathLike | None = None, *, create: bool = False) -> Library:
     """Open the library at ``path``; ``None`` opens the embedded default library (built and
-    cached on first use, see :mod:`assetkit.default_library`). With ``create=True`` a folder
-    that holds no library yet is accepted (:meth:`Library.ingest` creates it); otherwise a
-    missing or foreign folder raises :class:`~assetkit.errors.LibraryError`."""
+    cached on first use, see :mod:`assetkit.default_library`). With ``create=True`` a new or
+    empty folder is accepted (:meth:`Library.ingest` creates the library in it), a non-empty
+    folder that is no library is refused; without it a missing or foreign folder raises
+    :class:`~assetkit.errors.LibraryError`."""
     if path is None:
         from .default_library import default_library
 
         return Library(default_library())
     folder = LibraryFolder(Path(path).expanduser().absolute())
-    if not create:
+    if create:
+        folder.refuse_foreign_folder()  # a non-empty folder that is no library must not get catalogs/
+    else:
         folder.require()
     return Library(folder)
 

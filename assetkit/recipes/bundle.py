@@ -28,7 +28,7 @@ import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .. import __version__, domains, usd
+from .. import domains, usd
 from ..atomic import TEMP_PREFIX, atomic_write_text
 from ..errors import BadArgument, LibraryError, SchemaVersionError, UnreadableFile
 from ..hashing import sha256_file
@@ -36,6 +36,7 @@ from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..schema import BUNDLE_READABLE, BUNDLE_SCHEMA_VERSION, RECIPES_WITH_PATHS, check_version
 from ..tables import path_columns
+from ..version import __version__
 from .shards import MANIFEST, asset_root, read_manifest
 from .usd_shard import ASSETS_LAYER, AssetPrims, write_assets_layer, write_usd_shard
 
