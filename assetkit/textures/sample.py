@@ -122,8 +122,9 @@ def sample_skin(
         if n is not None and n != genders.size:
             raise BadArgument(f"n={n} but {genders.size} face genders were given")
         n = genders.size
-    if n is None or n < 0:
+    if not isinstance(n, (int, np.integer)) or n < 0:
         raise BadArgument(f"the number of samples must be >= 0, got {n}")
+    n = int(n)
     faces, bodies = index.rows("face"), index.rows("body")
     if faces.size == 0 or bodies.size == 0:
         raise EmptyLibrary(
