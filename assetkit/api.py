@@ -155,6 +155,7 @@ class Library:
         lock_timeout: float | None = 60.0,
         workers: int = 2,
         progress: ProgressSink = NULL_PROGRESS,
+        client: Any = None,
     ) -> IngestReport:
         """Ingest source files and folders (``assetkit ingest``); bad files are rejected one by
         one in the report, never raised. Raises for the default library or a held lock."""
@@ -171,6 +172,7 @@ class Library:
             face_mask=None if face_mask is None else Path(face_mask),
             body_mask=None if body_mask is None else Path(body_mask),
         )
+        options.client = client  # a distributed.Client reads the sources on a cluster (assetkit.cluster)
         return ingest(self.folder, [Path(s) for s in sources], options, progress)
 
     def fit_body(
@@ -236,6 +238,7 @@ class Library:
         html: PathLike | None = None,
         json: PathLike | None = None,
         progress: ProgressSink = NULL_PROGRESS,
+        client: Any = None,
     ) -> QAReport:
         """Run the QA rules (ids or groups; ``None`` = all) and return the report; ``html`` /
         ``json`` also write it there; ``rehash`` ignores the size+mtime hash cache. Findings never
@@ -247,7 +250,9 @@ class Library:
 
         rules_l, skip_l = (None if r is None else list(r) for r in (rules, skip))
         select_rules(rules_l, skip_l)  # unknown names fail before any work
-        report = run_qa(self.folder, rules_l, skip_l, progress=progress, fit_classes=fit_classes, rehash=rehash)
+        report = run_qa(
+            self.folder, rules_l, skip_l, progress=progress, fit_classes=fit_classes, rehash=rehash, client=client
+        )
         if html is not None:
             write_html_report(report, html)
         if json is not None:
@@ -283,14 +288,16 @@ class Library:
         out: PathLike | None = None,
         fmt: str | None = None,
         progress: ProgressSink = NULL_PROGRESS,
+        client: Any = None,
         **options: Any,
     ) -> Any:
         """The pose table (``assetkit sample-poses``). ``options``: the fields of
-        :class:`assetkit.poses.sample.PoseSampleParams` (``tpose_weight``, ``mirror_prob``, ...)."""
+        :class:`assetkit.poses.sample.PoseSampleParams` (``tpose_weight``, ``mirror_prob``, ...);
+        ``client``: a ``distributed.Client`` to draw the chunks on (:mod:`assetkit.cluster`)."""
         from .poses.sample import PoseSampleParams, sample_poses
 
         params = _make(PoseSampleParams, "sample_poses", n=n, seed=seed, **options)
-        result = sample_poses(self.folder, params, out, fmt, progress=progress)
+        result = sample_poses(self.folder, params, out, fmt, progress=progress, client=client)
         return result.table if out is None else result
 
     def sample_textures(
@@ -392,16 +399,19 @@ class Library:
         out: PathLike | None = None,
         usd: bool = False,
         progress: ProgressSink = NULL_PROGRESS,
+        client: Any = None,
+        shard_index: int | None = None,
         **options: Any,
     ) -> Any:
         """Render recipes: a ``pyarrow.Table`` of all rows without ``out``, else the shards and
-        ``manifest.json`` written to the folder ``out`` (a :class:`RecipeResult`)."""
+        ``manifest.json`` written to the folder ``out`` (a :class:`RecipeResult`); ``client`` (a
+        ``distributed.Client``) writes the shards on a cluster, ``shard_index`` only that shard."""
         recipes = self.recipes(n, seed, **options)
         if out is None:
-            if usd:
-                raise BadArgument("usd=True writes a USD layer per shard: give out= (a folder)")
+            if usd or shard_index is not None:
+                raise BadArgument("usd / shard_index write shards: give out= (a folder)")
             return recipes.table(progress=progress)
-        return recipes.write(out, usd=usd, progress=progress)
+        return recipes.write(out, usd=usd, progress=progress, client=client, shard_index=shard_index)
 
 
 def _make(cls: type, what: str, **kwargs: Any) -> Any:
@@ -467,11 +477,21 @@ class Recipes:
 
         return recipes_table(self.library.folder, self.params, self.sampler, progress)
 
-    def write(self, out: PathLike, *, usd: bool = False, progress: ProgressSink = NULL_PROGRESS) -> RecipeResult:
-        """Write the shards and ``manifest.json`` into the folder ``out``."""
+    def write(
+        self,
+        out: PathLike,
+        *,
+        usd: bool = False,
+        progress: ProgressSink = NULL_PROGRESS,
+        client: Any = None,
+        shard_index: int | None = None,
+    ) -> RecipeResult:
+        """Write the shards and ``manifest.json`` into the folder ``out`` (see :meth:`Library.sample_recipes`)."""
         from .recipes.shards import write_recipes
 
-        return write_recipes(self.library.folder, self.params, out, usd=usd, progress=progress)
+        return write_recipes(
+            self.library.folder, self.params, out, usd=usd, progress=progress, client=client, shard_index=shard_index
+        )
 
 
 def open_library(path: PathLike | None = None, *, create: bool = False) -> Library:
@@ -523,3 +543,11 @@ def verify(bundle_dir: PathLike, progress: ProgressSink = NULL_PROGRESS) -> Any:
     from .recipes.bundle import verify_bundle
 
     return verify_bundle(bundle_dir, progress)
+
+
+def merge_manifest(recipes: PathLike) -> Any:
+    """Assemble ``manifest.json`` of a recipe folder from the shard manifests of
+    ``sample_recipes(shard_index=...)`` runs (``assetkit merge-manifest``)."""
+    from .recipes.shards import merge_manifest as _merge
+
+    return _merge(recipes)

@@ -1,7 +1,10 @@
-"""Schema versions of every on-disk format assetkit writes.
+"""Schema versions of every on-disk format assetkit writes, one per format, all here.
 
 A reader accepts the versions listed in ``*_READABLE``; a file without a version is treated
-as unreadable (it was not written by assetkit) rather than guessed at.
+as unreadable (it was not written by assetkit) rather than guessed at. Caches (the pose
+catalog index, QA's hash and validation caches) are rebuilt, not refused, when their version
+differs: they hold nothing that cannot be recomputed. Bump a version when the meaning of what
+is written changes; ``tests/test_schema.py`` checks no module keeps a version of its own.
 """
 
 from __future__ import annotations
@@ -14,6 +17,9 @@ from .errors import SchemaVersionError
 # environments.usda (DomeLights) and hair.usda (payloads) were introduced at version 2.
 CATALOG_SCHEMA_VERSION = 2
 CATALOG_READABLE = frozenset({2})
+# Catalog schema 1 put each domain's root at the top of its layer (/Poses beside /Library);
+# migrated in place by the next ingest (assetkit.usd.migrate_catalog_layer).
+CATALOG_MIGRATABLE_VERSION = 1
 
 # Frame store segments (data/poses/store/seg-*/segment.json).
 STORE_SCHEMA_VERSION = 1
@@ -27,6 +33,20 @@ POSE_CLASSES_READABLE = frozenset({2})
 # Identity fits (data/identity/*.npz): the "meta" member's JSON "schema_version".
 IDENTITY_FIT_SCHEMA_VERSION = 1
 IDENTITY_FIT_READABLE = frozenset({1})
+
+# Cache: JSON index of poses.usda (data/poses/catalog-index.json "version"), keyed by its sha256.
+POSE_CATALOG_INDEX_VERSION = 1
+
+# Texture statistics: part of each texture set's content key, so a bump re-measures every set.
+TEXTURE_STATS_VERSION = 1
+
+# QA report (assetkit qa --json / the JSON file): "schema_version".
+QA_REPORT_SCHEMA_VERSION = 1
+
+# Caches of QA in data/qa/: file hashes (hash-cache.json) and USD validation results
+# (usd-cache.json), "version".
+QA_HASH_CACHE_VERSION = 1
+QA_USD_CACHE_VERSION = 1
 
 # Render bundles (assetkit bundle): bundle.json "schema_version" (layout in docs/bundles.md).
 BUNDLE_SCHEMA_VERSION = 1
@@ -48,8 +68,9 @@ TABLE_SCHEMA_VERSIONS: dict[str, int] = {
     "textures": 1,  # texture_stats (data/textures/stats-*.parquet)
     "texture_samples": 2,  # assetkit sample-textures
 }
-# Versions readers accept (older ones differ in how an absent value is written, "" or [] then,
-# and for poses 1 in how is_tpose is decided).
+# Versions readers accept, per kind: pose tables 1..3 hold the same pose columns (2 changed
+# is_tpose and the metadata, 3 writes absent values as null, not "" / []), so their rows are read
+# alike (export-pose, preview); likewise texture samples 1..2.
 TABLE_READABLE: dict[str, frozenset[int]] = {
     **{kind: frozenset({version}) for kind, version in TABLE_SCHEMA_VERSIONS.items()},
     "poses": frozenset({1, 2, 3}),
@@ -60,6 +81,11 @@ TABLE_READABLE: dict[str, frozenset[int]] = {
 # need the path columns of 2 and later (assetkit.recipes.bundle refuses 1, saying to sample again).
 RECIPES_READABLE = TABLE_READABLE["recipes"]
 RECIPES_WITH_PATHS = 2  # the first recipes version with path columns
+
+
+def table_readable(kind: str) -> frozenset[int]:
+    """The schema versions of sampling table ``kind`` this assetkit reads."""
+    return TABLE_READABLE.get(kind, frozenset({TABLE_SCHEMA_VERSIONS[kind]}))
 
 
 def check_version(found: object, readable: frozenset[int], what: str, path: str | None = None) -> int:

@@ -110,6 +110,25 @@ def open_lib(library: str | None, *, create: bool = False):
     return open_library(library, create=create)
 
 
+WorkersOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        help="Run the work on a local Dask cluster of N worker processes (needs assetkit[dask]).",
+        show_default=False,
+    ),
+]
+SchedulerOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--scheduler",
+        help="Run the work on an existing Dask cluster, e.g. tcp://host:8786 (library, sources and output "
+        "on a shared filesystem).",
+        show_default=False,
+    ),
+]
+
+
 def err(message: str) -> None:
     """One line on stderr."""
     sys.stderr.write(message.rstrip("\n") + "\n")

@@ -9,7 +9,18 @@ from typing import Annotated, Literal
 import typer
 
 from ..poses.tpose import DEFAULT_TPOSE_THRESHOLD
-from .app import FormatOpt, JsonOpt, LibraryOpt, command, emit_json, err, open_lib, progress_sink
+from .app import (
+    FormatOpt,
+    JsonOpt,
+    LibraryOpt,
+    SchedulerOpt,
+    WorkersOpt,
+    command,
+    emit_json,
+    err,
+    open_lib,
+    progress_sink,
+)
 
 # Pose-sampler options, shared by `sample-poses` and `sample` (render recipes).
 TposeWeightOpt = Annotated[
@@ -104,6 +115,8 @@ def sample_poses_cmd(
     classify_seed: ClassifySeedOpt = 0,
     classify_subsample: ClassifySubsampleOpt = 200_000,
     tpose_threshold: TposeThresholdOpt = DEFAULT_TPOSE_THRESHOLD,
+    workers: WorkersOpt = None,
+    scheduler: SchedulerOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Write the pose sampling table: poses, hands, eyes and expressions, final values.
@@ -128,9 +141,13 @@ def sample_poses_cmd(
         classify_subsample=classify_subsample,
         tpose_threshold=tpose_threshold,
     )
+    from ..cluster import check_cluster_options, dask_client
+
+    check_cluster_options(workers, scheduler)
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)
-        result = lib.sample_poses(n, seed, out=out, fmt=fmt, progress=sink, **options)
+        with dask_client(workers, scheduler) as client:
+            result = lib.sample_poses(n, seed, out=out, fmt=fmt, progress=sink, client=client, **options)
     for w in caught:
         if issubclass(w.category, AssetkitWarning):
             err(f"warning: {w.message}")

@@ -7,7 +7,18 @@ from typing import Annotated, Literal
 
 import typer
 
-from .app import EXIT_OK, EXIT_REJECTED, JsonOpt, LibraryOpt, command, err, open_lib, progress_sink
+from .app import (
+    EXIT_OK,
+    EXIT_REJECTED,
+    JsonOpt,
+    LibraryOpt,
+    SchedulerOpt,
+    WorkersOpt,
+    command,
+    err,
+    open_lib,
+    progress_sink,
+)
 
 
 def _split(value: str | None) -> list[str] | None:
@@ -93,6 +104,8 @@ def qa_cmd(
             "docs/robustness.md).",
         ),
     ] = False,
+    workers: WorkersOpt = None,
+    scheduler: SchedulerOpt = None,
     json_stdout: JsonOpt = False,
 ) -> None:
     """Check every catalog of the library: files present and intact, USD valid, maps and poses
@@ -115,9 +128,12 @@ def qa_cmd(
     if fail_on not in ("error", "warning"):
         raise BadArgument(f"--fail-on must be error or warning, got {fail_on!r}")
     select_rules(_split(rules), _split(skip))  # unknown names fail before any work
+    from ..cluster import check_cluster_options, dask_client
+
+    check_cluster_options(workers, scheduler)
     lib = open_lib(library)
     to_stdout = json_stdout or (json_path is not None and str(json_path) == "-")
-    with progress_sink() as sink:
+    with progress_sink() as sink, dask_client(workers, scheduler) as client:
         report = lib.qa(
             _split(rules),
             _split(skip),
@@ -126,6 +142,7 @@ def qa_cmd(
             html=out,
             json=None if json_path is None or str(json_path) == "-" else json_path,
             progress=sink,
+            client=client,
         )
     if to_stdout:
         typer.echo(report_to_json(report), nl=False)

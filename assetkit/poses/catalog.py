@@ -31,6 +31,7 @@ from .. import usd
 from ..atomic import atomic_path, atomic_write_text
 from ..errors import LibraryError
 from ..library import Library
+from ..schema import POSE_CATALOG_INDEX_VERSION
 from . import paths
 from .store import StoredRange
 
@@ -266,16 +267,15 @@ def write_catalog(library: Library, catalog: PoseCatalog) -> None:
 # Parsing a large poses.usda costs ~1 s per 10,000 sequences, so readers keep a JSON index of
 # it in data/poses/, keyed by the layer's sha256. The layer stays the only source of truth: an
 # index whose hash does not match is ignored and rebuilt.
-CACHE_VERSION = 1
 
 
 def _cache_path(library: Library) -> Path:
-    return library.domain_data("poses") / "catalog-index.json"
+    return paths.catalog_index(library)
 
 
 def _write_cache(library: Library, digest: str, catalog: PoseCatalog) -> None:
     obj = {
-        "version": CACHE_VERSION,
+        "version": POSE_CATALOG_INDEX_VERSION,
         "catalog_sha256": digest,
         "sequences": [asdict(e) for e in catalog.sorted_sequences()],
         "libraries": [asdict(e) for e in catalog.sorted_libraries()],
@@ -291,7 +291,7 @@ def _read_cache(library: Library, digest: str) -> PoseCatalog | None:
         obj = json.loads(_cache_path(library).read_text())
     except (OSError, ValueError):
         return None
-    if obj.get("version") != CACHE_VERSION or obj.get("catalog_sha256") != digest:
+    if obj.get("version") != POSE_CATALOG_INDEX_VERSION or obj.get("catalog_sha256") != digest:
         return None
     catalog = PoseCatalog()
     try:
@@ -378,3 +378,29 @@ def read_catalog(library: Library) -> PoseCatalog:
             catalog.libraries[entry.library_id] = entry
     _write_cache(library, digest, catalog)
     return catalog
+
+
+def referenced_files(library: Library, catalog: PoseCatalog) -> list[tuple[str, str, str | None]]:
+    """``(asset, file, sha256)`` of every file the pose catalog refers to: hand and expression
+    libraries, long beta vectors, and per frame-store segment its ``segment.json`` (no hash by design) and column
+    files with the hashes the segment records (``""`` for a segment without them, or whose
+    ``segment.json`` does not parse: integrity.store reports that)."""
+    import json
+
+    from .store import COLUMNS
+
+    refs: list[tuple[str, str, str | None]] = [
+        (e.library_id, e.data_path, e.data_sha256) for e in catalog.sorted_libraries()
+    ]
+    # betas beyond the layer's 16: content-named files (the name is the hash, so none recorded)
+    refs += [(e.sequence_id, _betas_rel(e.betas), None) for e in catalog.sorted_sequences() if len(e.betas) > USD_BETAS]
+    for segment in sorted({e.store.segment for e in catalog.sequences.values()}):
+        meta_rel = f"{paths.segment(segment)}/segment.json"
+        refs.append((segment, meta_rel, None))
+        try:
+            meta = json.loads(library.path(meta_rel).read_text())
+        except (OSError, ValueError):
+            continue
+        hashes = meta.get("sha256", {}) if isinstance(meta, dict) else {}
+        refs += [(segment, f"{paths.segment(segment)}/{c}.npy", hashes.get(c, "")) for c in COLUMNS]
+    return refs

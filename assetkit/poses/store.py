@@ -26,13 +26,14 @@ import io
 import json
 import mmap
 import os
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..atomic import TEMP_PREFIX, _fsync_dir, remove_stale_temps
+from ..atomic import TEMP_PREFIX, commit_folder, remove_stale_temps, temp_folder
 from ..errors import LibraryError
 from ..hashing import sha256_file
 from ..schema import STORE_READABLE, STORE_SCHEMA_VERSION, check_version
@@ -101,10 +102,7 @@ class SegmentWriter:
         self.store_dir = store_dir
         store_dir.mkdir(parents=True, exist_ok=True)
         self.name = _next_segment_name(store_dir, taken)
-        self.tmp = store_dir / f"{TEMP_PREFIX}{self.name}"
-        if self.tmp.exists():
-            shutil.rmtree(self.tmp)
-        self.tmp.mkdir()
+        self.tmp = temp_folder(store_dir / self.name)
         self.cols = {name: _ColumnAppender(self.tmp / f"{name}.npy", dt, shp) for name, (dt, shp) in COLUMNS.items()}
         self.sequences: list[dict] = []
         self.rows = 0
@@ -142,9 +140,7 @@ class SegmentWriter:
             "sha256": hashes,
         }
         (self.tmp / "segment.json").write_text(json.dumps(meta, sort_keys=True, indent=1) + "\n")
-        _fsync_dir(self.tmp)
-        os.replace(self.tmp, self.store_dir / self.name)
-        _fsync_dir(self.store_dir)
+        commit_folder(self.tmp, self.store_dir / self.name)
         return self.name
 
     def abort(self) -> None:
@@ -154,13 +150,17 @@ class SegmentWriter:
         shutil.rmtree(self.tmp, ignore_errors=True)
 
 
+_SEGMENT_NUMBER = re.compile(r"seg-(\d+)(?:-|$)")
+
+
 def _next_segment_name(store_dir: Path, taken: set[str] | frozenset[str] = frozenset()) -> str:
     """One past the highest segment number on disk (temp folders of killed writers included)
     or named by the catalog. Sequential names keep catalogs deterministic for a given ingest
     history; counting the catalog's names too means a deleted segment's number is never
     reused while anything still refers to it (it would silently alias the new frames)."""
     names = [p.name.removeprefix(TEMP_PREFIX) for p in store_dir.glob("*seg-*")] + list(taken)
-    numbers = [int(n[4:]) for n in names if n.startswith("seg-") and n[4:].isdigit()]
+    # a temp folder is named seg-NNNNNN-<random> (atomic.temp_folder): its number counts too
+    numbers = [int(m.group(1)) for m in map(_SEGMENT_NUMBER.match, names) if m]
     return f"seg-{max(numbers, default=0) + 1:06d}"
 
 
