@@ -53,25 +53,34 @@ BUNDLE_SCHEMA_VERSION = 1
 BUNDLE_READABLE = frozenset({1})
 
 # Sampling tables: Parquet key-value metadata "assetkit" -> JSON with "schema_version".
+# Recipes 3, texture samples 2 and poses 3: absent values are null (were "" / []).
 TABLE_SCHEMA_VERSIONS: dict[str, int] = {
-    "poses": 2,  # 2: is_tpose = tpose_prob >= 0.5 over all T-pose components; metadata tpose_classes
+    # 2: is_tpose = tpose_prob >= 0.5 over all T-pose components; metadata tpose_classes.
+    # 3: absent values are null (expression_id / expression without an expression library; were "" / []).
+    "poses": 3,
     "clothing": 1,  # outfit samples (assetkit sample-clothing)
     "identities": 1,
     # render-recipe shards and manifest.json (assetkit sample); 2: path columns (tables.path_field)
     # for every file a renderer needs, relative to the manifest's asset_root, and the environment,
-    # camera and hair columns (env_*, camera_*, image_*, ground_plane, hair_*; parameters.scene)
-    "recipes": 2,
-    "textures": 1,  # texture_stats (data/textures/stats-*.parquet) and texture_samples tables
+    # camera and hair columns (env_*, camera_*, image_*, ground_plane, hair_*; parameters.scene);
+    # 3: absent values null
+    "recipes": 3,
+    "textures": 1,  # texture_stats (data/textures/stats-*.parquet)
+    "texture_samples": 2,  # assetkit sample-textures
+}
+# Versions readers accept, per kind: pose tables 1..3 hold the same pose columns (2 changed
+# is_tpose and the metadata, 3 writes absent values as null, not "" / []), so their rows are read
+# alike (export-pose, preview); likewise texture samples 1..2.
+TABLE_READABLE: dict[str, frozenset[int]] = {
+    **{kind: frozenset({version}) for kind, version in TABLE_SCHEMA_VERSIONS.items()},
+    "poses": frozenset({1, 2, 3}),
+    "recipes": frozenset({1, 2, 3}),
+    "texture_samples": frozenset({1, 2}),
 }
 # Recipe folders readers accept: 1 (no path columns) still gives its rows (export-pose); bundles
-# need the path columns of 2 (assetkit.recipes.bundle refuses 1, saying to sample again).
-RECIPES_READABLE = frozenset({1, 2})
-
-
-# Older table versions a reader still accepts, per kind (absent: the current one only). Pose
-# tables 1 and 2 hold the same pose columns (2 changed is_tpose and the metadata), so their rows
-# are read alike (export-pose, preview).
-TABLE_READABLE: dict[str, frozenset[int]] = {"recipes": RECIPES_READABLE, "poses": frozenset({1, 2})}
+# need the path columns of 2 and later (assetkit.recipes.bundle refuses 1, saying to sample again).
+RECIPES_READABLE = TABLE_READABLE["recipes"]
+RECIPES_WITH_PATHS = 2  # the first recipes version with path columns
 
 
 def table_readable(kind: str) -> frozenset[int]:

@@ -22,10 +22,10 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import __version__
 from .atomic import atomic_path
 from .errors import LibraryError, SchemaVersionError
 from .schema import CATALOG_MIGRATABLE_VERSION, CATALOG_READABLE, CATALOG_SCHEMA_VERSION, check_version
+from .version import __version__
 
 NAMESPACE = "assetkit"
 LIBRARY_PRIM = "Library"  # the default prim of every catalog layer; domain roots are its children

@@ -28,14 +28,15 @@ import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .. import __version__, domains, usd
+from .. import domains, usd
 from ..atomic import TEMP_PREFIX, atomic_write_text
 from ..errors import BadArgument, LibraryError, SchemaVersionError, UnreadableFile
 from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
-from ..schema import BUNDLE_READABLE, BUNDLE_SCHEMA_VERSION, TABLE_SCHEMA_VERSIONS, check_version
+from ..schema import BUNDLE_READABLE, BUNDLE_SCHEMA_VERSION, RECIPES_WITH_PATHS, check_version
 from ..tables import path_columns
+from ..version import __version__
 from .shards import MANIFEST, asset_root, read_manifest
 from .usd_shard import ASSETS_LAYER, AssetPrims, write_assets_layer, write_usd_shard
 
@@ -84,10 +85,10 @@ def make_bundle(
     """
     recipes_dir, out = Path(recipes_dir), Path(out)
     manifest = read_manifest(recipes_dir)
-    if manifest["schema_version"] != TABLE_SCHEMA_VERSIONS["recipes"]:
+    if manifest["schema_version"] < RECIPES_WITH_PATHS:
         raise SchemaVersionError(
             f"recipes of schema version {manifest['schema_version']} have no path columns; bundling needs "
-            f"{TABLE_SCHEMA_VERSIONS['recipes']}: sample them again with this assetkit (same seed and arguments)",
+            f"{RECIPES_WITH_PATHS} or later: sample them again with this assetkit (same seed and arguments)",
             path=recipes_dir / MANIFEST,
         )
     lib = library or Library(asset_root(recipes_dir, manifest))

@@ -31,7 +31,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
 from ..atomic import atomic_write_text
 from ..errors import AssetkitWarning
 from ..hashing import sha256_file
@@ -40,6 +39,7 @@ from ..progress import NULL_PROGRESS, ProgressSink
 from ..safe_io import check_output_dir
 from ..schema import RECIPES_READABLE, TABLE_SCHEMA_VERSIONS
 from ..tables import TableWriter, path_columns, table_metadata
+from ..version import __version__
 from .compose import RecipeSampler
 from .params import RecipeParams
 
@@ -135,6 +135,35 @@ def _write_shard(job: ShardJob, sampler: RecipeSampler | None = None, task=None,
         write_usd_shard(library, path, upath, prims if prims is not None else AssetPrims(library))
         entry["usd"] = {"file": upath.name, "sha256": sha256_file(upath)}
     return entry, counts
+
+
+def recipes_table(
+    library: Library, params: RecipeParams, sampler: RecipeSampler | None = None, progress: ProgressSink | None = None
+):
+    """All ``params.n`` rows in one ``pyarrow.Table`` (the shards' columns), provenance in its
+    schema metadata as a shard carries it, without the ``shard`` entry."""
+    params.validate()
+    sampler = sampler or RecipeSampler(library, params)
+    progress = progress or NULL_PROGRESS
+    with (
+        TableWriter(None, sampler.schema()) as writer,
+        progress.task("recipe rows", total=params.n, unit="rows") as task,
+    ):
+        for a in range(0, params.n, CHUNK_ROWS):
+            table = sampler.rows(a, min(a + CHUNK_ROWS, params.n))
+            writer.write(table)
+            task.advance(table.num_rows)
+        writer.finish(
+            table_metadata(
+                table=TABLE,
+                schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
+                parameters=params.to_dict(),
+                seed=params.seed,
+                library_content_hash=library.content_hash(),
+                extra=sampler.metadata(),
+            )
+        )
+    return writer.table
 
 
 def _zero_counts() -> dict:
