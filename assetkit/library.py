@@ -33,7 +33,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import LibraryError
+from .errors import LibraryError, ReadOnlyLibrary
 from .hashing import combine_hashes, sha256_file
 from .lock import LibraryLock
 
@@ -94,12 +94,13 @@ class Library:
     def lock(self, timeout: float | None = 60.0, *, derived: bool = False) -> LibraryLock:
         """The library's write lock (a context manager). Every write happens under it.
 
-        Raises :class:`LibraryError` for the embedded default library, whose content is never
-        written, unless ``derived``: data that is a function of the content alone and outside
-        the content hash (pose classes, caches), which any reader may (re)compute.
+        Raises :class:`ReadOnlyLibrary` (a :class:`LibraryError`) for the embedded default
+        library, whose content is never written, unless ``derived``: data that is a function of
+        the content alone and outside the content hash (pose classes, caches), which any reader
+        may (re)compute.
         """
         if self.embedded and not derived:
-            raise LibraryError(
+            raise ReadOnlyLibrary(
                 "the embedded default library is generated and read-only; pass --library DIR "
                 "(or set $ASSETKIT_LIBRARY) to write a library of your own",
                 path=self.root,

@@ -385,7 +385,7 @@ def test_table_kind_and_schema_version_are_checked(tmp_path, suffix):
     values = pose_values(2)
     table = pose_table(values, ["female", "male"])
     newer = write_table(tmp_path / f"newer.{suffix}", table, {**meta(), "schema_version": 99})
-    with pytest.raises(SchemaVersionError, match=r"schema version 99; this assetkit reads \[1, 2\]"):
+    with pytest.raises(SchemaVersionError, match=r"schema version 99; this assetkit reads \[1, 2, 3\]"):
         read_pose_row(newer, 0)
     other = write_table(tmp_path / f"other.{suffix}", table, meta(table="identities"))
     with pytest.raises(UnreadableFile, match="'identities' table, not a pose or recipe table"):
@@ -473,7 +473,7 @@ def test_cli_errors_exit_2_with_the_file_on_stderr(poses, tmp_path):
     res = runner.invoke(app, ["export-pose", str(tmp_path / "gone.parquet"), "--row", "0", "--format", "usd"])
     assert res.exit_code == 2 and "gone.parquet: table does not exist" in res.stderr
     res = runner.invoke(app, ["export-pose", str(path), "--row", "0", "--format", "obj"])
-    assert res.exit_code == 2 and "expected one of smpl, usd" in res.stderr
+    assert res.exit_code == 2 and "'obj' is not one of 'smpl', 'usd'" in res.stderr
 
 
 def test_cli_help():

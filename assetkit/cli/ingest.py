@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from ..budgets import DEFAULT_MAX_FRAMES
-from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, SchedulerOpt, command, emit_json, err, progress_sink
+from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, SchedulerOpt, command, emit_json, err, open_lib, progress_sink
 
 
 @command("ingest")
@@ -51,35 +51,37 @@ def ingest_cmd(
 
     Each bad file gets a one-line error naming it; the others are ingested. Exits 1 when
     anything was rejected, 2 when the library itself could not be written.
-    """
-    from ..default_library import resolve_library
-    from ..errors import BadArgument
-    from ..ingest import IngestOptions, ingest
 
-    if library is None:
-        # The embedded default library is a generated cache; ingesting into it would silently
-        # change what every other command sees as "the default".
-        raise BadArgument(
+    Example:
+
+    
+        assetkit ingest ~/AMASS ~/mano ~/textures ~/clothing --library mylib --fps 30
+    """
+    if library is None:  # checked here too, before the default library is built only to be refused
+        from ..errors import ReadOnlyLibrary
+
+        raise ReadOnlyLibrary(
             "ingest needs a target: pass --library DIR (or set $ASSETKIT_LIBRARY); the embedded "
             "default library is generated and read-only"
         )
-    lib = resolve_library(library, create=True)
-    options = IngestOptions(
-        fps=fps,
-        dataset=dataset,
-        source_fps=source_fps,
-        max_frames=max_frames,
-        lock_timeout=lock_timeout,
-        workers=workers,
-        face_mask=face_mask,
-        body_mask=body_mask,
-    )
+    lib = open_lib(library, create=True)
     from ..cluster import check_cluster_options, dask_client
 
     check_cluster_options(dask_workers, scheduler)
     with progress_sink() as sink, dask_client(dask_workers, scheduler) as client:
-        options.client = client
-        report = ingest(lib, sources or [], options, sink)
+        report = lib.ingest(
+            sources or [],  # no sources: migrate the catalogs only
+            fps=fps,
+            dataset=dataset,
+            source_fps=source_fps,
+            max_frames=max_frames,
+            face_mask=face_mask,
+            body_mask=body_mask,
+            lock_timeout=lock_timeout,
+            workers=workers,
+            progress=sink,
+            client=client,
+        )
     for o in report.rejected:
         err(f"rejected: {o.path}: {o.message}")
     if json_out:

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
 from ..poses.tpose import DEFAULT_TPOSE_THRESHOLD
-from .app import JsonOpt, LibraryOpt, SchedulerOpt, WorkersOpt, command, emit_json, err, progress_sink
+from .app import JsonOpt, LibraryOpt, Metric, SchedulerOpt, WorkersOpt, command, emit_json, err, open_lib, progress_sink
 from .poses import (
     BalanceOpt,
     ClassifySeedOpt,
@@ -36,7 +36,7 @@ def sample_cmd(
     max_delta: Annotated[
         float | None, typer.Option(help="Skin-tone bound for face/body matching (default: the metric's).")
     ] = None,
-    metric: Annotated[str, typer.Option(help="redmean | ciede2000.")] = "redmean",
+    metric: Annotated[Metric, typer.Option(help="Skin-tone difference: redmean ΔC or ciede2000 ΔE00.")] = "redmean",
     outfit_config: Annotated[Path | None, typer.Option(help="Outfit probabilities file (JSON/TOML).")] = None,
     prob: Annotated[
         list[str] | None, typer.Option("--prob", help="Outfit probability override NAME=P (repeatable).")
@@ -59,7 +59,8 @@ def sample_cmd(
         typer.Option(help="Environment/camera/hair distributions file (JSON/TOML; docs/environments-hair.md)."),
     ] = None,
     framing: Annotated[
-        str | None, typer.Option(help="What the camera frames: body (pelvis) | face (head) | hands.")
+        Literal["body", "face", "hands"] | None,
+        typer.Option(help="What the camera frames: body (pelvis), face (head) or hands.", show_default=False),
     ] = None,
     image_width: Annotated[int | None, typer.Option(help="Image width in pixels (default 256).")] = None,
     image_height: Annotated[int | None, typer.Option(help="Image height in pixels (default 256).")] = None,
@@ -78,18 +79,19 @@ def sample_cmd(
     tpose_threshold: TposeThresholdOpt = DEFAULT_TPOSE_THRESHOLD,
     json_out: JsonOpt = False,
 ) -> None:
-    """One row per image: identity, skin, outfit, hair, pose, hands, expression, environment and camera."""
+    """One row per image: identity, skin, outfit, hair, pose, hands, expression, environment and camera.
+
+    Example:
+
+    
+        assetkit sample --n 1000 --seed 0 --shards 2 --frames-per-identity 4 --framing face --out recipes
+    """
     from ..clothing.outfits import OutfitConfig
-    from ..default_library import resolve_library
     from ..errors import AssetkitWarning
-    from ..identity.sample import parse_mix
-    from ..poses.sample import PoseSampleParams
-    from ..recipes.params import RecipeParams
     from ..recipes.scene import SceneConfig
-    from ..recipes.shards import write_recipes
     from .clothing import _parse_probs
 
-    lib = resolve_library(library)
+    lib = open_lib(library)
     probs = None
     if outfit_config is not None or prob:
         cfg = OutfitConfig.from_file(outfit_config) if outfit_config is not None else OutfitConfig()
@@ -100,12 +102,10 @@ def sample_cmd(
     scene_cfg = scene_cfg.with_overrides(
         {"camera": {"framing": framing, "image_width": image_width, "image_height": image_height}}
     )
-    params = RecipeParams(
-        n=n,
-        seed=seed,
+    options = dict(
         shards=shards,
         frames_per_identity=frames_per_identity,
-        gender_mix=tuple(float(x) for x in parse_mix(gender_mix)),
+        gender_mix=gender_mix,
         max_delta=max_delta,
         metric=metric,
         outfit_probabilities=probs,
@@ -113,7 +113,7 @@ def sample_cmd(
         body_sd=body_sd,
         scene=scene_cfg,
         scene_columns=scene,
-        pose=PoseSampleParams(
+        pose=dict(
             tpose_weight=tpose_weight,
             interest_power=interest_power,
             balance=balance,
@@ -132,7 +132,9 @@ def sample_cmd(
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)
         with dask_client(workers, scheduler) as client:
-            result = write_recipes(lib, params, out, usd=usd, progress=sink, client=client, shard_index=shard_index)
+            result = lib.sample_recipes(
+                n, seed, out=out, usd=usd, progress=sink, client=client, shard_index=shard_index, **options
+            )
     for w in caught:
         if issubclass(w.category, AssetkitWarning):
             err(f"warning: {w.message}")
@@ -142,7 +144,7 @@ def sample_cmd(
         return
     if shard_index is not None:
         typer.echo(
-            f"wrote shard {shard_index} of {params.shards} ({m['shards'][0]['rows'][1] - m['shards'][0]['rows'][0]:,} "
+            f"wrote shard {shard_index} of {shards} ({m['shards'][0]['rows'][1] - m['shards'][0]['rows'][0]:,} "
             f"rows) to {result.out_dir}; run `assetkit merge-manifest {result.out_dir}` once every shard is written"
         )
         return
@@ -163,10 +165,16 @@ def merge_manifest_cmd(
 ) -> None:
     """Assemble manifest.json from the shard manifests of `assetkit sample --shard-index` runs.
 
-    Example: `assetkit sample --n 1000 --shards 4 --shard-index 2 --out rec` for each of 0..3, then
-    `assetkit merge-manifest rec`. The result is byte-identical to one `assetkit sample --shards 4` run.
+    The result is byte-identical to one `assetkit sample --shards K` run.
+
+    Example:
+
+    \b
+        assetkit sample --n 100 --shards 2 --shard-index 0 --out rec
+        assetkit sample --n 100 --shards 2 --shard-index 1 --out rec
+        assetkit merge-manifest rec
     """
-    from ..recipes.shards import merge_manifest
+    from ..api import merge_manifest
 
     result = merge_manifest(out)
     if json_out:

@@ -15,11 +15,12 @@ import os
 import shutil
 from pathlib import Path
 
-from .. import __version__, domains
+from .. import domains
 from ..atomic import commit_folder, remove_stale_temps, temp_folder
 from ..errors import LibraryError
 from ..library import ENV_LIBRARY, Library
 from ..lock import LibraryLock
+from ..version import __version__
 
 DEFAULT_SEED = 20240613
 ENV_CACHE = "ASSETKIT_CACHE"

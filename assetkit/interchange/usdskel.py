@@ -28,12 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
 from ..atomic import atomic_path
 from ..errors import AssetkitError, BadArgument
 from ..poses.rotations import axis_angle_to_quaternion
 from ..schema import CATALOG_SCHEMA_VERSION
 from ..usd import NAMESPACE
+from ..version import __version__
 from . import skeleton as S
 from .read_row import PoseRow
 

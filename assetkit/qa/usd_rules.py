@@ -157,7 +157,8 @@ def _skeleton_library(root_layer: Path, folder: Path) -> Path:
 def _cache_key(ctx: QAContext, rel: str, validator: str) -> str:
     from pxr import Usd
 
-    from .. import __version__, usd
+    from .. import usd
+    from ..version import __version__
 
     parts = [
         rel,

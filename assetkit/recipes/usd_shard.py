@@ -206,7 +206,8 @@ def write_usd_shard(library: Library, table_path: Path, out: Path, prims: AssetP
         row = Sdf.PrimSpec(root, f"row_{ids_col[i]:09d}", Sdf.SpecifierDef, "Xform")
         row.SetInfo("kind", group_kind)
         for name, vtype, values in (*scalars, *vectors):
-            Sdf.AttributeSpec(row, name, vtype, uniform, True).default = values[i]
+            if values[i] is not None:  # absent (null): no attribute
+                Sdf.AttributeSpec(row, name, vtype, uniform, True).default = values[i]
         groups = {}
         for group, ids, values in refs:
             asset = values[i]
