@@ -11,7 +11,7 @@ from __future__ import annotations
 import html
 import re
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +22,9 @@ from . import charts
 from .findings import OUTCOMES
 from .rules import catalogs
 from .run import QAReport
+
+if TYPE_CHECKING:
+    from .coverage import TextureCoverage
 
 THUMBS_PER_REGION = 48  # evenly spaced along ITA°; 1,000 thumbnails would make a 10 MB page
 MAX_ROWS = 2000  # findings shown per catalog (the JSON report has all)
@@ -108,6 +111,7 @@ def _texture_section(report: QAReport) -> str:
     if tex is None:
         reason = cov.get("unavailable") if isinstance(cov, dict) else "the library holds no skin textures"
         return f'<p class="muted">No texture coverage: {_e(reason)}.</p>'
+    sections: dict = cov if isinstance(cov, dict) else {}
     parts = [
         "<h3>Monk Skin Tone buckets</h3>",
         _img(
@@ -127,27 +131,26 @@ def _texture_section(report: QAReport) -> str:
             f"<figcaption>{tex.ita[i]:.0f}°<br>M{tex.monk[i]}</figcaption></figure>"
             for i, (r, g, b) in zip(order, np.clip(tex.srgb8[order], 0, 255), strict=True)
         )
-        g = cov[region]["gender"]
+        g = sections[region]["gender"]
         parts.append(
             f"<h3>{region.capitalize()} textures: {sel.size}, sorted by ITA° "
             f'({_e(", ".join(f"{k} {v}" for k, v in g.items()))})</h3><div class="swatches">{sw}</div>'
         )
-        h = cov[region]["ita_histogram"]
+        h = sections[region]["ita_histogram"]
         parts.append(
             _img(
                 charts.histogram_chart(h["edges"], h["counts"], f"{region} ITA° (lighter →)", "textures"),
                 f"{region} ITA histogram",
             )
         )
-        parts.append(_thumbnails(report, order))
+        parts.append(_thumbnails(report, tex, order))
     return "".join(parts)
 
 
-def _thumbnails(report: QAReport, order: np.ndarray) -> str:
+def _thumbnails(report: QAReport, tex: TextureCoverage, order: np.ndarray) -> str:
     from ..library import Library
     from ..textures.catalog import read_catalog
 
-    tex = report.texture_coverage
     pick = (
         order
         if order.size <= THUMBS_PER_REGION

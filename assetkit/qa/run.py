@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from .. import domains
 from ..library import Library
@@ -13,6 +14,9 @@ from .findings import SEVERITIES, CannotCheck, Finding, at_or_above, summarise
 from .hashcache import HashCache
 from .rule import Rule
 from .rules import catalogs, select_rules
+
+if TYPE_CHECKING:
+    from .coverage import TextureCoverage
 
 
 @dataclass
@@ -27,7 +31,7 @@ class QAReport:
     rules: list[dict]
     findings: list[Finding]
     coverage: dict
-    texture_coverage: object = None
+    texture_coverage: TextureCoverage | None = None
     timings: dict[str, float] = field(default_factory=dict)
     hashed_files: int = 0
     hashed_bytes: int = 0
@@ -55,14 +59,21 @@ COVERAGE_SECTIONS = {
 }
 
 
-def _coverage(ctx: QAContext, selected: set[str]) -> tuple[dict, object]:
+def _coverage(ctx: QAContext, selected: set[str]) -> tuple[dict, TextureCoverage | None]:
     """The coverage statistics of the selected coverage rules; a section that cannot be
     computed says why."""
     from ..errors import AssetkitError
-    from .coverage import environment_coverage, expression_coverage, hair_coverage, pose_coverage, texture_coverage
+    from .coverage import (
+        TextureCoverage,
+        environment_coverage,
+        expression_coverage,
+        hair_coverage,
+        pose_coverage,
+        texture_coverage,
+    )
 
     out: dict = {}
-    tex = None
+    tex: TextureCoverage | None = None
     sections = (
         ("textures", texture_coverage),
         ("poses", pose_coverage),
@@ -84,7 +95,7 @@ def _coverage(ctx: QAContext, selected: set[str]) -> tuple[dict, object]:
         except OSError as exc:  # e.g. a read-only library where pose classes cannot be fitted
             out[name] = {"unavailable": str(exc.strerror or exc)}
             continue
-        if name == "textures":
+        if isinstance(value, TextureCoverage):
             tex = value
         out[name] = None if value is None else (value if isinstance(value, dict) else value.to_dict())
     return out, tex
