@@ -297,6 +297,20 @@ def write_table(path: str | Path, table, metadata: dict, fmt: str | None = None)
     return Path(path)
 
 
+def read_parquet(source, columns: list[str] | None = None):
+    """A whole Parquet file (a path or a ``pyarrow`` buffer reader) as a ``pyarrow.Table``.
+
+    Reads through ``pq.ParquetFile`` rather than ``pq.read_table``: the latter builds a
+    ``ParquetDataset``, importing ``pyarrow.dataset`` and pandas (0.4–1.5 s on this machine,
+    more than reading a small table), and commands such as ``assetkit sample`` read such tables
+    on their hot start-up path. Errors are pyarrow's (``ArrowException``/``OSError``).
+    """
+    import pyarrow.parquet as pq
+
+    with pq.ParquetFile(source) as pf:
+        return pf.read(columns=columns)
+
+
 def read_metadata(path: str | Path) -> dict:
     """The provenance object of a table written by assetkit (any format)."""
     path = Path(path)

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from timing import timed  # noqa: E402
+from timing import ASSETKIT, timed  # noqa: E402
 
 from assetkit.layout import ensure_layout
 
@@ -100,10 +100,9 @@ def main() -> None:
     cols = {"gender": pa.array(labels), **{f"c{j:03d}": pa.array(x[:, j]) for j in range(FACE_D)}}
     pq.write_table(pa.table(cols), str(out / "faces.parquet"))
     fit_face_into(lib, out / "faces.parquet")
-    exe = str(Path(sys.executable).with_name("assetkit"))
     for n in (100_000, 1_000_000):
         target = out / f"identities-{n}.parquet"
-        wall, rss = timed([exe, "sample-identities", "--n", str(n), "-L", str(lib.root), "--out", str(target)])
+        wall, rss = timed([*ASSETKIT, "sample-identities", "--n", str(n), "-L", str(lib.root), "--out", str(target)])
         print(
             f"sample-identities --n {n:,} ({K} betas, {FACE_D} face dims): {wall:.2f} s, peak RSS {rss:.0f} MiB, "
             f"{target.stat().st_size / 2**20:.0f} MiB file"

@@ -22,7 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_sample_poses import sampling_library  # noqa: E402
 from paper_library import DEFAULT_OUT  # noqa: E402
-from timing import timed  # noqa: E402
+from timing import ASSETKIT, timed  # noqa: E402
 
 
 def recipe_library(out_dir: Path) -> Path:
@@ -57,18 +57,20 @@ def main() -> int:
     ap.add_argument("--big", type=int, default=10_000_000, help="rows of the bounded-memory run (0: skip)")
     args = ap.parse_args()
     lib = recipe_library(args.out_dir)
-    exe = str(Path(sys.executable).with_name("assetkit"))
     out = args.out_dir / "recipes-out"
     print(f"library {lib}")
     # Warm-up: pose classes are fitted once for this library (not part of the sampling figure).
     subprocess.run(
-        [exe, "classify-poses", "--library", str(lib)], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        [*ASSETKIT, "classify-poses", "--library", str(lib)],
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     for f in (1, 5):
         for rep in range(2):
             wall, rss = timed(
                 [
-                    exe,
+                    *ASSETKIT,
                     "sample",
                     "--library",
                     str(lib),
@@ -87,7 +89,7 @@ def main() -> int:
     if args.big:
         wall, rss = timed(
             [
-                exe,
+                *ASSETKIT,
                 "sample",
                 "--library",
                 str(lib),

@@ -25,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from paper_library import DEFAULT_OUT, ensure_paper_library  # noqa: E402
-from timing import timed  # noqa: E402
+from timing import ASSETKIT, timed  # noqa: E402
 
 
 def sampling_library(out_dir: Path) -> Path:
@@ -77,17 +77,16 @@ def naive_loop(lib_root: Path, samples: int, seed: int = 0) -> float:
 def main() -> int:
     out_dir = Path(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT_OUT
     lib = sampling_library(out_dir)
-    exe = str(Path(sys.executable).with_name("assetkit"))
     tables = out_dir / "tables"
     tables.mkdir(exist_ok=True)
     os.environ.setdefault("OMP_NUM_THREADS", "2")
     print(f"library {lib}")
-    wall, rss = timed([exe, "classify-poses", "--library", str(lib)])
+    wall, rss = timed([*ASSETKIT, "classify-poses", "--library", str(lib)])
     print(f"classify-poses            {wall:7.2f} s   peak RSS {rss:7.0f} MiB   (target <= 90 s)")
     fast = []
     for rep in range(3):
         wall, rss = timed(
-            [exe, "sample-poses", "--library", str(lib), "--n", "100000", "--out", str(tables / "p100k.parquet")]
+            [*ASSETKIT, "sample-poses", "--library", str(lib), "--n", "100000", "--out", str(tables / "p100k.parquet")]
         )
         fast.append(wall)
         print(
@@ -95,7 +94,7 @@ def main() -> int:
             "< 1536 MiB)"
         )
     wall, rss = timed(
-        [exe, "sample-poses", "--library", str(lib), "--n", "10000000", "--out", str(tables / "p10m.parquet")]
+        [*ASSETKIT, "sample-poses", "--library", str(lib), "--n", "10000000", "--out", str(tables / "p10m.parquet")]
     )
     print(f"sample-poses --n 10000000 {wall:7.2f} s   peak RSS {rss:7.0f} MiB   (target < 2048 MiB)")
     (tables / "p10m.parquet").unlink()

@@ -13,6 +13,11 @@ RUNNER = (
 )
 
 
+# The CLI as a fresh interpreter (the console script exists only when assetkit is installed;
+# the worktree runs it from PYTHONPATH).
+ASSETKIT = [sys.executable, "-c", "from assetkit.cli import main; main()"]
+
+
 def timed(cmd: list[str]) -> tuple[float, float]:
     """(wall seconds, peak RSS MiB) of ``cmd``, run under a fresh parent so RSS is its own."""
     out = subprocess.run([sys.executable, "-c", RUNNER, *cmd], capture_output=True, text=True, check=True)

@@ -152,3 +152,16 @@ def test_mirror_rows_only_touches_masked_rows():
     assert np.array_equal(p2[mask], mirror_pose(pose[mask]))
     assert np.array_equal(j2[mask], jaw[mask] * [1, -1, -1])
     assert np.array_equal(t2[mask][:, 0], -trans[mask][:, 0])
+
+
+def test_mirror_rows_in_place_overwrites_inputs_with_the_copying_result():
+    rng = np.random.default_rng(2)
+    pose = rng.normal(size=(5, 162)).astype(np.float32)
+    jaw = rng.normal(size=(5, 3)).astype(np.float32)
+    trans = rng.normal(size=(5, 3)).astype(np.float32)
+    mask = np.array([True, False, False, True, True])
+    expect = mirror_rows(pose, jaw, trans, mask)
+    got = mirror_rows(pose, jaw, trans, mask, in_place=True)
+    assert all(g is a for g, a in zip(got, (pose, jaw, trans), strict=True))  # the inputs, overwritten
+    for g, e in zip(got, expect, strict=True):
+        assert np.array_equal(g, e) and g.dtype == e.dtype

@@ -89,6 +89,21 @@ def test_values_are_final_store_rows_with_mirroring_and_splicing(lib, tmp_path):
     assert np.array_equal(src_frame, idx.gather("source_frame", g))
 
 
+def test_gather_with_one_plan_matches_each_frames_stored_row(lib):
+    idx = FrameIndex.open(lib)
+    frames = np.random.default_rng(5).integers(0, idx.n_frames, 3000)
+    plan = idx.plan(frames)
+    assert np.array_equal(plan.seq, idx.sequence_of(frames))
+    seq = plan.seq
+    for column in ("pose", "jaw", "trans", "source_frame", "time"):
+        got = idx.gather(column, frames, plan)
+        # Reference: each frame read on its own from its sequence's stored range.
+        ranges = {s: idx.store.read_range(idx.sequences[s].store, column) for s in np.unique(seq)}
+        expect = np.stack([ranges[s][f - idx.offsets[s]] for s, f in zip(seq, frames, strict=True)])
+        assert got.dtype == expect.dtype and np.array_equal(got, expect)
+        assert np.array_equal(idx.gather(column, frames), got)
+
+
 def test_splicing_only_where_hands_missing_and_values_are_library_rows(lib, tmp_path):
     _, t = _sample(lib, tmp_path, n=2000, mirror_prob=0.0)
     captured_seq = np.array(["_cap_" in s for s in t.column("sequence_id").to_pylist()])

@@ -23,6 +23,17 @@ GATHER_BLOCK = 1 << 14
 
 
 @dataclass
+class GatherPlan:
+    """Where the rows of ``size`` global frames live: ``seq`` (size,) int64 sequence of each
+    frame; ``parts`` one ``(segment index, positions (m,) int64 into the output, store rows
+    (m,) int64)`` per segment holding any of them, rows ascending."""
+
+    size: int
+    seq: np.ndarray
+    parts: list[tuple[int, np.ndarray, np.ndarray]]
+
+
+@dataclass
 class FrameIndex:
     """Sequences in global order with their frame offsets and store locations.
 
@@ -77,24 +88,34 @@ class FrameIndex:
         """Sequence index (into ``sequences``) of each global frame index, (n,) int64."""
         return np.searchsorted(self.offsets, frames, side="right") - 1
 
-    def gather(self, column: str, frames: np.ndarray) -> np.ndarray:
-        """Rows of a store column for global frame indices ``frames`` (n,), in that order."""
+    def plan(self, frames: np.ndarray) -> GatherPlan:
+        """The store rows of global frames ``frames`` (n,), grouped by segment and sorted, so
+        several columns are gathered for the same frames without recomputing the mapping."""
         frames = np.asarray(frames, dtype=np.int64)
         seq = self.sequence_of(frames)
         rows = self.start[seq] + (frames - self.offsets[seq])
         segs = self.segment_of[seq]
-        first = self.store.segment(self.segments[0]).column(column)
-        out = np.empty((frames.size,) + first.shape[1:], dtype=first.dtype)
-        for k, name in enumerate(self.segments):
+        parts = []
+        for k in range(len(self.segments)):
             sel = np.flatnonzero(segs == k)
             if sel.size:
-                segment = self.store.segment(name)
-                col = segment.column(column)
                 sel = sel[np.argsort(rows[sel], kind="stable")]  # sorted reads are page-cache friendly
-                for i in range(0, sel.size, GATHER_BLOCK):  # blocks bound the resident mapped pages
-                    part = sel[i : i + GATHER_BLOCK]
-                    out[part] = col[rows[part]]
-                    segment.release()
+                parts.append((k, sel, rows[sel]))
+        return GatherPlan(frames.size, seq, parts)
+
+    def gather(self, column: str, frames: np.ndarray, plan: GatherPlan | None = None) -> np.ndarray:
+        """Rows of a store column for global frame indices ``frames`` (n,), in that order
+        (``plan``: :meth:`plan` of the same ``frames``, to share the mapping across columns)."""
+        if plan is None:
+            plan = self.plan(frames)
+        first = self.store.segment(self.segments[0]).column(column)
+        out = np.empty((plan.size,) + first.shape[1:], dtype=first.dtype)
+        for k, sel, rows in plan.parts:
+            segment = self.store.segment(self.segments[k])
+            col = segment.column(column)
+            for i in range(0, sel.size, GATHER_BLOCK):  # blocks bound the resident mapped pages
+                out[sel[i : i + GATHER_BLOCK]] = col[rows[i : i + GATHER_BLOCK]]
+                segment.release()
         return out
 
     def iter_column(self, column: str, chunk: int = 1 << 17) -> Iterator[tuple[int, np.ndarray]]:

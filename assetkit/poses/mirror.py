@@ -56,12 +56,16 @@ def mirror_trans(trans: np.ndarray) -> np.ndarray:
 
 
 def mirror_rows(
-    pose: np.ndarray, jaw: np.ndarray, trans: np.ndarray, mask: np.ndarray
+    pose: np.ndarray, jaw: np.ndarray, trans: np.ndarray, mask: np.ndarray, *, in_place: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mirror the rows where ``mask`` (n,) is true; pose (n,162), jaw (n,3), trans (n,3)."""
-    pose, jaw, trans = pose.copy(), jaw.copy(), trans.copy()
+    """Mirror the rows where ``mask`` (n,) is true; pose (n,162), jaw (n,3), trans (n,3).
+
+    Returns new arrays unless ``in_place``, which overwrites the inputs' masked rows instead
+    (samplers that own freshly gathered arrays save three full copies per chunk)."""
+    if not in_place:
+        pose, jaw, trans = pose.copy(), jaw.copy(), trans.copy()
     if mask.any():
         pose[mask] = mirror_pose(pose[mask])
         jaw[mask] = mirror_axis_angle(jaw[mask])
-        trans[mask] = mirror_trans(trans[mask])
+        trans[mask, 0] *= -1
     return pose, jaw, trans

@@ -244,10 +244,11 @@ class PoseSampler:
         c = u.shape[0]
         frames = np.searchsorted(self.cdf, u[:, U_FRAME], side="right")
         np.minimum(frames, index.n_frames - 1, out=frames)
-        seq = index.sequence_of(frames)
-        pose = index.gather("pose", frames)
-        jaw = index.gather("jaw", frames)
-        trans = index.gather("trans", frames)
+        plan = index.plan(frames)  # one row mapping for the five columns gathered below
+        seq = plan.seq
+        pose = index.gather("pose", frames, plan)
+        jaw = index.gather("jaw", frames, plan)
+        trans = index.gather("trans", frames, plan)
         force = u[:, U_SPLICE] < params.hand_splice_prob
         rows_l = rows_r = np.full(c, -1, dtype=np.int64)
         if self.left_bank is not None:
@@ -258,7 +259,7 @@ class PoseSampler:
                 pose[:, L.RIGHT_HAND], ~self.cap_r[seq] | force, self.right_bank, u[:, U_RIGHT]
             )
         mirrored = u[:, U_MIRROR] < params.mirror_prob
-        pose, jaw, trans = mirror_rows(pose, jaw, trans, mirrored)
+        pose, jaw, trans = mirror_rows(pose, jaw, trans, mirrored, in_place=True)  # gathered copies, ours
         erows = None
         if self.bank is not None:
             # After the mirror: the expression is drawn independently of the body, so its eyes
@@ -279,8 +280,8 @@ class PoseSampler:
             "rows_l": rows_l,
             "rows_r": rows_r,
             "erows": erows,
-            "source_frame": index.gather("source_frame", frames).astype(np.int64),
-            "time": index.gather("time", frames),
+            "source_frame": index.gather("source_frame", frames, plan).astype(np.int64),
+            "time": index.gather("time", frames, plan),
             "klass": classes.klass[frames],
         }
 

@@ -146,10 +146,9 @@ class TextureIndex:
 
 def load_index(library: Library) -> TextureIndex:
     """The index of ``library`` (reads the catalog and its stats table, no images)."""
-    import pyarrow.parquet as pq
 
     from ..schema import check_version
-    from ..tables import read_metadata
+    from ..tables import read_metadata, read_parquet
 
     catalog = read_catalog(library)
     if not catalog.entries or not catalog.stats_table:
@@ -163,7 +162,7 @@ def load_index(library: Library) -> TextureIndex:
     check_version(
         meta.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS["textures"]}), "texture stats table", str(path)
     )
-    t = pq.read_table(str(path))
+    t = read_parquet(str(path))
 
     def arr(name):
         return np.asarray(t.column(name).to_pylist())
