@@ -20,6 +20,7 @@ streams to disk in bounded memory.
 from __future__ import annotations
 
 import warnings
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -395,7 +396,15 @@ def sample_poses(
     schema = sampler.schema()
     class_counts = np.zeros(params.components, dtype=np.int64)
     ds_counts = np.zeros(len(sampler.datasets), dtype=np.int64)
-    with TableWriter(out, schema, fmt) as writer, progress.task("sample poses", total=params.n, unit="rows") as task:
+    with (
+        TableWriter(out, schema, fmt) as writer,
+        progress.task("sample poses", total=params.n, unit="rows") as task,
+        ThreadPoolExecutor(1) as background,
+    ):
+        # Row groups are encoded and written on one background thread (pyarrow releases the
+        # GIL) while the next chunk is drawn; at most one write is pending, so memory holds two
+        # chunks and the row groups stay in order (the file is byte-identical to a serial write).
+        pending: Future | None = None
         done = 0
         while done < params.n:
             c = min(CHUNK_ROWS, params.n - done)
@@ -403,10 +412,14 @@ def sample_poses(
             d = sampler.draw(u)
             class_counts += np.bincount(d["klass"], minlength=params.components)
             ds_counts += np.bincount(sampler.dataset_of_seq[d["seq"]], minlength=len(sampler.datasets))
-            cols = sampler.columns(d, np.arange(done, done + c))
-            writer.write(pa.Table.from_pydict(cols, schema=schema))
+            table = pa.Table.from_pydict(sampler.columns(d, np.arange(done, done + c)), schema=schema)
+            if pending is not None:
+                pending.result()  # re-raises the write's error here
+            pending = background.submit(writer.write, table)
             done += c
             task.advance(c)
+        if pending is not None:
+            pending.result()
         result = PoseSampleResult(
             path=out,
             rows=params.n,

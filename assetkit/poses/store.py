@@ -169,11 +169,8 @@ def check_holds(segment: Segment, sequence_id: str, rng: StoredRange) -> None:
 
     A catalog entry must never read rows that another sequence wrote (a segment lost and its
     name reused, a store copied from another library)."""
-    for s in segment.meta.get("sequences", []):
-        if s.get("id") == sequence_id:
-            if (int(s["start"]), int(s["count"])) == (rng.start, rng.count):
-                return
-            break
+    if segment.ranges().get(sequence_id) == (rng.start, rng.count):
+        return
     raise LibraryError(
         f"frame-store segment {rng.segment} does not hold sequence {sequence_id!r} at rows "
         f"{rng.start}..{rng.start + rng.count} as the catalog says; run `assetkit qa` and re-ingest its source",
@@ -194,6 +191,18 @@ class Segment:
         check_version(self.meta.get("schema_version"), STORE_READABLE, "frame-store segment", str(meta_path))
         self.rows = int(self.meta["rows"])
         self._cols: dict[str, np.ndarray] = {}
+        self._ranges: dict[str, tuple[int, int]] | None = None
+
+    def ranges(self) -> dict[str, tuple[int, int]]:
+        """``{sequence id: (start row, row count)}`` as this segment records them (the first
+        record of an id wins), built once: checking every sequence of a catalog is then linear."""
+        if self._ranges is None:
+            ranges: dict[str, tuple[int, int]] = {}
+            for s in self.meta.get("sequences", []):
+                if s.get("id") is not None and s["id"] not in ranges:
+                    ranges[s["id"]] = (int(s["start"]), int(s["count"]))
+            self._ranges = ranges
+        return self._ranges
 
     def column(self, name: str) -> np.ndarray:
         if name not in self._cols:
