@@ -1,8 +1,9 @@
-"""Atomic file writes: write a temp file in the target folder, fsync, then ``os.replace``.
+"""Atomic writes: write a temp file (or folder) beside the target, fsync, then ``os.replace``.
 
 A process killed at any moment leaves either the old file or the new one, never a half-written
-one. Temp names start with ``.tmp-`` so :func:`remove_stale_temps` can sweep what a killed
-writer left behind.
+one. Folders (a frame-store segment, a clothing version folder, pose classes, the default
+library) go the same way through :func:`atomic_folder` / :func:`commit_folder`. Temp names start
+with ``.tmp-`` so :func:`remove_stale_temps` can sweep what a killed writer left behind.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ def _current_umask() -> int:
 
 
 _FILE_MODE = 0o666 & ~_current_umask()
+_DIR_MODE = 0o777 & ~_current_umask()
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -101,41 +103,72 @@ def remove_stale_temps(folder: str | Path) -> list[Path]:
     return removed
 
 
-@contextlib.contextmanager
-def atomic_dir(target: str | Path, sync: bool = True) -> Iterator[Path]:
-    """Yield a temp folder beside ``target``; on clean exit its files are fsynced and it is
-    renamed to ``target`` (which must not exist), so a killed writer never leaves a half folder.
-
-    ``sync=False`` skips the fsyncs: the caller must call :func:`fsync_tree` on ``target``
-    before it commits anything that refers to the folder (batching many folders' flushes)."""
-    import shutil
-
+def temp_folder(target: str | Path) -> Path:
+    """A new empty temp folder beside ``target`` (``.tmp-<name>-XXXX``), to fill and then
+    :func:`commit_folder`; :func:`remove_stale_temps` sweeps it if the writer is killed."""
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=TEMP_PREFIX, dir=target.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{target.name}-", dir=target.parent))
+    os.chmod(tmp, _DIR_MODE)  # mkdtemp makes 0700 folders; readers need more
+    return tmp
+
+
+def commit_folder(tmp: str | Path, target: str | Path, *, replace: bool = False, sync: bool = True) -> None:
+    """Move the filled temp folder ``tmp`` to ``target`` atomically and durably.
+
+    Every file and folder inside is fsynced first (:func:`fsync_tree`), then one rename puts it
+    in place and the parent folder is fsynced, so after a crash ``target`` is either absent (or
+    the old one) or complete. ``replace``: an existing ``target`` is swapped out (renamed aside,
+    then deleted; readers see the old folder or the new, or for an instant none); otherwise an
+    existing ``target`` raises :class:`FileExistsError` and ``tmp`` is left for the caller.
+    ``sync=False`` skips the fsyncs: the caller must :func:`fsync_tree` ``target`` before it
+    commits anything that refers to it (batching many folders' flushes).
+    """
+    tmp, target = Path(tmp), Path(target)
+    if sync:
+        fsync_tree(tmp, parent=False)
+    old = None
+    if target.exists():
+        if not replace:
+            raise FileExistsError(target)
+        old = Path(tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{target.name}-old-", dir=target.parent))
+        os.replace(target, old / target.name)
+    os.replace(tmp, target)
+    if sync:
+        _fsync_dir(target.parent)
+    if old is not None:
+        import shutil
+
+        shutil.rmtree(old, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def atomic_folder(target: str | Path, *, replace: bool = False, sync: bool = True) -> Iterator[Path]:
+    """Yield a temp folder beside ``target``; on clean exit it becomes ``target`` by
+    :func:`commit_folder` (fsynced unless ``sync=False``, one rename). On an exception the temp
+    folder is removed and ``target`` is untouched."""
+    import shutil
+
+    tmp = temp_folder(target)
     try:
         yield tmp
-        if sync:
-            fsync_tree(tmp)
-        os.chmod(tmp, 0o777 & ~_current_umask())  # mkdtemp makes 0700 folders; readers need more
-        os.replace(tmp, target)
-        if sync:
-            _fsync_dir(target.parent)
+        commit_folder(tmp, target, replace=replace, sync=sync)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 
-def fsync_tree(folder: str | Path) -> None:
-    """fsync every file under ``folder``, the folder itself and its parent (durable before a
-    catalog names it)."""
+def fsync_tree(folder: str | Path, *, parent: bool = True) -> None:
+    """fsync every file under ``folder``, every folder in it, ``folder`` itself and (``parent``)
+    its parent: durable before a catalog names it."""
     folder = Path(folder)
-    for dirpath, _, filenames in os.walk(folder):
+    for dirpath, _, filenames in os.walk(folder, topdown=False):
         for name in filenames:
-            with open(Path(dirpath) / name, "rb+") as fh:
+            with open(Path(dirpath) / name, "rb") as fh:
                 os.fsync(fh.fileno())
         _fsync_dir(Path(dirpath))
-    _fsync_dir(folder.parent)
+    if parent:
+        _fsync_dir(folder.parent)
 
 
 def prune_versions(root: str | Path, base: str, live: set[str], depth: int) -> list[Path]:

@@ -20,23 +20,23 @@ from pathlib import Path
 import numpy as np
 
 from .. import usd
-from ..atomic import atomic_dir, prune_versions
+from ..atomic import atomic_folder, prune_versions
 from ..errors import AssetkitError, BadImage, BadMesh, BadSidecar, UnreadableFile
 from ..hashing import combine_hashes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import is_disk_full, library_write_error, rejection
+from . import paths
 from .catalog import ClothingEntry, read_catalog, write_catalog
 from .categories import GARMENT, category_names
-from .findings import Finding, errors
+from .findings import Finding, errors, finding
 from .maps import CHECK_MAX_PIXELS, IMAGE_SUFFIXES, check_garment_maps, read_map, write_opengl_normal_map
 from .materials import MATERIAL_ROLES
 from .meshes import check_accessory_folder, check_uv
 from .payload import write_payload
 from .sidecar import SIDECAR_NAME, read_sidecar
 
-DATA = "clothing"
 MAX_MESSAGES = 4  # error messages quoted in a rejection; the rest are counted
 
 
@@ -90,7 +90,7 @@ def check_textures(folder: Path, asset_id: str) -> list[Finding]:
             try:
                 read_map(p, "texture", max_pixels=CHECK_MAX_PIXELS)
             except AssetkitError as exc:
-                out.append(Finding("error", "mesh.textures", exc.message, asset_id, p.name))
+                out.append(finding("error", "mesh.textures", exc.message, asset_id, p.name))
     return out
 
 
@@ -125,13 +125,13 @@ def _store(
     """Copy the asset into its version folder (built under a temp name, then renamed into
     place, so a killed ingest leaves no half folder). ``derive(tmp_dir)`` writes derived files.
     Returns (folder relative to the library root, absolute folder)."""
-    rel = f"data/{DATA}/{asset_id}/{source_sha.split(':')[1][:12]}"
+    rel = paths.version_dir(asset_id, source_sha)
     final = library.root / rel
     if final.is_dir():  # same content stored before: version folders are never modified
         return rel, final
-    with atomic_dir(final) as tmp:
+    with atomic_folder(final) as tmp:
         for f in files:
-            dst = tmp / "files" / f
+            dst = tmp / paths.FILES / f
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(folder / f, dst)
         derive(tmp)
@@ -361,4 +361,4 @@ def _ingested_message(e: ClothingEntry) -> str:
 def garbage_collect(library: Library, live: set[str]) -> list[Path]:
     """Remove version folders under ``data/clothing/`` that no catalog entry points to, and
     temp folders killed ingests left. Call under the library lock, after the catalog is written."""
-    return prune_versions(library.root, f"data/{DATA}", live, depth=2)
+    return prune_versions(library.root, paths.DATA, live, depth=2)

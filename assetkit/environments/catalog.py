@@ -148,3 +148,8 @@ def read_catalog(library: Library) -> EnvCatalog:
         )
         catalog.entries[entry.env_id] = entry
     return catalog
+
+
+def referenced_files(library: Library, catalog: EnvCatalog) -> list[tuple[str, str, str | None]]:
+    """``(asset, file, sha256)`` of every stored file of every catalogued environment."""
+    return [(e.env_id, rel, sha) for e in catalog.sorted_entries() for rel, sha in sorted(e.files.items())]

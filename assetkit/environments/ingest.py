@@ -15,7 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..atomic import atomic_dir, fsync_tree, prune_versions
+from ..atomic import atomic_folder, fsync_tree, prune_versions
 from ..hashing import combine_hashes, sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
@@ -88,7 +88,7 @@ def process_map(
     if final.is_dir():  # stored before (version folders are never modified): measure the copy
         header, rgb, stats = _measure(final / src.path.name)
     else:
-        with atomic_dir(final, sync=sync) as tmp:
+        with atomic_folder(final, sync=sync) as tmp:
             (tmp / src.path.name).write_bytes(data)
             header, rgb, stats = _measure(tmp / src.path.name, src.path)
             latlong.write_png(tmp / THUMBNAIL, latlong.tone_map(rgb))
