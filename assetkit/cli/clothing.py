@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json
+from .app import FormatOpt, Gender, JsonOpt, LibraryOpt, command, emit_json, open_lib
 
 
 def _parse_probs(items: list[str]) -> dict[str, float]:
@@ -36,7 +36,7 @@ def sample_clothing_cmd(
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed: same library, options and seed give the same bytes.")] = 0,
     out: Annotated[Path, typer.Option(help="Output table.")] = Path("outfits.parquet"),
-    fmt: Annotated[str | None, typer.Option("--format", help="parquet | csv | jsonl (default: from --out).")] = None,
+    fmt: FormatOpt = None,
     config: Annotated[Path | None, typer.Option(help='JSON or TOML file: {"probabilities": {name: p}}.')] = None,
     prob: Annotated[
         list[str] | None,
@@ -47,9 +47,9 @@ def sample_clothing_cmd(
         ),
     ] = None,
     gender: Annotated[
-        str | None,
+        Gender | None,
         typer.Option(
-            help="Gender of every identity (male | female | neutral): only garments that fit it. Default: not given."
+            help="Gender of every identity: only garments that fit it. Default: not given.", show_default=False
         ),
     ] = None,
     identities: Annotated[
@@ -65,20 +65,22 @@ def sample_clothing_cmd(
     Rules: no ring or bracelet on a gloved hand, one watch per wrist at most, one facewear
     item, no garments in UV coverage conflict, gender fit respected when --gender or
     --identities gives it.
-    """
-    from ..clothing.outfits import OutfitConfig, write_outfit_table
-    from ..default_library import resolve_library
-    from ..errors import BadArgument
 
-    if n is not None and n < 0:
-        raise BadArgument(f"--n must be >= 0, got {n}")
-    if n is None and identities is None:
-        n = 100_000
-    cfg = OutfitConfig.from_file(config) if config is not None else OutfitConfig()
-    if prob:
-        cfg = cfg.with_overrides(_parse_probs(prob))
-    lib = resolve_library(library)
-    result = write_outfit_table(lib, n, seed, out, cfg, gender=gender, fmt=fmt, identities=identities)
+    Example:
+
+    
+        assetkit sample-clothing --n 1000 --gender female --prob glasses=0.4 --out outfits.parquet
+    """
+    result = open_lib(library).sample_clothing(
+        n,
+        seed,
+        out=out,
+        fmt=fmt,
+        probabilities=_parse_probs(prob) if prob else None,
+        config=config,
+        gender=gender,
+        identities=identities,
+    )
     if json_out:
         emit_json(
             {

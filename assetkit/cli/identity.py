@@ -3,20 +3,40 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, app, command, emit_json, err, handle_errors, progress_sink
+from .app import (
+    TYPER_SETTINGS,
+    FormatOpt,
+    Gender,
+    JsonOpt,
+    LibraryOpt,
+    app,
+    command,
+    emit_json,
+    err,
+    handle_errors,
+    help_when_bare,
+    open_lib,
+    progress_sink,
+)
 
 identity_app = typer.Typer(
     name="identity",
     help="Fit and use identity models: gendered→neutral body shape transfer, face identity Gaussians.",
-    no_args_is_help=True,
     add_completion=False,
-    context_settings={"help_option_names": ["-h", "--help"]},
+    **TYPER_SETTINGS,
 )
 app.add_typer(identity_app, name="identity")
+
+
+@identity_app.callback()
+def _identity(ctx: typer.Context) -> None:
+    """Fit and use identity models: gendered→neutral body shape transfer, face identity Gaussians."""
+    help_when_bare(ctx)
+
 
 LockTimeoutOpt = Annotated[float, typer.Option(help="Seconds to wait for another writer of the library.")]
 
@@ -44,14 +64,13 @@ def fit_body_cmd(
     Without model files, the embedded default library's synthetic models are used. Reports
     the fit residuals and, per gender, the RMS and max rest-pose vertex distance (mm) between
     the gendered shape and its neutral transfer.
-    """
-    from ..default_library import resolve_library
-    from ..identity.fits import fit_body_into
 
-    lib = resolve_library(library)
-    stored = fit_body_into(
-        lib, {"male": male, "female": female, "neutral": neutral}, samples=samples, seed=seed, lock_timeout=lock_timeout
-    )
+    Example:
+
+    
+        assetkit identity fit-body --library mylib --male m.npz --female f.npz --neutral n.npz
+    """
+    stored = open_lib(library).fit_body(male, female, neutral, samples=samples, seed=seed, lock_timeout=lock_timeout)
     if json_out:
         emit_json({"path": str(stored.path), "fit_hash": stored.fit_hash, **stored.fit.report()})
         return
@@ -79,10 +98,11 @@ def transfer_betas_cmd(
         ),
     ] = None,
     gender: Annotated[
-        str | None,
+        Gender | None,
         typer.Option(
-            help="Gender of the betas: male, female or neutral (neutral "
-            "passes them through). Default: the --from-file's."
+            help="Gender of the betas (neutral passes them through). Default: the --from-file's.",
+            case_sensitive=False,
+            show_default=False,
         ),
     ] = None,
     from_file: Annotated[
@@ -94,25 +114,32 @@ def transfer_betas_cmd(
     library: LibraryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Convert gendered betas (for example an AMASS subject's) to neutral betas and print them."""
-    from ..default_library import resolve_library
-    from ..errors import BadArgument
-    from ..identity.fits import betas_from_file, betas_length_note, to_neutral_betas
+    """Convert gendered betas (for example an AMASS subject's) to neutral betas and print them.
 
+    Example:
+
+    
+        assetkit identity transfer-betas --gender female 0.5 -1.2
+    """
+    from ..errors import BadArgument
+    from ..identity.fits import betas_from_file, betas_length_note
+
+    values: list[float] | None = betas
+    given: str | None = gender
     if from_file is not None:
         if betas:
             raise BadArgument("give betas either on the command line or with --from-file, not both")
-        betas, file_gender = betas_from_file(from_file)
-        gender = gender or file_gender
-    if betas is None or len(betas) == 0:
+        from_betas, file_gender = betas_from_file(from_file)
+        values, given = [float(x) for x in from_betas], gender or file_gender
+    if values is None or len(values) == 0:
         raise BadArgument("no betas given: pass them as arguments or with --from-file")
-    if gender is None:
+    if given is None:
         raise BadArgument("--gender is required (male, female or neutral)")
-    lib = resolve_library(library)
-    note = betas_length_note(lib, gender, betas)
+    lib = open_lib(library)
+    note = betas_length_note(lib.folder, given, values)
     if note:
         err(f"note: {note}")
-    out = [float(x) for x in to_neutral_betas(lib, gender, betas)]
+    out = lib.transfer_betas(given, values)
     if json_out:
         emit_json(out)
     else:
@@ -129,17 +156,21 @@ def fit_face_cmd(
         ),
     ] = None,
     shrinkage: Annotated[
-        str, typer.Option(help="auto (Ledoit-Wolf when rows < 10 × dims), ledoit-wolf or none.")
+        Literal["auto", "ledoit-wolf", "none"],
+        typer.Option(help="Covariance shrinkage: auto (Ledoit-Wolf when rows < 10 × dims), ledoit-wolf or none."),
     ] = "auto",
     library: LibraryOpt = None,
     lock_timeout: LockTimeoutOpt = 60.0,
     json_out: JsonOpt = False,
 ) -> None:
-    """Fit face identity Gaussians (mean, full covariance) for male, female and everyone."""
-    from ..default_library import resolve_library
-    from ..identity.fits import fit_face_into
+    """Fit face identity Gaussians (mean, full covariance) for male, female and everyone.
 
-    stored = fit_face_into(resolve_library(library), table, shrinkage=shrinkage, lock_timeout=lock_timeout)
+    Example:
+
+    
+        assetkit identity fit-face faces.parquet --library mylib --shrinkage auto
+    """
+    stored = open_lib(library).fit_face(table, shrinkage=shrinkage, lock_timeout=lock_timeout)
     if json_out:
         emit_json({"path": str(stored.path), "fit_hash": stored.fit_hash, **stored.fit.report()})
         return
@@ -167,19 +198,20 @@ def sample_identities_cmd(
     ] = "1,1,1",
     body_sd: Annotated[float, typer.Option(help="Scale of the body shape draws β ~ N(0, sd² I).")] = 1.0,
     out: Annotated[Path, typer.Option(help="Output table (.parquet, .csv or .jsonl).")] = Path("identities.parquet"),
-    fmt: Annotated[str | None, typer.Option("--format", help="parquet, csv or jsonl (default: from --out).")] = None,
+    fmt: FormatOpt = None,
     library: LibraryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Sample identities: gender, neutral-space body betas and a face identity per row."""
-    from ..default_library import resolve_library
-    from ..identity.sample import write_identities
+    """Sample identities: gender, neutral-space body betas and a face identity per row.
 
-    lib = resolve_library(library)
+    Example:
+
+    
+        assetkit sample-identities --n 300 --gender-mix 1,1,1 --out identities.parquet
+    """
+    lib = open_lib(library)
     with progress_sink() as sink:
-        result = write_identities(
-            lib, out, n, seed=seed, gender_mix=gender_mix, body_sd=body_sd, fmt=fmt, progress=sink
-        )
+        result = lib.sample_identities(n, seed, out=out, fmt=fmt, gender_mix=gender_mix, body_sd=body_sd, progress=sink)
     if json_out:
         emit_json(result.to_dict())
     else:

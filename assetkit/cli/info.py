@@ -4,16 +4,19 @@ from __future__ import annotations
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json
+from .app import JsonOpt, LibraryOpt, command, emit_json, open_lib
 
 
 @command("info")
 def info_cmd(library: LibraryOpt = None, json_out: JsonOpt = False) -> None:
-    """Summarise the library: sequences, frames, hours, datasets, hand coverage, libraries."""
-    from ..default_library import resolve_library
-    from ..info import library_info
+    """Summarise the library: sequences, frames, hours, datasets, hand coverage, libraries.
 
-    info = library_info(resolve_library(library))
+    Example:
+
+    
+        assetkit info --json
+    """
+    info = open_lib(library).info()
     if json_out:
         emit_json(info)
         return

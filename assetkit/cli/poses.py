@@ -4,19 +4,32 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
 from ..poses.tpose import DEFAULT_TPOSE_THRESHOLD
-from .app import JsonOpt, LibraryOpt, SchedulerOpt, WorkersOpt, command, emit_json, err, progress_sink
+from .app import (
+    FormatOpt,
+    JsonOpt,
+    LibraryOpt,
+    SchedulerOpt,
+    WorkersOpt,
+    command,
+    emit_json,
+    err,
+    open_lib,
+    progress_sink,
+)
 
 # Pose-sampler options, shared by `sample-poses` and `sample` (render recipes).
 TposeWeightOpt = Annotated[
     float, typer.Option(help="Weight factor of a T-pose frame (c = 1 - tpose_prob * (1 - tpose_weight)).")
 ]
 InterestPowerOpt = Annotated[float, typer.Option(help="Power p of the mean joint angle in w = c * m^p.")]
-BalanceOpt = Annotated[str, typer.Option(help="none | dataset (equal total weight per dataset).")]
+BalanceOpt = Annotated[
+    Literal["none", "dataset"], typer.Option(help="Dataset balance: none, or dataset (equal total weight per dataset).")
+]
 MirrorProbOpt = Annotated[float, typer.Option(help="Probability of mirroring a row left/right.")]
 HandSpliceProbOpt = Annotated[float, typer.Option(help="Probability of splicing MANO hands over captured ones.")]
 ExpressionPowerOpt = Annotated[float, typer.Option(help="Power of mean blendshape activation in expression weights.")]
@@ -45,15 +58,24 @@ def classify_poses_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Fit pose classes (GMM over body-joint rotations) and find the T-pose classes by their
-    distance from the rest pose."""
-    from ..default_library import resolve_library
-    from ..poses.classify import fit_classes
+    distance from the rest pose.
+
+    Example:
+
+    \b
+        assetkit classify-poses --components 8 --seed 0 --tpose-threshold 0.75
+    """
     from ..poses.tpose import describe_tpose
 
-    lib = resolve_library(library)
-    with progress_sink() as sink, lib.lock(lock_timeout, derived=True):
-        classes = fit_classes(
-            lib, components=components, seed=seed, subsample=subsample, tpose_threshold=tpose_threshold, progress=sink
+    lib = open_lib(library)
+    with progress_sink() as sink:
+        classes = lib.classify_poses(
+            components=components,
+            seed=seed,
+            subsample=subsample,
+            tpose_threshold=tpose_threshold,
+            lock_timeout=lock_timeout,
+            progress=sink,
         )
     meta = classes.meta
     if not classes.tpose_classes:
@@ -82,7 +104,7 @@ def sample_poses_cmd(
     n: Annotated[int, typer.Option("--n", help="Rows (images) to sample.")] = 100_000,
     seed: Annotated[int, typer.Option(help="Seed: same library, options and seed give the same bytes.")] = 0,
     out: Annotated[Path, typer.Option(help="Output table.")] = Path("pose_samples.parquet"),
-    fmt: Annotated[str | None, typer.Option("--format", help="parquet | csv | jsonl (default: from --out).")] = None,
+    fmt: FormatOpt = None,
     tpose_weight: TposeWeightOpt = 0.05,
     interest_power: InterestPowerOpt = 1.0,
     balance: BalanceOpt = "none",
@@ -97,15 +119,17 @@ def sample_poses_cmd(
     scheduler: SchedulerOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Write the pose sampling table: poses, hands, eyes and expressions, final values."""
-    from ..default_library import resolve_library
-    from ..errors import AssetkitWarning
-    from ..poses.sample import PoseSampleParams, sample_poses
+    """Write the pose sampling table: poses, hands, eyes and expressions, final values.
 
-    lib = resolve_library(library)
-    params = PoseSampleParams(
-        n=n,
-        seed=seed,
+    Example:
+
+    
+        assetkit sample-poses --n 1000 --seed 0 --mirror-prob 0.5 --out poses.parquet
+    """
+    from ..errors import AssetkitWarning
+
+    lib = open_lib(library)
+    options = dict(
         tpose_weight=tpose_weight,
         interest_power=interest_power,
         balance=balance,
@@ -123,7 +147,7 @@ def sample_poses_cmd(
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)
         with dask_client(workers, scheduler) as client:
-            result = sample_poses(lib, params, out, fmt, progress=sink, client=client)
+            result = lib.sample_poses(n, seed, out=out, fmt=fmt, progress=sink, client=client, **options)
     for w in caught:
         if issubclass(w.category, AssetkitWarning):
             err(f"warning: {w.message}")

@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
-from .app import EXIT_OK, EXIT_REJECTED, LibraryOpt, SchedulerOpt, WorkersOpt, command, err, progress_sink
+from .app import (
+    EXIT_OK,
+    EXIT_REJECTED,
+    JsonOpt,
+    LibraryOpt,
+    SchedulerOpt,
+    WorkersOpt,
+    command,
+    err,
+    open_lib,
+    progress_sink,
+)
 
 
 def _split(value: str | None) -> list[str] | None:
@@ -68,17 +79,16 @@ def qa_cmd(
         str | None, typer.Option("--skip", help="Skip these rules (ids or groups, comma-separated).")
     ] = None,
     fail_on: Annotated[
-        str,
+        Literal["error", "warning"],
         typer.Option(
             "--fail-on",
-            help="Exit 1 when a finding reaches this level: error "
-            "(failed, or could not check an error rule) | warning "
-            "(any finding).",
+            help="Exit 1 when a finding reaches this level: error (failed, or could not check an error rule), "
+            "or warning (any finding).",
         ),
     ] = "error",
     out: Annotated[Path | None, typer.Option("--out", help="Write the self-contained HTML report here.")] = None,
     json_path: Annotated[
-        Path | None, typer.Option("--json", help="Write the JSON report here ('-' for stdout).")
+        Path | None, typer.Option("--json-out", help="Write the JSON report to this file ('-' for stdout).")
     ] = None,
     no_fit_classes: Annotated[
         bool,
@@ -96,16 +106,21 @@ def qa_cmd(
     ] = False,
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
+    json_stdout: JsonOpt = False,
 ) -> None:
     """Check every catalog of the library: files present and intact, USD valid, maps and poses
     sane, coverage of skin tones, genders and poses. Exit 0 clean, 1 findings at or above
-    --fail-on, 2 the report could not be made."""
-    from ..default_library import resolve_library
+    --fail-on, 2 the report could not be made. --json prints the JSON report on stdout
+    (the summary table then goes nowhere).
+
+    Example:
+
+    
+        assetkit qa --out report.html --json-out report.json --fail-on error
+    """
     from ..errors import BadArgument
-    from ..qa.report_html import write_html_report
-    from ..qa.report_json import report_to_json, write_json_report
+    from ..qa.report_json import report_to_json
     from ..qa.rules import select_rules
-    from ..qa.run import run_qa
 
     if list_rules:
         _print_rules()
@@ -116,25 +131,22 @@ def qa_cmd(
     from ..cluster import check_cluster_options, dask_client
 
     check_cluster_options(workers, scheduler)
-    lib = resolve_library(library)
+    lib = open_lib(library)
+    to_stdout = json_stdout or (json_path is not None and str(json_path) == "-")
     with progress_sink() as sink, dask_client(workers, scheduler) as client:
-        report = run_qa(
-            lib,
+        report = lib.qa(
             _split(rules),
             _split(skip),
-            progress=sink,
             fit_classes=not no_fit_classes,
             rehash=rehash,
+            html=out,
+            json=None if json_path is None or str(json_path) == "-" else json_path,
+            progress=sink,
             client=client,
         )
-    if out is not None:
-        write_html_report(report, out)
-    if json_path is not None:
-        if str(json_path) == "-":
-            typer.echo(report_to_json(report), nl=False)
-        else:
-            write_json_report(report, json_path)
-    if json_path is None or str(json_path) != "-":
+    if to_stdout:
+        typer.echo(report_to_json(report), nl=False)
+    if not to_stdout:
         _print_summary(report)
         typer.echo(
             f"file hashes: {report.hashed_files} computed, {report.cached_hashes} from the size+mtime cache"

@@ -16,6 +16,16 @@ def _summarise(library) -> dict:
     return summarise(library)
 
 
+def _read_catalog(library) -> dict:
+    """The identity "catalog": its stored fits, ``{"body": Stored | None, "face": Stored | None}``."""
+    from .store import load_body_fit, load_face_fit
+
+    return {
+        "body": load_body_fit(library) if library.path(paths.BODY_FIT).is_file() else None,
+        "face": load_face_fit(library) if library.path(paths.FACE_FIT).is_file() else None,
+    }
+
+
 def _qa_rule_modules():
     from ..qa import identity_rules
 
@@ -31,6 +41,7 @@ def _default_part():
 DOMAIN = Domain(
     name=paths.NAME,
     prim=None,
+    read_catalog=_read_catalog,
     summarise=_summarise,
     qa_rule_modules=_qa_rule_modules,
     default_part=_default_part,

@@ -23,6 +23,7 @@ import warnings
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -98,7 +99,10 @@ class PoseSampleParams:
 
 @dataclass
 class PoseSampleResult:
-    path: Path
+    """What :func:`sample_poses` made: ``path`` (None for an in-memory table, then in ``table``),
+    row count, the weight summary and the per-class / per-dataset counts."""
+
+    path: Path | None
     rows: int
     weight_summary: dict
     class_counts_frames: dict[str, int]
@@ -107,10 +111,11 @@ class PoseSampleResult:
     tpose_classes: list[int]
     refitted: bool
     warnings: list[str] = field(default_factory=list)
+    table: Any = field(default=None, repr=False, compare=False)  # pyarrow.Table when path is None
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        d["path"] = str(self.path)
+        d = {k: v for k, v in asdict(self).items() if k != "table"}
+        d["path"] = None if self.path is None else str(self.path)
         return d
 
 
@@ -146,7 +151,7 @@ def pose_table_schema(n_expr: int):
             ("trans", vec(3)),
             ("left_hand_source", pa.string()),
             ("right_hand_source", pa.string()),
-            # Arrow has no zero-width fixed list: without an expression library the lists are empty.
+            # Arrow has no zero-width fixed list: without an expression library both are null.
             ("expression_id", pa.string()),
             ("expression", vec(n_expr) if n_expr else pa.list_(pa.float32())),
         ]
@@ -335,8 +340,9 @@ class PoseSampler:
             cols["expression_id"] = self.bank.ids(d["erows"])
             cols["expression"] = _fixed(self.bank.weights[d["erows"]], self.n_expr)
         else:
-            cols["expression_id"] = pa.array([""] * n)
-            cols["expression"] = pa.array([[]] * n, pa.list_(pa.float32()))
+            # Absent, so null (as every table marks an absent value), not "" and [].
+            cols["expression_id"] = pa.nulls(n, pa.string())
+            cols["expression"] = pa.nulls(n, pa.list_(pa.float32()))
         return {prefix + k: v for k, v in cols.items()}
 
     def metadata(self) -> dict:
@@ -424,21 +430,23 @@ def _chunk_task(job: _ChunkJob) -> tuple[str, np.ndarray, np.ndarray]:
 def sample_poses(
     library: Library,
     params: PoseSampleParams,
-    out: str | Path,
+    out: str | Path | None,
     fmt: str | None = None,
     progress: ProgressSink = NULL_PROGRESS,
     client=None,
 ) -> PoseSampleResult:
     """Write the pose sampling table to ``out``; returns counts and the weight summary.
+    With ``out=None`` nothing is written and the result's ``table`` holds the rows.
 
     ``client``: a ``distributed.Client`` (:mod:`assetkit.cluster`): each chunk of
     :data:`CHUNK_ROWS` rows is drawn on a worker; the table is the same bytes.
     """
     params.validate()
-    out = Path(out)
-    if out.is_dir():
-        raise BadArgument("--out is a folder; give a file name (e.g. poses.parquet)", path=out)
-    fmt = format_from_path(out, fmt)
+    if out is not None:
+        out = Path(out)
+        if out.is_dir():
+            raise BadArgument("--out is a folder; give a file name (e.g. poses.parquet)", path=out)
+        fmt = format_from_path(out, fmt)
     sampler = PoseSampler(library, params, progress)
     for msg in sampler.notes:
         warnings.warn(msg, AssetkitWarning, stacklevel=2)
@@ -514,4 +522,5 @@ def sample_poses(
                 },
             )
         )
+    result.table = writer.table
     return result

@@ -48,7 +48,7 @@ def joint_positions(root_orient: np.ndarray, body_pose: np.ndarray, trans: np.nd
     chain = _ancestors(joint)
     rot = np.broadcast_to(np.eye(3), (n, 3, 3))
     pos = np.asarray(trans, dtype=np.float64) + REST_POSITIONS[0]
-    body = np.asarray(body_pose, dtype=np.float64).reshape(n, -1, 3)
+    body = np.asarray(body_pose, dtype=np.float64).reshape(n, 21, 3)  # not -1: n may be 0 (an empty row range)
     for parent, child in zip(chain[:-1], chain[1:], strict=True):
         local = (
             np.asarray(root_orient, dtype=np.float64)
