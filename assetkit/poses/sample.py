@@ -20,6 +20,7 @@ streams to disk in bounded memory.
 from __future__ import annotations
 
 import warnings
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -249,10 +250,11 @@ class PoseSampler:
         c = u.shape[0]
         frames = np.searchsorted(self.cdf, u[:, U_FRAME], side="right")
         np.minimum(frames, index.n_frames - 1, out=frames)
-        seq = index.sequence_of(frames)
-        pose = index.gather("pose", frames)
-        jaw = index.gather("jaw", frames)
-        trans = index.gather("trans", frames)
+        plan = index.plan(frames)  # one row mapping for the five columns gathered below
+        seq = plan.seq
+        pose = index.gather("pose", frames, plan)
+        jaw = index.gather("jaw", frames, plan)
+        trans = index.gather("trans", frames, plan)
         force = u[:, U_SPLICE] < params.hand_splice_prob
         rows_l = rows_r = np.full(c, -1, dtype=np.int64)
         if self.left_bank is not None:
@@ -263,7 +265,7 @@ class PoseSampler:
                 pose[:, L.RIGHT_HAND], ~self.cap_r[seq] | force, self.right_bank, u[:, U_RIGHT]
             )
         mirrored = u[:, U_MIRROR] < params.mirror_prob
-        pose, jaw, trans = mirror_rows(pose, jaw, trans, mirrored)
+        pose, jaw, trans = mirror_rows(pose, jaw, trans, mirrored, in_place=True)  # gathered copies, ours
         erows = None
         if self.bank is not None:
             # After the mirror: the expression is drawn independently of the body, so its eyes
@@ -284,8 +286,8 @@ class PoseSampler:
             "rows_l": rows_l,
             "rows_r": rows_r,
             "erows": erows,
-            "source_frame": index.gather("source_frame", frames).astype(np.int64),
-            "time": index.gather("time", frames),
+            "source_frame": index.gather("source_frame", frames, plan).astype(np.int64),
+            "time": index.gather("time", frames, plan),
             "klass": classes.klass[frames],
         }
 
@@ -454,12 +456,21 @@ def sample_poses(
     chunks = [(start, min(CHUNK_ROWS, params.n - start)) for start in range(0, params.n, CHUNK_ROWS)]
     with TableWriter(out, schema, fmt) as writer, progress.task("sample poses", total=params.n, unit="rows") as task:
         if client is None:
-            for start, count in chunks:
-                table, kc, dc = _chunk(sampler, params, start, count)
-                class_counts += kc
-                ds_counts += dc
-                writer.write(table)
-                task.advance(table.num_rows)
+            # Row groups are encoded and written on one background thread (pyarrow releases the
+            # GIL) while the next chunk is drawn; at most one write is pending, so memory holds
+            # two chunks and the row groups stay in order (the same bytes as a serial write).
+            with ThreadPoolExecutor(1) as background:
+                pending: Future | None = None
+                for start, count in chunks:
+                    table, kc, dc = _chunk(sampler, params, start, count)
+                    class_counts += kc
+                    ds_counts += dc
+                    if pending is not None:
+                        pending.result()  # re-raises the write's error here
+                    pending = background.submit(writer.write, table)
+                    task.advance(table.num_rows)
+                if pending is not None:
+                    pending.result()
         else:
             # Chunks drawn on the workers travel as Arrow files in a staging folder beside the
             # output, not through the scheduler; this process writes them in row order.
