@@ -324,3 +324,27 @@ def test_usd_findings_name_prim_and_attribute(tmp_path):
     attr.default = [0.0] * 300
     layer.Save()
     assert _ascii_offenders(str(tmp_path / "big.usda")) == ": attribute assetkit:betas of prim /Root/Seq (300 values)"
+
+
+def test_qa_usd_finding_names_attribute_and_prim(tmp_path):
+    """An expression library with 70 blendshapes: its names array trips NVIDIA's ASCII checker,
+    whose own message names only the layer; QA's names the attribute and prim."""
+    from assetkit import usd
+    from assetkit.qa.run import run_qa
+
+    if not usd.nvidia_available():
+        pytest.skip("usd-validation-nvidia is not installed")
+    names = np.array([f"shape{i:02d}" for i in range(70)])
+    tree = make_tree(tmp_path / "src", {"expr/faces.npz": npz_bytes({"weights": np.zeros((5, 70)), "names": names})})
+    lib = Library(tmp_path / "lib")
+    assert ingest(lib, [tree]).ok
+    report = run_qa(lib, rules=["usd.nvidia"])
+    ascii_findings = [f for f in report.findings if f.check == "UsdAsciiPerformanceChecker"]
+    assert ascii_findings, report.findings
+    assert any(
+        "attribute assetkit:blendshapeNames of prim /Library/Poses/PoseLibraries/Expressions/" in f.message
+        and "(70 values)" in f.message
+        for f in ascii_findings
+    ), [f.message for f in ascii_findings]
+    for f in report.findings:
+        assert "(prim /" in f.message or "(attribute " in f.message or "layer as a whole" in f.message, f.message
