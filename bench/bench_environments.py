@@ -109,7 +109,7 @@ def main() -> int:
         f"CPU {decode_cpu:.2f} s"
     )
     print(f"assetkit ingest:          {ingest_s:.2f} s ({args.maps / ingest_s:.1f} maps/s), CPU {ingest_cpu:.2f} s")
-    print(f"ratio decode/ingest:      {decode / ingest_s:.2f} (target >= 0.7; ingest uses --workers 2)")
+    print(f"ratio decode/ingest:      {decode / ingest_s:.2f} (target >= 0.7; ingest uses --threads 2)")
     print(f"2-thread decode:          {decode2:.2f} s; ratio {decode2 / ingest_s:.2f} (same parallelism as ingest)")
     print(f"CPU-time ratio:           {decode_cpu / ingest_cpu:.2f} (the work done, whatever else runs on the machine)")
     return 0

@@ -2,7 +2,7 @@
 
 ::
 
-    python bench/bench_ingest.py [OUT_DIR] [--workers 2] [--cold] [--reingest] [--keep]
+    python bench/bench_ingest.py [OUT_DIR] [--threads 2] [--cold] [--reingest] [--keep]
 
 Builds the source tree once (``bench/paper_library.py``, cached under ``OUT_DIR``, default
 ``/tmp/akbench``), then runs the real CLI in a child process into a fresh library
@@ -58,7 +58,7 @@ def _evict(folder: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("out_dir", nargs="?", type=Path, default=DEFAULT_OUT)
-    ap.add_argument("--workers", type=int, default=2, help="reader threads (default 2)")
+    ap.add_argument("--threads", type=int, default=2, help="reader threads (default 2)")
     ap.add_argument("--reingest", action="store_true", help="also time a no-op re-ingest")
     ap.add_argument("--cold", action="store_true", help="evict the source files from the page cache first")
     ap.add_argument("--keep", action="store_true", help="keep the benchmark library afterwards")
@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(lib)
     if args.cold:
         _evict(sources)
-    wall, report = _run(["ingest", str(sources), "--library", str(lib), "--json", "--workers", str(args.workers)])
+    wall, report = _run(["ingest", str(sources), "--library", str(lib), "--json", "--threads", str(args.threads)])
     rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024  # KiB on Linux
     counts = report["counts"]
     stored = sum(o["frames"] for o in report["outcomes"] if o["status"] == "ingested")
@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         f"source tree       {sources}  ({manifest['files']:,} files, {manifest['bytes'] / 2**30:.2f} GiB, "
         f"rates {manifest['files_by_rate']}; built once in {manifest['build_seconds']} s)"
     )
-    print(f"ingest            {counts}  workers={args.workers}  (page cache: {'cold' if args.cold else 'warm'})")
+    print(f"ingest            {counts}  threads={args.threads}  (page cache: {'cold' if args.cold else 'warm'})")
     print(f"source frames     {src_frames:,}")
     print(f"stored frames     {stored:,} at 30 fps  (store {store_bytes / 2**30:.2f} GiB)")
     print(f"wall time         {wall:.1f} s  (process start to exit, incl. imports and catalog write)")

@@ -35,11 +35,11 @@ def ingest_cmd(
     face_mask: Annotated[Path | None, typer.Option(help="Skin mask image for face textures without their own.")] = None,
     body_mask: Annotated[Path | None, typer.Option(help="Skin mask image for body textures without their own.")] = None,
     lock_timeout: Annotated[float, typer.Option(help="Seconds to wait for another writer of the library.")] = 60.0,
-    workers: Annotated[int, typer.Option(help="Reader threads.")] = 2,
-    dask_workers: Annotated[
+    threads: Annotated[int, typer.Option(help="Reader threads in this process.")] = 2,
+    workers: Annotated[
         int | None,
         typer.Option(
-            "--dask-workers",
+            "--workers",
             help="Decode and measure texture sets on a local Dask cluster of N worker processes (assetkit[dask]).",
             show_default=False,
         ),
@@ -67,8 +67,8 @@ def ingest_cmd(
     lib = open_lib(library, create=True)
     from ..cluster import check_cluster_options, dask_client
 
-    check_cluster_options(dask_workers, scheduler)
-    with progress_sink() as sink, dask_client(dask_workers, scheduler) as client:
+    check_cluster_options(workers, scheduler)
+    with progress_sink() as sink, dask_client(workers, scheduler) as client:
         report = lib.ingest(
             sources or [],  # no sources: migrate the catalogs only
             fps=fps,
@@ -78,7 +78,7 @@ def ingest_cmd(
             face_mask=face_mask,
             body_mask=body_mask,
             lock_timeout=lock_timeout,
-            workers=workers,
+            workers=threads,
             progress=sink,
             client=client,
         )
