@@ -15,7 +15,7 @@ from enum import Enum
 SEVERITIES = ("error", "warning", "info")  # info: a measurement worth recording, not a problem
 
 
-class Outcome(str, Enum):
+class Outcome(str, Enum):  # noqa: UP042 - StrEnum would change str() of members that messages format
     """What a QA rule concluded (empty on a check's finding before a rule judges it)."""
 
     FAILED = "failed"

@@ -82,7 +82,7 @@ def test_outfit_rules(run):
 
     fit = {e.asset_id: e.sidecar.gender_fit for e in read_catalog(run[0]).entries.values()}
     for name, arr in col.items():
-        worn = [fit[a] for a, gg in zip(arr, g) if a is not None and gg == "neutral"]
+        worn = [fit[a] for a, gg in zip(arr, g, strict=True) if a is not None and gg == "neutral"]
         assert set(worn) <= {"unisex"}, name
 
 
@@ -92,7 +92,7 @@ def test_manifest_consistent(run):
     assert len(shards) == 4
     assert shards[0]["rows"][0] == 0 and shards[-1]["rows"][1] == params.n
     total = 0
-    for a, b in zip(shards, shards[1:]):
+    for a, b in zip(shards, shards[1:], strict=False):
         assert a["rows"][1] == b["rows"][0] and a["identities"][1] == b["identities"][0]
     seen = set()
     for s in shards:
@@ -124,7 +124,7 @@ def test_deterministic_and_seed_sensitive(default_lib, tmp_path):
     p = RecipeParams(n=400, seed=9, shards=2, frames_per_identity=2)
     a = write_recipes(default_lib, p, tmp_path / "a")
     b = write_recipes(default_lib, p, tmp_path / "b")
-    for sa, sb in zip(a.manifest["shards"], b.manifest["shards"]):
+    for sa, sb in zip(a.manifest["shards"], b.manifest["shards"], strict=True):
         assert (tmp_path / "a" / sa["file"]).read_bytes() == (tmp_path / "b" / sb["file"]).read_bytes()
     assert (tmp_path / "a" / "manifest.json").read_bytes() == (tmp_path / "b" / "manifest.json").read_bytes()
     c = write_recipes(default_lib, RecipeParams(n=400, seed=10, shards=2, frames_per_identity=2), tmp_path / "c")

@@ -187,7 +187,10 @@ def _bake_lib(tmp_path, fmt):
     face = np.clip(np.array([0.55, 0.32, 0.22]) * (1 + rng.normal(0, 0.08, (24, 24, 3))), 0.02, 0.95)
     body = np.clip(np.array([0.30, 0.20, 0.12]) * (1 + rng.normal(0, 0.04, (24, 24, 3))), 0.02, 0.95)
     if fmt == "png8":
-        enc = lambda x: np.rint(255 * np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055))
+
+        def enc(x):
+            return np.rint(255 * np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055))
+
         write_image(root / "face" / "f_albedo.png", enc(face).astype(np.uint8))
         alpha = np.full((24, 24, 1), 255, np.uint8)
         alpha[:3] = 0  # transparent rows: excluded from the mask and kept as they are

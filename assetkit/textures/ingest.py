@@ -321,7 +321,8 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                     asset_id=s.texture_id,
                     message=(
                         f"{a.width}x{a.height} {a.pixel_format} {a.colour_space}; "
-                        f"Monk {st.monk}, ITA {st.ita_deg:.1f} deg, sRGB mean {tuple(round(v) for v in st.srgb8_mean)}; mask from {entry.mask_source}"
+                        f"Monk {st.monk}, ITA {st.ita_deg:.1f} deg, "
+                        f"sRGB mean {tuple(round(v) for v in st.srgb8_mean)}; mask from {entry.mask_source}"
                         + "".join(f"; warning: {w}" for w in entry.warnings)
                         + _replaced_note(previous, entry)
                     ),
