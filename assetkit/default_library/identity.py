@@ -101,24 +101,126 @@ def planted(seed: int) -> dict:
     return out
 
 
+# The SMPL-H joint tree (parents of joints 0..51), so the synthetic body poses like SMPL-H.
+_SMPLH_PARENTS = (-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19) + tuple(
+    p for wrist, first in ((20, 22), (21, 37)) for f in range(5) for p in (wrist, first + 3 * f, first + 3 * f + 1)
+)
+# Tube height (0..1) of each body joint and the side it sits on (+1 the body's left, x > 0; -1 right; 0 axis).
+# The tube has no arms: every arm and hand joint sits at the shoulder edge and no vertex follows it.
+_JOINT_HEIGHT_SIDE = {
+    0: (0.50, 0), 1: (0.46, 1), 2: (0.46, -1), 3: (0.58, 0), 4: (0.26, 1), 5: (0.26, -1), 6: (0.66, 0),
+    7: (0.05, 1), 8: (0.05, -1), 9: (0.74, 0), 10: (0.015, 1), 11: (0.015, -1), 12: (0.86, 0),
+    13: (0.80, 1), 14: (0.80, -1), 15: (0.91, 0),
+}  # fmt: skip
+# Skinning bands, bottom up: (lowest tube height, joint on the left side, joint on the right side).
+_BANDS = ((0.0, 7, 8), (0.06, 4, 5), (0.26, 1, 2), (0.48, 0, 0), (0.58, 3, 3), (0.66, 6, 6), (0.74, 9, 9),
+          (0.84, 12, 12), (0.88, 15, 15))  # fmt: skip
+BLEND = 0.015  # half-width (tube height) of the blend between neighbouring bands
+# UV layout: tube height bands -> (region of the clothing UV atlas, split into left/right halves).
+FACE_FROM = 0.87  # the head, above this tube height, uses the face texture's UV space (0..1)
+
+
+def _joint_of(h: np.ndarray, left: np.ndarray) -> np.ndarray:
+    """(V,) joint that moves a vertex at tube height ``h`` on the left (bool) or right half."""
+    lows = np.array([b[0] for b in _BANDS])
+    band = np.searchsorted(lows, h, side="right") - 1
+    return np.where(left, np.array([b[1] for b in _BANDS])[band], np.array([b[2] for b in _BANDS])[band])
+
+
+def _skin_weights(h: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """(V, 52) linear-blend skinning weights: the band's joint, box-blended over +-BLEND in height
+    and across the legs' left/right split, rows summing to 1."""
+    side = np.cos(theta)  # +1 at the body's left (x > 0)
+    weights = np.zeros((h.size, JOINTS))
+    rows = np.arange(h.size)
+    for dh in (-BLEND, 0.0, BLEND):
+        for ds in (-0.25, 0.0, 0.25):
+            np.add.at(weights, (rows, _joint_of(np.clip(h + dh, 0.0, 1.0), side + ds > 0)), 1.0 / 9.0)
+    return weights
+
+
+def _joint_regressor(h: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """(52, V): each joint the mean of the vertices of one ring (or of its left/right half) at the
+    joint's tube height, so joints follow the shaped surface as SMPL-H's regressor does."""
+    ring_h = np.linspace(0.0, 1.0, RINGS)
+    reg = np.zeros((JOINTS, h.size))
+    for j in range(JOINTS):
+        height, side = _JOINT_HEIGHT_SIDE.get(j, (0.82, 1 if (j in (16, 18, 20) or 22 <= j < 37) else -1))
+        ring = ring_h[np.abs(ring_h - height).argmin()]
+        sel = np.isclose(h, ring) & ((side == 0) | (np.sign(np.cos(theta)) == side))
+        reg[j, sel] = 1.0 / sel.sum()
+    return reg
+
+
+def uv_layout(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The tube's UV layout: ``vt`` (3F, 2) one UV per face corner (u right, v up), ``ft`` (F, 3)
+    indices into ``vt``, and ``face_region`` (F,) bool, True for head faces.
+
+    Below :data:`FACE_FROM` the tube is laid out on the clothing atlas of
+    :data:`assetkit.default_library.clothing.UV_REGIONS` (torso, pelvis; thighs, shins and
+    feet split into the body's left and right halves), so garment maps and body textures land
+    where they were painted; the head uses the face texture's 0..1 square, the face forward (+z).
+    """
+    from .clothing import UV_REGIONS
+
+    ring, seg = faces // SEGMENTS, faces % SEGMENTS
+    seg = np.where((seg.max(1, keepdims=True) - seg.min(1, keepdims=True) > 1) & (seg == 0), SEGMENTS, seg)
+    h = ring / (RINGS - 1)
+    theta = seg * (2 * np.pi / SEGMENTS)  # (F, 3), continuous within each face
+    hc, tc = h.mean(1), theta.mean(1)
+    uv = np.zeros(faces.shape + (2,))
+    head = hc >= FACE_FROM
+    # Head: u around the head centred on the face (theta = pi/2 is +z), v up the head.
+    rel = theta - np.pi / 2
+    rel -= 2 * np.pi * np.round((tc[:, None] - np.pi / 2) / (2 * np.pi))
+    uv[..., 0] = np.where(head[:, None], 0.5 - rel / (2 * np.pi), 0.0)
+    uv[..., 1] = np.where(head[:, None], 0.04 + 0.92 * (h - FACE_FROM) / (1 - FACE_FROM), 0.0)
+    bands = (  # lowest tube height, region (full circle) or (left, right) regions
+        (0.0, ("foot_l", "foot_r")),
+        (0.06, ("shin_l", "shin_r")),
+        (0.25, ("thigh_l", "thigh_r")),
+        (0.45, "pelvis"),
+        (0.55, "torso"),
+        (FACE_FROM, None),
+    )
+    for (lo, region), (hi, _) in zip(bands[:-1], bands[1:], strict=True):
+        sel = ~head & (hc >= lo) & (hc < hi)
+        v_rel = (h[sel] - lo) / (hi - lo)
+        if isinstance(region, str):
+            boxes = np.array([UV_REGIONS[region]] * int(sel.sum()))
+            u_rel = theta[sel] / (2 * np.pi)
+        else:  # left half: theta in (-pi/2, pi/2); right half: (pi/2, 3pi/2)
+            left = np.cos(tc[sel]) > 0
+            boxes = np.array([UV_REGIONS[region[0] if lf else region[1]] for lf in left])
+            t = theta[sel] - np.where(left, 0.0, np.pi)[:, None]
+            t -= 2 * np.pi * np.round(t.mean(1, keepdims=True) / (2 * np.pi))
+            u_rel = (t + np.pi / 2) / np.pi
+        u_rel, v_rel = np.clip(u_rel, 0.0, 1.0), np.clip(v_rel, 0.0, 1.0)
+        uv[sel, :, 0] = boxes[:, None, 0] + u_rel * (boxes[:, None, 2] - boxes[:, None, 0])
+        uv[sel, :, 1] = boxes[:, None, 1] + v_rel * (boxes[:, None, 3] - boxes[:, None, 1])
+    vt = uv.reshape(-1, 2)
+    ft = np.arange(vt.shape[0], dtype=np.int32).reshape(-1, 3)
+    return vt, ft, head
+
+
 def _model_arrays(template: np.ndarray, basis: np.ndarray, faces: np.ndarray) -> dict[str, np.ndarray]:
-    """The members of an SMPL-H ``model.npz`` for one template (3V,) and basis (3V, K)."""
+    """The members of an SMPL-H ``model.npz`` for one template (3V,) and basis (3V, K), plus the UV
+    layout as SMPL-X's npz release carries it (``vt`` (T,2), ``ft`` (F,3))."""
     v = template.reshape(-1, 3)
-    ring_of = np.arange(VERTICES) // SEGMENTS
-    joint_ring = np.linspace(0, RINGS - 1, JOINTS).round().astype(int)
-    regressor = (ring_of[None] == joint_ring[:, None]).astype(np.float64)
-    regressor /= regressor.sum(axis=1, keepdims=True)
-    nearest = np.abs(ring_of[:, None] - joint_ring[None]).argmin(axis=1)
-    weights = np.eye(JOINTS)[nearest]
-    parents = np.concatenate([[np.iinfo(np.uint32).max], np.arange(JOINTS - 1)])  # root's parent, as SMPL-H
+    _, _, h, theta = _tube()
+    vt, ft, _ = uv_layout(faces)
+    parents = np.array(_SMPLH_PARENTS, dtype=np.int64)
+    parents[0] = np.iinfo(np.uint32).max  # the root's parent, as SMPL-H stores it
     return {
         "v_template": v,
         "shapedirs": basis.reshape(VERTICES, 3, -1),
         "posedirs": np.zeros((VERTICES, 3, POSE_BASIS), dtype=np.float32),  # unused here; real layout
-        "J_regressor": regressor,
-        "weights": weights,
+        "J_regressor": _joint_regressor(h, theta),
+        "weights": _skin_weights(h, theta),
         "kintree_table": np.stack([parents, np.arange(JOINTS)]).astype(np.int64),
         "f": faces.astype(np.uint32),
+        "vt": vt,
+        "ft": ft,
     }
 
 
