@@ -10,6 +10,7 @@ from . import ingest as _ingest  # noqa: F401  (registers commands)
 from . import poses as _poses  # noqa: F401
 from . import qa as _qa  # noqa: F401
 from . import recipes as _recipes  # noqa: F401
+from . import render as _render  # noqa: F401
 from . import textures as _textures  # noqa: F401
 from .app import app
 

@@ -117,7 +117,7 @@ _BANDS = ((0.0, 7, 8), (0.06, 4, 5), (0.26, 1, 2), (0.48, 0, 0), (0.58, 3, 3), (
           (0.84, 12, 12), (0.88, 15, 15))  # fmt: skip
 BLEND = 0.015  # half-width (tube height) of the blend between neighbouring bands
 # UV layout: tube height bands -> (region of the clothing UV atlas, split into left/right halves).
-FACE_FROM = 0.87  # the head, above this tube height, uses the face texture's UV space (0..1)
+FACE_FROM = 0.88  # the head, above this tube height, uses the face texture's UV space (0..1)
 
 
 def _joint_of(h: np.ndarray, left: np.ndarray) -> np.ndarray:
