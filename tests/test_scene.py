@@ -1,0 +1,200 @@
+"""Recipe rows as USD scenes: validation, the skinning convention, fallbacks, compositing, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from assetkit.errors import AssetkitError, BadArgument
+from assetkit.recipes.params import RecipeParams
+from assetkit.recipes.shards import write_recipes
+from assetkit.scene import build_scenes, head_faces, parse_rows
+from assetkit.scene.body import load_body_model
+from assetkit.scene.rows import DEFAULTS, camera_matrix, camera_placement, settings_of
+from assetkit.scene.skin import Garment, composite
+
+
+@pytest.fixture(scope="module")
+def recipes(default_lib, tmp_path_factory):
+    out = tmp_path_factory.mktemp("scene-recipes") / "r"
+    write_recipes(default_lib, RecipeParams(n=4, seed=3), out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def scenes(default_lib, recipes, tmp_path_factory):
+    out = tmp_path_factory.mktemp("scenes")
+    return out, build_scenes(default_lib, recipes, (0, 2), out)
+
+
+def test_scenes_validate_clean_and_record_fallbacks(scenes):
+    out, results = scenes
+    assert [r.row for r in results] == [0, 1]
+    for r in results:
+        assert r.validation_errors == [] and r.validation_warnings == [], r.validation_errors + r.validation_warnings
+        assert set(r.defaulted) == set(DEFAULTS)  # the table has none of issue 13's columns yet
+        assert (out / f"row_{r.row:09d}" / "body_albedo.png").is_file()
+        assert r.segmentation[1] == "/Scene/Human/Body"
+    from pxr import Usd
+
+    stage = Usd.Stage.Open(results[0].path)
+    meta = dict(stage.GetRootLayer().customLayerData)["assetkit"]
+    assert meta["domain"] == "scene" and list(meta["defaulted"]) == list(results[0].defaulted)
+
+
+def test_usdskel_skinning_equals_smpl_lbs(default_lib, recipes, scenes):
+    """pxr's own skinning of the scene reproduces SMPL's LBS of the row (the model's weights)."""
+    import shutil
+
+    from pxr import Usd, UsdGeom, UsdSkel
+
+    out, results = scenes
+    baked = out / "baked.usdc"
+    shutil.copy(results[0].path, baked)
+    stage = Usd.Stage.Open(str(baked))
+    UsdSkel.BakeSkinning(stage.Traverse())
+    got = np.array(UsdGeom.Mesh(stage.GetPrimAtPath("/Scene/Human/Body")).GetPointsAttr().Get(0))
+    rest = np.array(UsdGeom.Mesh(stage.GetPrimAtPath("/Scene/Human/Body")).GetPointsAttr().Get())
+    model = load_body_model(default_lib.root / "sources/identity/smplh_neutral.npz")
+    anim = UsdSkel.Animation(stage.GetPrimAtPath("/Scene/Human/Animation"))
+    quats = np.array([[q.GetReal(), *q.GetImaginary()] for q in anim.GetRotationsAttr().Get(0)])
+    angle = 2 * np.arccos(np.clip(quats[:, 0], -1, 1))
+    axis = quats[:, 1:] / np.maximum(np.linalg.norm(quats[:, 1:], axis=1, keepdims=True), 1e-12)
+    pose = axis * angle[:, None]
+    betas = pq.read_table(next(recipes.glob("*.parquet"))).column("body_betas")[0].as_py()
+    joints = model.rest_joints(model.shaped(np.asarray(betas)))
+    trans = np.array(anim.GetTranslationsAttr().Get(0)[0]) - joints[0]
+    expected = model.pose_vertices(rest, joints, model.world_transforms(joints, pose, trans))
+    # 4 influences per vertex in the scene vs all of the model's: the synthetic body has <= 4.
+    np.testing.assert_allclose(got, expected, atol=1e-4)
+
+
+def test_head_faces_are_the_head(default_lib):
+    model = load_body_model(default_lib.root / "sources/identity/smplh_neutral.npz")
+    heads = head_faces(model)
+    y = model.template[model.faces].mean(axis=1)[:, 1]
+    assert heads.any() and y[heads].min() > 0.86 * y.max() and y[~heads].max() < y[heads].min() + 0.05
+
+
+def test_missing_and_null_columns(recipes):
+    cols = set(DEFAULTS) - {"image_width"}
+    record = {**DEFAULTS, "env_id": "builtin:sun", "camera_look_at": [0.0, 1.0, 0.0], "camera_distance_m": 3.0}
+    s = settings_of(record, cols, 0)
+    assert s.defaulted == ("image_width",) and s.env_id == "builtin:sun" and s.camera_look_at == (0.0, 1.0, 0.0)
+    with pytest.raises(BadArgument, match="row 7: column 'camera_distance_m' is null"):
+        settings_of({**record, "camera_distance_m": None}, cols, 7)
+    with pytest.raises(BadArgument, match="camera_focal_mm must be > 0"):
+        settings_of({**record, "camera_focal_mm": 0}, cols, 1)
+
+
+def test_camera_looks_at_its_target():
+    eye, target = np.array([1.0, 2.0, 3.0]), np.array([0.0, 1.0, 0.0])
+    m = camera_matrix(eye, target, roll_deg=0.0)
+    view = -m[:3, 2]
+    np.testing.assert_allclose(view, (target - eye) / np.linalg.norm(target - eye), atol=1e-12)
+    assert m[1, 1] > 0 and abs(m[1, 0]) < 1e-12  # upright: image x stays horizontal
+    rolled = camera_matrix(eye, target, roll_deg=90.0)
+    np.testing.assert_allclose(rolled[:3, 0], m[:3, 1], atol=1e-12)
+    fixed = {"camera_distance_m": 4.0, "camera_look_at": None, "camera_yaw_deg": 90.0, "camera_pitch_deg": 0.0}
+    s = settings_of({**DEFAULTS, **fixed}, set(DEFAULTS) - {"camera_look_at"}, 0)
+    eye, target = camera_placement(s, np.array([[-1.0, 0.0, -1.0], [1.0, 2.0, 1.0]]))
+    np.testing.assert_allclose(eye, [4.0, 1.0, 0.0], atol=1e-12)  # yaw 90: on +x
+
+
+def test_composite_layers_garments_over_skin(tmp_path):
+    import OpenImageIO as oiio
+
+    def write(name, px, fmt="uint8"):
+        path = tmp_path / name
+        o = oiio.ImageOutput.create(str(path))
+        o.open(str(path), oiio.ImageSpec(px.shape[1], px.shape[0], px.shape[2], fmt))
+        o.write_image(np.ascontiguousarray(px))
+        o.close()
+        return path
+
+    h = w = 64
+    disp = np.full((h, w, 1), 32768, np.uint16)
+    disp[:32] = 40000  # the top half is covered
+    under = Garment(
+        "top/a",
+        {"albedo": write("a.png", np.full((h, w, 3), (255, 0, 0), np.uint8)),
+         "displacement": write("d.png", disp, "uint16")},
+        layer=1, displacement_scale=0.01, displacement_midlevel=0.5,
+    )  # fmt: skip
+    disp2 = np.full((h, w, 1), 32768, np.uint16)
+    disp2[:, :32] = 50000  # the left half
+    over = Garment(
+        "top/b",
+        {"albedo": write("b.png", np.full((h, w, 3), (0, 0, 255), np.uint8)),
+         "displacement": write("e.png", disp2, "uint16")},
+        layer=2, displacement_scale=0.02, displacement_midlevel=0.5,
+    )  # fmt: skip
+    skin = np.full((h, w, 3), 0.3, np.float32)
+    surf = composite(skin, None, [over, under])  # order given does not matter: layers decide
+    assert surf.garments == ("top/a", "top/b")
+    np.testing.assert_allclose(surf.albedo[0, 0], [0, 0, 1], atol=1e-6)  # both: the higher layer
+    np.testing.assert_allclose(surf.albedo[0, 63], [1, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(surf.albedo[63, 63], [0.3, 0.3, 0.3], atol=1e-6)
+    assert surf.displacement[63, 63] == 0.0
+    np.testing.assert_allclose(surf.displacement[0, 63], (40000 / 65535 - 0.5) * 0.01, rtol=1e-4)
+    np.testing.assert_allclose(surf.displacement[0, 0], (50000 / 65535 - 0.5) * 0.02, rtol=1e-4)
+
+
+def test_identity_adjustment_keeps_the_skin(default_lib, recipes):
+    from assetkit.scene.skin import adjusted_skin
+    from assetkit.textures.skintone import linear_to_lab
+
+    row = pq.read_table(next(recipes.glob("*.parquet"))).slice(0, 1).to_pylist()[0]
+    path = default_lib.root / row["skin_body_albedo"]
+    same, mask = adjusted_skin(path, None, np.ones(3), np.zeros(3))
+    shifted, _ = adjusted_skin(path, None, np.ones(3), np.array([-10.0, 0.0, 0.0]))
+    dl = (linear_to_lab(shifted) - linear_to_lab(same))[..., 0][mask]
+    assert mask.mean() > 0.5 and abs(np.median(dl) + 10.0) < 0.5
+    assert np.ptp(same[~mask], axis=0).max() < 1e-6  # the gutter holds one colour, the skin's mean
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"), [("0:10", (0, 10)), ("3", (3, 4)), (":2", (0, 2))]
+)  # fmt: skip
+def test_parse_rows(text, expected):
+    assert parse_rows(text) == expected
+
+
+@pytest.mark.parametrize("text", ["a:b", "5:5", "-1:3", "4:2"])
+def test_parse_rows_errors(text):
+    with pytest.raises(BadArgument, match="--rows"):
+        parse_rows(text)
+
+
+def test_errors_name_the_problem(default_lib, recipes, tmp_path):
+    with pytest.raises(BadArgument, match="out of range"):
+        build_scenes(default_lib, recipes, (50, 60), tmp_path)
+    not_recipes = tmp_path / "poses.parquet"
+    pq.write_table(pa.table({"x": [1]}), not_recipes)
+    with pytest.raises(AssetkitError, match="not a recipe table"):
+        build_scenes(default_lib, not_recipes, (0, 1), tmp_path)
+    other = tmp_path / "model.npz"
+    other.write_bytes((default_lib.root / "sources/identity/smplh_male.npz").read_bytes())
+    with pytest.raises(AssetkitError, match="not the neutral model the library's body fit used"):
+        build_scenes(default_lib, recipes, (0, 1), tmp_path, body_model=other)
+    t = pq.read_table(next(recipes.glob("*.parquet")))
+    env = t.append_column("env_id", pa.array(["studio_01"] * t.num_rows))
+    pq.write_table(env, tmp_path / "env.parquet")
+    with pytest.raises(BadArgument, match="names environment 'studio_01'"):
+        build_scenes(default_lib, tmp_path / "env.parquet", (0, 1), tmp_path / "s", validate=False)
+
+
+def test_cli_scene(default_lib, recipes, tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from assetkit.cli.app import app
+
+    monkeypatch.setenv("ASSETKIT_LIBRARY", str(default_lib.root))
+    res = CliRunner().invoke(app, ["scene", str(recipes), "--rows", "1", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "wrote 1 scene(s)" in res.output and (tmp_path / "row_000000001.usdc").is_file()
+    assert "defaults used" in res.output
+    bad = CliRunner().invoke(app, ["scene", str(recipes), "--rows", "x", "--out", str(tmp_path)])
+    assert bad.exit_code == 2 and "--rows" in bad.output
