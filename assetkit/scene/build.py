@@ -425,7 +425,7 @@ def _prim_name(text: str) -> str:
 
 
 def _textured_material(stage, path: str, albedo: str, roughness: float, ior: float):
-    from pxr import Sdf, UsdShade
+    from pxr import Gf, Sdf, UsdShade
 
     mat = UsdShade.Material.Define(stage, path)
     surface = UsdShade.Shader.Define(stage, f"{path}/Surface")
@@ -433,6 +433,9 @@ def _textured_material(stage, path: str, albedo: str, roughness: float, ior: flo
     surface.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(float(roughness))
     surface.CreateInput("ior", Sdf.ValueTypeNames.Float).Set(float(ior))
     surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
+    if ior <= 1.0:  # purely diffuse: the specular workflow with a black specular colour has no lobe
+        surface.CreateInput("useSpecularWorkflow", Sdf.ValueTypeNames.Int).Set(1)
+        surface.CreateInput("specularColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(0.0, 0.0, 0.0))
     mat.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
     reader = UsdShade.Shader.Define(stage, f"{path}/TexCoord")
     reader.CreateIdAttr("UsdPrimvarReader_float2")
