@@ -22,6 +22,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from timing import timed  # noqa: E402
 
+from assetkit.layout import ensure_layout
+
 V, K, FACE_D = 6890, 16, 260
 
 
@@ -91,7 +93,7 @@ def main() -> None:
 
     lib = Library(out / "lib")
     with lib.lock():
-        lib.ensure_layout()
+        ensure_layout(lib)
     fit_body_into(lib, paths)
     x = rng.normal(size=(600, FACE_D))
     labels = ["male"] * 300 + ["female"] * 300

@@ -13,12 +13,13 @@ from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, pr
 @command("ingest")
 def ingest_cmd(
     sources: Annotated[
-        list[Path],
+        list[Path] | None,
         typer.Argument(
             help="Files or folders to ingest (AMASS/MoSh mocap, MANO hand "
-            "libraries, expression libraries, texture and clothing roots)."
+            "libraries, expression libraries, texture and clothing roots). None: only create the "
+            "library, or migrate an existing one to the current catalog schema."
         ),
-    ],
+    ] = None,
     library: LibraryOpt = None,
     fps: Annotated[float, typer.Option(help="Frame rate to store pose sequences at.")] = 30.0,
     dataset: Annotated[
@@ -37,9 +38,9 @@ def ingest_cmd(
     Each bad file gets a one-line error naming it; the others are ingested. Exits 1 when
     anything was rejected, 2 when the library itself could not be written.
     """
+    from ..default_library import resolve_library
     from ..errors import BadArgument
     from ..ingest import IngestOptions, ingest
-    from ..library import resolve_library
 
     if library is None:
         # The embedded default library is a generated cache; ingesting into it would silently
@@ -59,7 +60,7 @@ def ingest_cmd(
         body_mask=body_mask,
     )
     with progress_sink() as sink:
-        report = ingest(lib, sources, options, sink)
+        report = ingest(lib, sources or [], options, sink)
     for o in report.rejected:
         err(f"rejected: {o.path}: {o.message}")
     if json_out:

@@ -2,7 +2,8 @@
 
 ::
 
-    /Clothing                               Scope, kind assembly (defaultPrim)
+    /Library                                Scope, kind assembly (defaultPrim)
+    /Library/Clothing                       Scope, kind group
       /Garments/<category>/<name>           Scope, kind component: one displacement garment
         /Material                           Material (surface and displacement outputs)
           /Surface                          UsdPreviewSurface
@@ -28,13 +29,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import usd
-from ..library import ROOT_PRIMS, Library
+from ..library import Library
+from . import paths
 from .categories import ACCESSORY, GARMENT, category
 from .materials import author_preview_material
 from .sidecar import Sidecar
 
-DOMAIN = "clothing"
-ROOT = ROOT_PRIMS[DOMAIN]
+DOMAIN = paths.NAME
+ROOT = paths.PRIM
 
 
 @dataclass
@@ -125,7 +127,7 @@ def write_catalog(library: Library, catalog: ClothingCatalog) -> None:
     """Rebuild ``clothing.usda`` from ``catalog`` and replace it atomically (the commit point)."""
     from pxr import Gf, Usd, UsdGeom
 
-    layer, root = usd.new_layer(DOMAIN, ROOT)
+    layer, root = usd.new_domain_layer(DOMAIN, ROOT)
     # LoadNone: the payloads are only referenced here, never opened.
     stage = Usd.Stage.Open(layer, Usd.Stage.LoadNone)
     groups: dict[str, object] = {}
