@@ -25,7 +25,7 @@ def main() -> None:
     args = ap.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="assetkit-bench-render-"))
 
-    from assetkit.library import resolve_library
+    from assetkit.default_library import resolve_library
     from assetkit.recipes.params import RecipeParams
     from assetkit.recipes.shards import write_recipes
     from assetkit.render import render_scenes

@@ -17,7 +17,7 @@ BodyModelOpt = Annotated[
 
 
 def _scenes(library, recipes: Path, rows: str, out: Path, body_model: Path | None) -> list:
-    from ..library import resolve_library
+    from ..default_library import resolve_library
     from ..scene import build_scenes, parse_rows
 
     lib = resolve_library(library)
