@@ -156,13 +156,14 @@ def test_identity_adjustment_keeps_the_skin(default_lib, recipes):
 
 
 @pytest.mark.parametrize(
-    ("text", "expected"), [("0:10", (0, 10)), ("3", (3, 4)), (":2", (0, 2))]
+    ("text", "expected"),
+    [("0:10", (0, 10)), ("3", (3, 4)), (":2", (0, 2)), ("4:", (4, None)), (None, (0, None)), ("", (0, None))],
 )  # fmt: skip
 def test_parse_rows(text, expected):
     assert parse_rows(text) == expected
 
 
-@pytest.mark.parametrize("text", ["a:b", "5:5", "-1:3", "4:2"])
+@pytest.mark.parametrize("text", ["a:b", "5:5", "-1:3", "4:2", "x:", "-2:"])
 def test_parse_rows_errors(text):
     with pytest.raises(BadArgument, match="--rows"):
         parse_rows(text)
@@ -198,3 +199,22 @@ def test_cli_scene(default_lib, recipes, tmp_path, monkeypatch):
     assert "defaults used" in res.output
     bad = CliRunner().invoke(app, ["scene", str(recipes), "--rows", "x", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "--rows" in bad.output
+
+
+def test_same_row_same_bytes(default_lib, recipes, tmp_path):
+    a = build_scenes(default_lib, recipes, (1, 2), tmp_path / "a", validate=False)[0]
+    b = build_scenes(default_lib, recipes, (1, 2), tmp_path / "b", validate=False)[0]
+    for rel in ("row_000000001.usdc", "row_000000001/body_albedo.png", "environments/sky.exr"):
+        assert (tmp_path / "a" / rel).read_bytes() == (tmp_path / "b" / rel).read_bytes(), rel
+    assert a.garments == b.garments
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "text"),
+    [({"samples": 0}, "--samples"), ({"device": "GPU"}, "--device"), ({"passes": ("normals",)}, "unknown pass")],
+)
+def test_render_arguments_checked_first(tmp_path, kwargs, text):
+    from assetkit.render import render_scenes
+
+    with pytest.raises(BadArgument, match=text):
+        render_scenes([tmp_path / "x.usdc"], tmp_path, **kwargs)

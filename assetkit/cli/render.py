@@ -9,14 +9,17 @@ import typer
 
 from .app import EXIT_REJECTED, JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
 
-RowsOpt = Annotated[str, typer.Option("--rows", help="Rows START:STOP (global across shards) or ROW.")]
+RowsOpt = Annotated[
+    str | None,
+    typer.Option("--rows", help="Rows START:STOP (global across shards), START:, or ROW. Default: every row."),
+]
 BodyModelOpt = Annotated[
     Path | None,
     typer.Option(help="Neutral body model .npz the library's body fit used (default: the embedded one)."),
 ]
 
 
-def _scenes(library, recipes: Path, rows: str, out: Path, body_model: Path | None) -> list:
+def _scenes(library, recipes: Path, rows: str | None, out: Path, body_model: Path | None) -> list:
     from ..default_library import resolve_library
     from ..scene import build_scenes, parse_rows
 
@@ -40,9 +43,11 @@ def _report_scenes(results) -> int:
 
 @command("scene")
 def scene_cmd(
-    recipes: Annotated[Path, typer.Argument(help="Recipe folder (manifest.json) or recipe Parquet file.")],
+    recipes: Annotated[Path, typer.Argument(help="Recipe folder (manifest.json) or recipe Parquet file.")] = Path(
+        "recipes"
+    ),
     out: Annotated[Path, typer.Option(help="Output folder for row_<N>.usdc scenes.")] = Path("scenes"),
-    rows: RowsOpt = "0:10",
+    rows: RowsOpt = None,
     body_model: BodyModelOpt = None,
     library: LibraryOpt = None,
     json_out: JsonOpt = False,
@@ -62,12 +67,15 @@ def scene_cmd(
 
 @command("render")
 def render_cmd(
-    inputs: Annotated[list[Path], typer.Argument(help="Scene files (.usd/.usda/.usdc), or a recipe folder/file.")],
+    inputs: Annotated[
+        list[Path] | None,
+        typer.Argument(help="Scene files (.usd/.usda/.usdc) or recipe folders/files. Default: ./recipes."),
+    ] = None,
     out: Annotated[Path, typer.Option(help="Output folder for the images.")] = Path("renders"),
     samples: Annotated[int, typer.Option(help="Cycles samples per pixel.")] = 16,
     device: Annotated[str, typer.Option(help="Cycles device (CPU).")] = "CPU",
     passes: Annotated[str, typer.Option(help="Extra passes written to an EXR: depth,segmentation.")] = "",
-    rows: RowsOpt = "0:10",
+    rows: RowsOpt = None,
     threads: Annotated[int | None, typer.Option(help="Render threads (default: all cores).")] = None,
     body_model: BodyModelOpt = None,
     library: LibraryOpt = None,
@@ -76,6 +84,7 @@ def render_cmd(
     """Render scenes (recipe rows are made into scenes under OUT/scenes first) with Cycles: one PNG per row."""
     from ..render import SCENE_SUFFIXES, render_scenes
 
+    inputs = inputs or [Path("recipes")]  # where `assetkit sample` writes by default
     scenes = [p for p in inputs if p.suffix.lower() in SCENE_SUFFIXES]
     bad_scenes = 0
     for source in (p for p in inputs if p.suffix.lower() not in SCENE_SUFFIXES):

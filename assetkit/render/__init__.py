@@ -98,10 +98,6 @@ def render_scenes(
     progress: ProgressSink = NULL_PROGRESS,
 ) -> list[RenderResult]:
     """Render each scene file to ``out_dir``; a scene that fails is reported in its result, not raised."""
-    if not bpy_available():
-        raise RenderUnavailable(
-            "rendering needs Blender as a Python module: pip install 'assetkit[render]' (bpy 5.0.1, Python 3.11)"
-        )
     if not isinstance(samples, int) or samples < 1:
         raise BadArgument(f"--samples must be a positive integer, got {samples!r}")
     if device.upper() not in DEVICES:
@@ -109,6 +105,10 @@ def render_scenes(
     unknown = [p for p in passes if p not in PASSES]
     if unknown:
         raise BadArgument(f"unknown pass(es) {', '.join(unknown)}; expected {', '.join(PASSES)}")
+    if not bpy_available():
+        raise RenderUnavailable(
+            "rendering needs Blender as a Python module: pip install 'assetkit[render]' (bpy 5.0.1, Python 3.11)"
+        )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [scene_job(Path(s), out, bool(passes)) for s in scenes]

@@ -48,6 +48,7 @@ def render_one(bpy, job: dict, settings: dict) -> dict:
     )
     if "FINISHED" not in result:
         raise RuntimeError(f"Blender's USD importer failed on {job['scene']}")
+    t_import = time.perf_counter() - t0
     cameras = [o for o in scene.objects if o.type == "CAMERA"]
     if not cameras:
         raise RuntimeError(f"{job['scene']} has no camera Blender could import")
@@ -81,6 +82,7 @@ def render_one(bpy, job: dict, settings: dict) -> dict:
     layer.use_pass_z = bool(job.get("exr"))
     layer.use_pass_object_index = bool(job.get("exr"))
     fmt = render.image_settings
+    t1 = time.perf_counter()
     if job.get("exr"):  # written by the render itself: only then does a multilayer file hold every pass
         if hasattr(fmt, "media_type"):  # Blender 5: multilayer EXR is a media type of its own
             fmt.media_type = "MULTI_LAYER_IMAGE"
@@ -96,7 +98,15 @@ def render_one(bpy, job: dict, settings: dict) -> dict:
         fmt.media_type = "IMAGE"
     fmt.file_format, fmt.color_mode, fmt.color_depth = "PNG", "RGB", "8"
     bpy.data.images["Render Result"].save_render(job["png"], scene=scene)
-    return {"scene": job["scene"], "png": job["png"], "exr": job.get("exr"), "seconds": time.perf_counter() - t0}
+    t_render = time.perf_counter() - t1
+    return {
+        "scene": job["scene"],
+        "png": job["png"],
+        "exr": job.get("exr"),
+        "seconds": time.perf_counter() - t0,
+        "import_seconds": t_import,
+        "render_seconds": t_render,
+    }
 
 
 def main(argv: list[str]) -> int:

@@ -76,7 +76,7 @@ def head_faces(model: BodyModel, head_joint: int = 15) -> np.ndarray | None:
 def build_scenes(
     library: Library,
     recipes: str | Path,
-    rows: tuple[int, int],
+    rows: tuple[int, int | None],
     out_dir: str | Path,
     *,
     body_model: str | Path | None = None,
@@ -84,7 +84,8 @@ def build_scenes(
     validate: bool = True,
     progress: ProgressSink = NULL_PROGRESS,
 ) -> list[SceneResult]:
-    """Write one scene per recipe row in ``rows`` [start, stop) to ``out_dir``; see the module docstring."""
+    """Write one scene per recipe row in ``rows`` [start, stop) (stop None: every row from start) to
+    ``out_dir``; see the module docstring."""
     out = Path(out_dir)
     options = options or SceneOptions()
     start, stop = rows

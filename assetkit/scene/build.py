@@ -127,7 +127,8 @@ def build_scene(
     pose = _row_pose(record, model.joints)
     trans = np.asarray(record["pose_trans"], dtype=np.float64)
     clothing = read_clothing(library)
-    garments, accessories = [], []
+    garments: list[S.Garment] = []
+    accessories: list = []
     for col in sorted(c for c in columns if c.startswith("outfit_")):
         asset = record[col]
         if not asset:

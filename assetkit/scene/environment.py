@@ -67,7 +67,11 @@ def write_builtin(name: str, folder: Path) -> Path | None:
         return path
     with atomic_path(path, suffix=".exr") as tmp:
         out = oiio.ImageOutput.create(str(tmp))
-        out.open(str(tmp), oiio.ImageSpec(WIDTH, HEIGHT, 3, "float"))
+        if out is None:
+            raise BadArgument(f"OpenImageIO cannot write EXR ({oiio.geterror().strip()})", path=path)
+        spec = oiio.ImageSpec(WIDTH, HEIGHT, 3, "float")
+        spec.attribute("DateTime", "2000:01:01 00:00:00")  # a fixed stamp: same inputs, same bytes
+        out.open(str(tmp), spec)
         out.write_image(np.ascontiguousarray(img))
         out.close()
     return path

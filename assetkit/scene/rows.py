@@ -16,13 +16,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..errors import BadArgument, UnreadableFile
 
 # Defaults for tables without the environment/camera columns (docs/rendering.md, "Fallbacks").
-DEFAULTS: dict[str, object] = {
+DEFAULTS: dict[str, Any] = {
     "env_id": "",  # "" = the built-in daylight sky (:mod:`assetkit.scene.environment`)
     "env_rotation_deg": 0.0,
     "env_exposure_ev": 0.0,
@@ -60,8 +61,20 @@ class SceneSettings:
     defaulted: tuple[str, ...] = field(default=())
 
 
-def parse_rows(text: str) -> tuple[int, int]:
-    """``"a:b"`` -> (a, b); ``"a"`` -> (a, a + 1); ``":b"`` -> (0, b). Raises :class:`BadArgument`."""
+def parse_rows(text: str | None) -> tuple[int, int | None]:
+    """``"a:b"`` -> (a, b); ``"a"`` -> (a, a + 1); ``":b"`` -> (0, b); ``"a:"`` / ``None`` / ``""`` -> to
+    the end (``stop`` None). Raises :class:`BadArgument`."""
+    if text is None or not text.strip():
+        return 0, None
+    if text.strip().endswith(":") and text.count(":") == 1:
+        head = text.strip()[:-1]
+        try:
+            start = int(head) if head else 0
+        except ValueError:
+            raise BadArgument(f"--rows takes START:STOP or ROW (integers), got {text!r}") from None
+        if start < 0:
+            raise BadArgument(f"--rows {text!r}: need 0 <= START")
+        return start, None
     try:
         if ":" in text:
             a, b = text.split(":", 1)
@@ -90,14 +103,17 @@ def recipe_files(source: str | Path) -> list[Path]:
     return [path]
 
 
-def read_recipe_rows(source: str | Path, start: int, stop: int):
-    """Rows ``[start, stop)`` (clipped to the table) as a ``pyarrow.Table`` and the table's metadata dict."""
+def read_recipe_rows(source: str | Path, start: int, stop: int | None):
+    """Rows ``[start, stop)`` (clipped to the table; ``stop`` None: to the end) as a ``pyarrow.Table``
+    and the table's metadata dict."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     from ..interchange.read_row import _parquet_meta
 
-    parts, meta, offset = [], {}, 0
+    parts: list = []
+    meta: dict = {}
+    offset = 0
     for f in recipe_files(source):
         try:
             pf = pq.ParquetFile(str(f))
@@ -109,7 +125,7 @@ def read_recipe_rows(source: str | Path, start: int, stop: int):
             )
         meta = meta or _parquet_meta(pf)
         n = pf.metadata.num_rows
-        lo, hi = max(start - offset, 0), min(stop - offset, n)
+        lo, hi = max(start - offset, 0), n if stop is None else min(stop - offset, n)
         if lo < hi:
             parts.append(pf.read().slice(lo, hi - lo))
         offset += n
@@ -120,7 +136,8 @@ def read_recipe_rows(source: str | Path, start: int, stop: int):
 
 def settings_of(record: dict, columns: set[str], row: int) -> SceneSettings:
     """The :class:`SceneSettings` of one row (``record``: column -> value) given the table's columns."""
-    values, defaulted = {}, []
+    values: dict[str, Any] = {}
+    defaulted: list[str] = []
     for name, default in DEFAULTS.items():
         if name not in columns:
             values[name] = default
