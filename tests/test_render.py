@@ -131,20 +131,31 @@ def _interior(mask):
 
 
 def test_rotating_the_sun_moves_the_ground_shadow(rendered):
-    def shadow_centroid(name):
+    """The built-in sun sits at +X (a quarter of the map's width, the latlong convention); the camera
+    looks down -Z with +X to the right. Unrotated, the shadow falls to the left of the body (-X);
+    rotated 90° about +Y the sun goes to -Z, behind the body, and the shadow comes towards the
+    camera: lower in the image."""
+
+    def centroids(name):
         png, passes = rendered[name]
         lum = png.astype(float).mean(axis=2)
-        ground = passes["segmentation"] == 0
+        seg = passes["segmentation"]
+        ground = seg == 0
         lower = np.zeros_like(ground)
         lower[SIZE[1] // 2 :] = True  # the ground fills the lower half of the frame
         region = ground & lower
         dark = region & (lum < 0.6 * np.median(lum[region]))
         assert dark.sum() >= 5, name
         ys, xs = np.nonzero(dark)
-        return np.array([xs.mean(), ys.mean()])
+        by, bx = np.nonzero(seg == 1)
+        return np.array([xs.mean(), ys.mean()]), np.array([bx.mean(), by.max()])
 
-    moved = np.linalg.norm(shadow_centroid("sun0") - shadow_centroid("sun90"))
-    assert moved > 4.0, moved  # pixels, in a 96-wide image
+    shadow0, body0 = centroids("sun0")
+    shadow90, body90 = centroids("sun90")
+    assert np.linalg.norm(shadow0 - shadow90) > 4.0  # pixels, in a 96-wide image
+    assert shadow0[0] < body0[0] - 3  # sun at +X: shadow on the left
+    assert abs(shadow90[0] - body90[0]) < abs(shadow0[0] - body0[0])  # sun behind: shadow not sideways
+    assert shadow90[1] > shadow0[1]  # ... but towards the camera
 
 
 def test_rows_with_different_environments_differ(rendered):

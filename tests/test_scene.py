@@ -218,3 +218,48 @@ def test_render_arguments_checked_first(tmp_path, kwargs, text):
 
     with pytest.raises(BadArgument, match=text):
         render_scenes([tmp_path / "x.usdc"], tmp_path, **kwargs)
+
+
+def test_expression_blend_shapes_where_the_model_has_them(default_lib, recipes, tmp_path):
+    """A model with ``exprdirs`` gets one BlendShape per expression, weighted by the row; UsdSkel's
+    skinning then equals LBS of ``rest + Σ w_k exprdirs_k``. Both validators stay clean."""
+    import shutil
+
+    from pxr import Usd, UsdGeom, UsdSkel
+
+    from assetkit.scene.build import build_scene
+    from assetkit.usd import validate_usd
+
+    src = default_lib.root / "sources/identity/smplh_neutral.npz"
+    with np.load(src) as npz:
+        arrays = dict(npz)
+    rng = np.random.default_rng(4)
+    record = pq.read_table(next(recipes.glob("*.parquet"))).slice(0, 1).to_pylist()[0]
+    k = min(5, len(record["pose_expression"]))
+    arrays["exprdirs"] = rng.normal(0, 0.003, (arrays["v_template"].shape[0], 3, k))
+    np.savez(tmp_path / "expr_model.npz", **arrays)
+    model = load_body_model(tmp_path / "expr_model.npz")
+    record.update({c: None for c in record if c.startswith("outfit_")})
+    settings = settings_of(record, set(record), 0)
+    result = build_scene(default_lib, model, record, set(record), settings, tmp_path / "s.usdc", row=0)
+    findings = [f for f in validate_usd(result.path) if f.severity in ("error", "warning")]
+    assert findings == []
+    baked = tmp_path / "baked.usdc"
+    shutil.copy(result.path, baked)
+    stage = Usd.Stage.Open(str(baked))
+    body = UsdGeom.Mesh(stage.GetPrimAtPath("/Scene/Human/Body"))
+    assert len(UsdSkel.BindingAPI(body.GetPrim()).GetBlendShapesAttr().Get()) == k
+    rest = np.array(body.GetPointsAttr().Get())
+    UsdSkel.BakeSkinning(stage.Traverse())
+    got = np.array(body.GetPointsAttr().Get(0))
+    w = np.asarray(record["pose_expression"][:k])
+    shaped = rest + arrays["exprdirs"] @ w
+    joints = model.rest_joints(model.shaped(np.asarray(record["body_betas"])))
+    pose = np.concatenate(
+        [
+            np.asarray(record[c])
+            for c in ("pose_root_orient", "pose_body_pose", "pose_left_hand_pose", "pose_right_hand_pose")
+        ]
+    )
+    world = model.world_transforms(joints, pose.reshape(-1, 3), np.asarray(record["pose_trans"]))
+    np.testing.assert_allclose(got, model.pose_vertices(shaped, joints, world), atol=1e-4)
