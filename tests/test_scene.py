@@ -115,22 +115,20 @@ def test_composite_layers_garments_over_skin(tmp_path):
         return path
 
     h = w = 64
-    disp = np.full((h, w, 1), 32768, np.uint16)
-    disp[:32] = 40000  # the top half is covered
-    under = Garment(
-        "top/a",
-        {"albedo": write("a.png", np.full((h, w, 3), (255, 0, 0), np.uint8)),
-         "displacement": write("d.png", disp, "uint16")},
-        layer=1, displacement_scale=0.01, displacement_midlevel=0.5,
-    )  # fmt: skip
-    disp2 = np.full((h, w, 1), 32768, np.uint16)
-    disp2[:, :32] = 50000  # the left half
-    over = Garment(
-        "top/b",
-        {"albedo": write("b.png", np.full((h, w, 3), (0, 0, 255), np.uint8)),
-         "displacement": write("e.png", disp2, "uint16")},
-        layer=2, displacement_scale=0.02, displacement_midlevel=0.5,
-    )  # fmt: skip
+
+    def garment(asset_id, rgb, covered, layer, scale):
+        """A garment of one colour whose displacement is off the midlevel on ``covered`` texels."""
+        disp = np.full((h, w, 1), 32768, np.uint16)
+        disp[covered] = {1: 40000, 2: 50000}[layer]
+        stem = asset_id.replace("/", "_")
+        maps = {
+            "albedo": write(f"{stem}_albedo.png", np.full((h, w, 3), rgb, np.uint8)),
+            "displacement": write(f"{stem}_disp.png", disp, "uint16"),
+        }
+        return Garment(asset_id, maps, layer=layer, displacement_scale=scale, displacement_midlevel=0.5)
+
+    under = garment("top/a", (255, 0, 0), np.s_[:32], 1, 0.01)  # the top half
+    over = garment("top/b", (0, 0, 255), np.s_[:, :32], 2, 0.02)  # the left half
     skin = np.full((h, w, 3), 0.3, np.float32)
     surf = composite(skin, None, [over, under])  # order given does not matter: layers decide
     assert surf.garments == ("top/a", "top/b")

@@ -97,30 +97,32 @@ def build_scenes(
     )
     columns = set(table.column_names)
     content_hash = library.content_hash()
+    from ..clothing.catalog import read_catalog
+
+    clothing = read_catalog(library)  # once for all rows
     results = []
     with progress.task("scenes", total=table.num_rows, unit="scene") as task:
         for i, record in enumerate(table.to_pylist()):
-            results.append(
-                _one(library, model, heads, names, columns, content_hash, record, start + i, out, options, validate)
-            )
+            row = start + i
+            result = build_scene(
+                library, model, record, columns, settings_of(record, columns, row),
+                out / f"row_{row:09d}{SCENE_SUFFIX}", row=row, head_faces=heads, expression_names=names,
+                options=options, content_hash=content_hash, clothing=clothing,
+            )  # fmt: skip
+            if validate:
+                _validate(result)
+            results.append(result)
             task.advance(1)
     return results
 
 
-def _one(library, model, heads, names, columns, content_hash, record, row, out, options, validate) -> SceneResult:
-    settings = settings_of(record, columns, row)
-    path = out / f"row_{row:09d}{SCENE_SUFFIX}"
-    result = build_scene(
-        library, model, record, columns, settings, path,
-        row=row, head_faces=heads, expression_names=names, options=options, content_hash=content_hash,
-    )  # fmt: skip
-    if validate:
-        from ..usd import validate_usd
+def _validate(result: SceneResult) -> None:
+    """Both USD validators' errors and warnings into ``result``."""
+    from ..usd import validate_usd
 
-        for f in validate_usd(path):
-            text = f"{f.validator}:{f.rule}: {f.message}" + (f" at {f.at}" if f.at else "")
-            if f.severity == "error":
-                result.validation_errors.append(text)
-            elif f.severity == "warning":
-                result.validation_warnings.append(text)
-    return result
+    for f in validate_usd(result.path):
+        text = f"{f.validator}:{f.rule}: {f.message}" + (f" at {f.at}" if f.at else "")
+        if f.severity == "error":
+            result.validation_errors.append(text)
+        elif f.severity == "warning":
+            result.validation_warnings.append(text)

@@ -104,13 +104,16 @@ def build_scene(
     expression_names: tuple[str, ...] = (),
     options: SceneOptions | None = None,
     content_hash: str = "",
+    clothing=None,
 ) -> SceneResult:
-    """Write the scene of one recipe row to ``out`` (``.usdc``) and its textures to ``out.with_suffix('')``/."""
+    """Write the scene of one recipe row to ``out`` (``.usdc``) and its textures to ``out.with_suffix('')``/.
+
+    ``record``: the row (column -> value) of a table with ``columns``; ``clothing``: the library's
+    clothing catalog when the caller has read it already (one read for many rows)."""
     from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdRender, UsdShade, UsdSkel, Vt
 
     from ..clothing.catalog import entry_path
     from ..clothing.catalog import read_catalog as read_clothing
-    from ..textures.catalog import read_catalog as read_textures  # noqa: F401  (catalog must be readable)
 
     options = options or SceneOptions()
     tex_dir = out.with_suffix("")
@@ -126,7 +129,7 @@ def build_scene(
     joints = model.rest_joints(rest)
     pose = _row_pose(record, model.joints)
     trans = np.asarray(record["pose_trans"], dtype=np.float64)
-    clothing = read_clothing(library)
+    clothing = clothing if clothing is not None else read_clothing(library)
     garments: list[S.Garment] = []
     accessories: list = []
     for col in sorted(c for c in columns if c.startswith("outfit_")):
