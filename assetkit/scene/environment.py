@@ -12,8 +12,8 @@ them (``<out>/environments/<name>.exr``, linear Rec.709 radiance, 32-bit float):
 Latlong layout as OpenEXR and UsdLux define it: the top row looks at +Y, the centre column at +Z,
 a quarter of the width from the left edge at +X; the sun sits at image column :data:`SUN_U`
 (+X). Rendered through Blender's importer, an unrotated sun at +X lights the body from its left
-and casts the shadow towards -X (tested). The dome is rotated by the row's ``env_rotation_deg`` about +Y and its exposure
-is the row's ``env_exposure_ev`` (``inputs:exposure``: radiance × 2^ev).
+and casts the shadow towards -X (tested). The dome is rotated by the row's ``env_rotation_deg``
+about +Y and its exposure is the row's ``env_exposure_ev`` (``inputs:exposure``: radiance × 2^ev).
 """
 
 from __future__ import annotations
