@@ -1,7 +1,8 @@
 """Rendering scenes with Blender's Cycles (bpy): image size, coverage, colour fidelity, shadows, environments.
 
-One Blender process renders every scene of this module (tiny images, few samples). Skipped with
-the reason when bpy (the ``render`` extra) is not installed; ``.ci/run`` installs it.
+One Blender process renders the module's four scenes (96x72, 16 samples). Marked ``render``, not
+``slow``, so the default run includes it; skipped with the reason when bpy (the ``render``
+extra) is not installed, and ``.ci/run`` installs it.
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ from assetkit.scene.build import build_scene
 from assetkit.scene.rows import settings_of
 
 pytestmark = [
-    pytest.mark.slow,
     pytest.mark.render,
     pytest.mark.skipif(not bpy_available(), reason="bpy is not installed (pip install 'assetkit[render]')"),
 ]
@@ -46,12 +46,12 @@ def rendered(default_lib, tmp_path_factory):
     from assetkit.recipes.shards import write_recipes
 
     tmp = tmp_path_factory.mktemp("render")
-    write_recipes(default_lib, RecipeParams(n=2, seed=11), tmp / "recipes")
+    write_recipes(default_lib, RecipeParams(n=1, seed=11), tmp / "recipes")
     table = pq.read_table(next((tmp / "recipes").glob("*.parquet")))
     model = load_body_model(default_lib.root / "sources/identity/smplh_neutral.npz")
     heads = head_faces(model)
     columns = set(table.column_names)
-    rows = table.to_pylist()
+    rows = table.to_pylist()[:1]
     # The colour scene: no garments, no adjustment, one constant albedo on body and face.
     plain = dict(rows[0])
     plain.update({c: None for c in columns if c.startswith("outfit_")})
@@ -60,11 +60,9 @@ def rendered(default_lib, tmp_path_factory):
                  skin_adjust_scale=[1.0, 1.0, 1.0], skin_adjust_offset=[0.0, 0.0, 0.0])  # fmt: skip
     specs = {
         "sky": (rows[0], SceneOptions(size=SIZE)),
-        "sky_row1": (rows[1], SceneOptions(size=SIZE)),
-        "sun_row1": (rows[1], SceneOptions(environment="builtin:sun", size=SIZE)),
         "white": (plain, SceneOptions(environment="builtin:uniform", ground_plane=False, diffuse=True, size=SIZE)),
-        "sun0": (plain, SceneOptions(environment="builtin:sun", env_rotation_deg=0.0, size=SIZE)),
-        "sun90": (plain, SceneOptions(environment="builtin:sun", env_rotation_deg=90.0, size=SIZE)),
+        "sun0": (rows[0], SceneOptions(environment="builtin:sun", env_rotation_deg=0.0, size=SIZE)),
+        "sun90": (rows[0], SceneOptions(environment="builtin:sun", env_rotation_deg=90.0, size=SIZE)),
     }
     paths = {}
     for name, (record, options) in specs.items():
@@ -95,7 +93,7 @@ def test_image_has_the_rows_size(rendered):
 
 
 def test_subject_covers_a_plausible_share(rendered):
-    for name in ("sky", "sky_row1", "white"):
+    for name in ("sky", "sun0", "white"):
         seg = rendered[name][1]["segmentation"]
         share = float((seg == 1).mean())
         assert 0.02 < share < 0.6, (name, share)
@@ -115,6 +113,7 @@ def test_white_dome_reproduces_the_albedo(rendered):
     rgb = np.median(passes["combined"][..., :3][body], axis=0)
     expected = decoding_lut(8)[np.array(ALBEDO_SRGB8)]
     delta = float(ciede2000_delta(linear_to_lab(rgb[None]), linear_to_lab(expected[None].astype(np.float64)))[0])
+    print(f"white dome: median ΔE2000 {delta:.2f} over {int(body.sum())} interior skin pixels")
     assert delta < MAX_DELTA_E, (rgb, expected, delta)
     png_median = np.median(png[body].astype(float), axis=0)
     assert np.abs(png_median - ALBEDO_SRGB8).max() < 12  # the PNG is the same, sRGB-encoded
@@ -159,7 +158,8 @@ def test_rotating_the_sun_moves_the_ground_shadow(rendered):
 
 
 def test_rows_with_different_environments_differ(rendered):
-    sky, sun = rendered["sky_row1"][0].astype(float), rendered["sun_row1"][0].astype(float)
+    """One row under the daylight sky and under the dim sun sky: same geometry, different images."""
+    sky, sun = rendered["sky"][0].astype(float), rendered["sun0"][0].astype(float)
     assert np.abs(sky - sun).mean() > 10.0
-    same = rendered["sky_row1"][1]["segmentation"] == rendered["sun_row1"][1]["segmentation"]
+    same = rendered["sky"][1]["segmentation"] == rendered["sun0"][1]["segmentation"]
     assert same.mean() > 0.99  # the same row: only the lighting changed
