@@ -1,6 +1,6 @@
 """Rendering scenes with Blender's Cycles (bpy): image size, coverage, colour fidelity, shadows, environments.
 
-One Blender process renders the module's four scenes (96x72, 16 samples). Marked ``render``, not
+One Blender process renders the module's four scenes (96x72, 16 samples). Marked ``blender``, not
 ``slow``, so the default run includes it; skipped with the reason when bpy (the ``render``
 extra) is not installed, and ``.ci/run`` installs it.
 """
@@ -20,7 +20,7 @@ from assetkit.scene.build import build_scene
 from assetkit.scene.rows import settings_of
 
 pytestmark = [
-    pytest.mark.render,
+    pytest.mark.blender,
     pytest.mark.skipif(not bpy_available(), reason="bpy is not installed (pip install 'assetkit[render]')"),
 ]
 SIZE = (96, 72)
