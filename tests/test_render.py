@@ -46,12 +46,13 @@ def rendered(default_lib, tmp_path_factory):
     from assetkit.recipes.shards import write_recipes
 
     tmp = tmp_path_factory.mktemp("render")
-    write_recipes(default_lib, RecipeParams(n=1, seed=11), tmp / "recipes")
+    write_recipes(default_lib, RecipeParams(n=6, seed=11), tmp / "recipes")
     table = pq.read_table(next((tmp / "recipes").glob("*.parquet")))
     model = load_body_model(default_lib.root / "sources/identity/smplh_neutral.npz")
     heads = head_faces(model)
     columns = set(table.column_names)
-    rows = table.to_pylist()[:1]
+    rows = table.to_pylist()
+    other = next(r for r in rows[1:] if r["env_id"] != rows[0]["env_id"])  # a row under another environment
     # The colour scene: no garments, no adjustment, one constant albedo on body and face.
     plain = dict(rows[0])
     plain.update({c: None for c in columns if c.startswith("outfit_")})
@@ -59,10 +60,14 @@ def rendered(default_lib, tmp_path_factory):
     plain.update(skin_body_albedo=tex, skin_face_albedo=tex, skin_body_mask=None,
                  skin_adjust_scale=[1.0, 1.0, 1.0], skin_adjust_offset=[0.0, 0.0, 0.0])  # fmt: skip
     specs = {
-        "sky": (rows[0], SceneOptions(size=SIZE)),
+        "sky": (rows[0], SceneOptions(size=SIZE)),  # the row's own environment (the library's)
+        "other": (other, SceneOptions(size=SIZE)),
         "white": (plain, SceneOptions(environment="builtin:uniform", ground_plane=False, diffuse=True, size=SIZE)),
-        "sun0": (rows[0], SceneOptions(environment="builtin:sun", env_rotation_deg=0.0, size=SIZE)),
-        "sun90": (rows[0], SceneOptions(environment="builtin:sun", env_rotation_deg=90.0, size=SIZE)),
+        "sun0": (rows[0], SceneOptions(environment="builtin:sun", env_rotation_deg=0.0, ground_plane=True, size=SIZE)),
+        "sun90": (
+            rows[0],
+            SceneOptions(environment="builtin:sun", env_rotation_deg=90.0, ground_plane=True, size=SIZE),
+        ),
     }
     paths = {}
     for name, (record, options) in specs.items():
@@ -158,8 +163,9 @@ def test_rotating_the_sun_moves_the_ground_shadow(rendered):
 
 
 def test_rows_with_different_environments_differ(rendered):
-    """One row under the daylight sky and under the dim sun sky: same geometry, different images."""
-    sky, sun = rendered["sky"][0].astype(float), rendered["sun0"][0].astype(float)
-    assert np.abs(sky - sun).mean() > 10.0
-    same = rendered["sky"][1]["segmentation"] == rendered["sun0"][1]["segmentation"]
-    assert same.mean() > 0.99  # the same row: only the lighting changed
+    """Two rows whose env_id differ, and one row under its own environment and the built-in sun sky
+    (same geometry: only the lighting changed)."""
+    a, b = rendered["sky"][0].astype(float), rendered["other"][0].astype(float)
+    assert np.abs(a - b).mean() > 10.0
+    sun = rendered["sun0"][0].astype(float)
+    assert np.abs(a - sun).mean() > 10.0

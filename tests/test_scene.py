@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -12,7 +14,7 @@ from assetkit.recipes.params import RecipeParams
 from assetkit.recipes.shards import write_recipes
 from assetkit.scene import build_scenes, head_faces, parse_rows
 from assetkit.scene.body import load_body_model
-from assetkit.scene.rows import DEFAULTS, camera_matrix, camera_placement, settings_of
+from assetkit.scene.rows import DEFAULTS, camera_placement, settings_of
 from assetkit.scene.skin import Garment, composite
 
 
@@ -29,19 +31,51 @@ def scenes(default_lib, recipes, tmp_path_factory):
     return out, build_scenes(default_lib, recipes, (0, 2), out)
 
 
-def test_scenes_validate_clean_and_record_fallbacks(scenes):
+@pytest.fixture(scope="module")
+def bare_recipes(default_lib, tmp_path_factory):
+    """Recipes without the environment, camera and hair columns (``--no-scene``)."""
+    out = tmp_path_factory.mktemp("bare-recipes") / "r"
+    write_recipes(default_lib, RecipeParams(n=2, seed=3, scene_columns=False), out)
+    return out
+
+
+def test_scenes_validate_clean_and_use_the_rows_scene(recipes, scenes):
+    from pxr import Usd, UsdGeom
+
     out, results = scenes
     assert [r.row for r in results] == [0, 1]
-    for r in results:
+    table = pq.read_table(next(recipes.glob("*.parquet"))).to_pylist()
+    for r, rec in zip(results, table, strict=False):
         assert r.validation_errors == [] and r.validation_warnings == [], r.validation_errors + r.validation_warnings
-        assert set(r.defaulted) == set(DEFAULTS)  # the table has none of issue 13's columns yet
+        assert r.defaulted == () and r.environment == rec["env_id"]
         assert (out / f"row_{r.row:09d}" / "body_albedo.png").is_file()
         assert r.segmentation[1] == "/Scene/Human/Body"
-    from pxr import Usd
+        assert set(r.hair) == {rec[f"hair_{k}"] for k in ("scalp", "eyebrows", "eyelashes", "beard")} - {None}
+        stage = Usd.Stage.Open(r.path)
+        cam = UsdGeom.Camera(stage.GetPrimAtPath("/Scene/Camera"))
+        m = np.array(UsdGeom.Xformable(cam).ComputeLocalToWorldTransform(0))
+        eye, view = m[3, :3], -m[2, :3]  # row-vector matrices: row 3 translation, row 2 the camera's +Z
+        look = np.asarray(rec["camera_look_at"], dtype=np.float64)
+        np.testing.assert_allclose(np.linalg.norm(eye - look), rec["camera_distance_m"], rtol=1e-5)
+        np.testing.assert_allclose(view, (look - eye) / np.linalg.norm(look - eye), atol=1e-5)
+        assert cam.GetFocalLengthAttr().Get() == pytest.approx(rec["camera_focal_mm"])
+        dome = stage.GetPrimAtPath("/Scene/Environment")
+        assert dome.GetAttribute("inputs:exposure").Get() == pytest.approx(rec["env_exposure_ev"])
+        assert dome.GetAttribute("inputs:texture:file").Get() is not None  # the catalog's map, composed
+        assert (stage.GetPrimAtPath("/Scene/Ground").IsValid()) == bool(rec["ground_plane"])
+        meta = dict(stage.GetRootLayer().customLayerData)["assetkit"]
+        assert meta["domain"] == "scene" and list(meta["defaulted"]) == []
 
-    stage = Usd.Stage.Open(results[0].path)
-    meta = dict(stage.GetRootLayer().customLayerData)["assetkit"]
-    assert meta["domain"] == "scene" and list(meta["defaulted"]) == list(results[0].defaulted)
+
+def test_tables_without_scene_columns_fall_back_visibly(default_lib, bare_recipes, tmp_path):
+    results = build_scenes(default_lib, bare_recipes, (0, 1), tmp_path / "a")
+    build_scenes(default_lib, bare_recipes, (0, 1), tmp_path / "b", validate=False)
+    for rel in ("row_000000000.usdc", "environments/sky.exr"):
+        assert (tmp_path / "a" / rel).read_bytes() == (tmp_path / "b" / rel).read_bytes(), rel
+    r = results[0]
+    assert r.validation_errors == [] and r.validation_warnings == [], r.validation_errors + r.validation_warnings
+    assert set(r.defaulted) == set(DEFAULTS) and r.environment == "builtin:sky" and r.hair == ()
+    assert (tmp_path / "a" / "environments" / "sky.exr").is_file()
 
 
 def test_usdskel_skinning_equals_smpl_lbs(default_lib, recipes, scenes):
@@ -75,7 +109,8 @@ def test_head_faces_are_the_head(default_lib):
     model = load_body_model(default_lib.root / "sources/identity/smplh_neutral.npz")
     heads = head_faces(model)
     y = model.template[model.faces].mean(axis=1)[:, 1]
-    assert heads.any() and y[heads].min() > 0.86 * y.max() and y[~heads].max() < y[heads].min() + 0.05
+    rel = (y - y.min()) / np.ptp(y)  # 0 at the feet, 1 at the crown
+    assert heads.any() and rel[heads].min() > 0.86 and rel[~heads].max() < rel[heads].min() + 0.05
 
 
 def test_missing_and_null_columns(recipes):
@@ -89,18 +124,17 @@ def test_missing_and_null_columns(recipes):
         settings_of({**record, "camera_focal_mm": 0}, cols, 1)
 
 
-def test_camera_looks_at_its_target():
-    eye, target = np.array([1.0, 2.0, 3.0]), np.array([0.0, 1.0, 0.0])
-    m = camera_matrix(eye, target, roll_deg=0.0)
-    view = -m[:3, 2]
-    np.testing.assert_allclose(view, (target - eye) / np.linalg.norm(target - eye), atol=1e-12)
-    assert m[1, 1] > 0 and abs(m[1, 0]) < 1e-12  # upright: image x stays horizontal
-    rolled = camera_matrix(eye, target, roll_deg=90.0)
-    np.testing.assert_allclose(rolled[:3, 0], m[:3, 1], atol=1e-12)
+def test_fallback_camera_frames_the_body():
     fixed = {"camera_distance_m": 4.0, "camera_look_at": None, "camera_yaw_deg": 90.0, "camera_pitch_deg": 0.0}
     s = settings_of({**DEFAULTS, **fixed}, set(DEFAULTS) - {"camera_look_at"}, 0)
     eye, target = camera_placement(s, np.array([[-1.0, 0.0, -1.0], [1.0, 2.0, 1.0]]))
-    np.testing.assert_allclose(eye, [4.0, 1.0, 0.0], atol=1e-12)  # yaw 90: on +x
+    np.testing.assert_allclose(eye, [4.0, 1.0, 0.0], atol=1e-12)  # yaw 90: on +x, at the box centre's height
+    auto = settings_of({**DEFAULTS, "camera_look_at": [0.0, 1.0, 0.0], "camera_distance_m": 1.0}, set(DEFAULTS), 0)
+    auto = dataclasses.replace(auto, camera_distance_m=None)
+    eye, _ = camera_placement(auto, np.array([[-0.2, 0.0, -0.2], [0.2, 1.8, 0.2]]))
+    radius = 0.5 * np.linalg.norm([0.4, 1.8, 0.4])
+    half_fov = np.arctan(0.5 * 36.0 / 50.0)
+    assert np.linalg.norm(eye - [0.0, 1.0, 0.0]) == pytest.approx(1.1 * radius / np.sin(half_fov))
 
 
 def test_composite_layers_garments_over_skin(tmp_path):
@@ -179,13 +213,13 @@ def test_errors_name_the_problem(default_lib, recipes, tmp_path):
     with pytest.raises(AssetkitError, match="not the neutral model the library's body fit used"):
         build_scenes(default_lib, recipes, (0, 1), tmp_path, body_model=other)
     t = pq.read_table(next(recipes.glob("*.parquet")))
-    env = t.append_column("env_id", pa.array(["studio_01"] * t.num_rows))
+    env = t.set_column(t.schema.get_field_index("env_id"), "env_id", pa.array(["studio_01"] * t.num_rows))
     pq.write_table(env, tmp_path / "env.parquet")
-    with pytest.raises(BadArgument, match="names environment 'studio_01'"):
+    with pytest.raises(AssetkitError, match="names environment 'studio_01', which the environments catalog"):
         build_scenes(default_lib, tmp_path / "env.parquet", (0, 1), tmp_path / "s", validate=False)
 
 
-def test_cli_scene(default_lib, recipes, tmp_path, monkeypatch):
+def test_cli_scene(default_lib, recipes, bare_recipes, tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
     from assetkit.cli.app import app
@@ -194,7 +228,9 @@ def test_cli_scene(default_lib, recipes, tmp_path, monkeypatch):
     res = CliRunner().invoke(app, ["scene", str(recipes), "--rows", "1", "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
     assert "wrote 1 scene(s)" in res.output and (tmp_path / "row_000000001.usdc").is_file()
-    assert "defaults used" in res.output
+    assert "defaults used" not in res.output
+    bare = CliRunner().invoke(app, ["scene", str(bare_recipes), "--rows", "0", "--out", str(tmp_path / "bare")])
+    assert bare.exit_code == 0 and "defaults used" in bare.output, bare.output
     bad = CliRunner().invoke(app, ["scene", str(recipes), "--rows", "x", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "--rows" in bad.output
 
@@ -202,7 +238,7 @@ def test_cli_scene(default_lib, recipes, tmp_path, monkeypatch):
 def test_same_row_same_bytes(default_lib, recipes, tmp_path):
     a = build_scenes(default_lib, recipes, (1, 2), tmp_path / "a", validate=False)[0]
     b = build_scenes(default_lib, recipes, (1, 2), tmp_path / "b", validate=False)[0]
-    for rel in ("row_000000001.usdc", "row_000000001/body_albedo.png", "environments/sky.exr"):
+    for rel in ("row_000000001.usdc", "row_000000001/body_albedo.png"):
         assert (tmp_path / "a" / rel).read_bytes() == (tmp_path / "b" / rel).read_bytes(), rel
     assert a.garments == b.garments
 

@@ -26,6 +26,10 @@ BETAS = 16  # SMPL-H's shape components
 JOINTS = 52  # SMPL-H: 22 body + 2 × 15 hand
 POSE_BASIS = 9 * (JOINTS - 1)  # posedirs width, 459
 HEIGHT = 1.7  # m
+# The feet's height in the model frame: SMPL's template has its origin near the pelvis (the pelvis
+# joint about 0.22 m below it, the feet about 1.1 m), and recipe tables place cameras and ground
+# planes with that frame in mind (assetkit.interchange.skeleton), so the tube stands where SMPL does.
+FEET_Y = -1.10
 FACE_DIMS = 48
 FACE_ROWS = {"male": 160, "female": 150, "neutral": 20, "unspecified": 10}
 RESIDUAL_MM = 2.0  # RMS size of the planted non-neutral part of each gendered template
@@ -39,7 +43,7 @@ def _tube() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     knots = np.array([0.0, 0.45, 0.52, 0.62, 0.72, 0.82, 0.87, 0.93, 1.0])
     radii = np.array([0.06, 0.11, 0.17, 0.14, 0.17, 0.12, 0.06, 0.10, 0.02])
     r = np.interp(h, knots, radii)
-    v = np.column_stack([r * np.cos(theta), HEIGHT * h, 0.7 * r * np.sin(theta)])
+    v = np.column_stack([r * np.cos(theta), FEET_Y + HEIGHT * h, 0.7 * r * np.sin(theta)])
     ring = np.arange(RINGS - 1)[:, None] * SEGMENTS
     seg = np.arange(SEGMENTS)[None]
     a, b = ring + seg, ring + (seg + 1) % SEGMENTS

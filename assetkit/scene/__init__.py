@@ -99,7 +99,16 @@ def build_scenes(
     content_hash = library.content_hash()
     from ..clothing.catalog import read_catalog
 
-    clothing = read_catalog(library)  # once for all rows
+    clothing = read_catalog(library)  # catalogs once for all rows
+    env_catalog = hair_catalog = None
+    if any(c.startswith("env_") for c in columns):
+        from ..environments.catalog import read_catalog as read_environments
+
+        env_catalog = read_environments(library)
+    if any(c.startswith("hair_") for c in columns):
+        from ..hair.catalog import read_catalog as read_hair
+
+        hair_catalog = read_hair(library)
     results = []
     with progress.task("scenes", total=table.num_rows, unit="scene") as task:
         for i, record in enumerate(table.to_pylist()):
@@ -107,7 +116,8 @@ def build_scenes(
             result = build_scene(
                 library, model, record, columns, settings_of(record, columns, row),
                 out / f"row_{row:09d}{SCENE_SUFFIX}", row=row, head_faces=heads, expression_names=names,
-                options=options, content_hash=content_hash, clothing=clothing,
+                options=options, content_hash=content_hash, clothing=clothing, env_catalog=env_catalog,
+                hair_catalog=hair_catalog,
             )  # fmt: skip
             if validate:
                 _validate(result)

@@ -39,7 +39,7 @@ from ..usd import NAMESPACE
 from . import skin as S
 from .body import BodyModel, vertex_normals
 from .environment import resolve_environment
-from .rows import SceneSettings, camera_matrix, camera_placement
+from .rows import SceneSettings, apertures, camera_placement
 
 DOMAIN = "scene"
 HEAD_JOINT = 15  # SMPL-H's head
@@ -69,6 +69,7 @@ class SceneResult:
     environment: str
     garments: tuple[str, ...]
     accessories: tuple[str, ...]
+    hair: tuple[str, ...]
     defaulted: tuple[str, ...]
     segmentation: dict[int, str] = field(default_factory=dict)  # id -> prim path
     validation_errors: list[str] = field(default_factory=list)
@@ -105,6 +106,8 @@ def build_scene(
     options: SceneOptions | None = None,
     content_hash: str = "",
     clothing=None,
+    env_catalog=None,
+    hair_catalog=None,
 ) -> SceneResult:
     """Write the scene of one recipe row to ``out`` (``.usdc``) and its textures to ``out.with_suffix('')``/.
 
@@ -287,6 +290,12 @@ def build_scene(
             segmentation[2 + k] = str(xf.GetPath())
             acc_ids.append(entry.asset_id)
 
+        # --- hair on the posed head (curves in the head joint's frame) ------------------------------------
+        hair_ids = _author_hair(
+            stage, library, record, columns, out, head_world, hair_catalog, first_id=2 + len(acc_ids), row=row,
+            segmentation=segmentation,
+        )  # fmt: skip
+
         # --- ground, environment, camera, render settings -----------------------------------------------
         ground_on = settings.ground_plane if options.ground_plane is None else options.ground_plane
         if ground_on:
@@ -308,29 +317,42 @@ def build_scene(
             UsdShade.MaterialBindingAPI.Apply(g.GetPrim()).Bind(ground_mat)
 
         env_name = options.environment or settings.env_id
-        env_name, env_file = resolve_environment(library, env_name, out.parent / "environments")
-        dome = UsdLux.DomeLight.Define(stage, "/Scene/Environment")
         rotation = settings.env_rotation_deg if options.env_rotation_deg is None else options.env_rotation_deg
-        dome.AddRotateYOp().Set(float(rotation))
-        dome.CreateExposureAttr(float(settings.env_exposure_ev))
-        dome.CreateIntensityAttr(1.0)
-        if env_file is not None:
-            dome.CreateTextureFileAttr(Sdf.AssetPath(_rel(env_file, out)))
-            dome.CreateTextureFormatAttr(UsdLux.Tokens.latlong)
+        dome = UsdLux.DomeLight.Define(stage, "/Scene/Environment")
+        if env_name and not env_name.startswith("builtin:"):
+            # The library's environment: its catalog DomeLight (map, calibrated offset and exposure),
+            # turned by offset + the row's rotation and set to the row's total exposure (issue 13).
+            entry = _environment_entry(library, env_name, row, env_catalog)
+            dome.GetPrim().GetReferences().AddReference(_rel(library.catalog("environments"), out), entry.prim_path)
+            dome.GetPrim().GetAttribute("xformOp:rotateY").Set(float(entry.sidecar.rotation_offset_deg + rotation))
+            dome.GetExposureAttr().Set(float(settings.env_exposure_ev))
         else:
-            dome.CreateColorAttr(Gf.Vec3f(1.0, 1.0, 1.0))
+            env_name, env_file = resolve_environment(library, env_name, out.parent / "environments")
+            dome.AddRotateYOp().Set(float(rotation))
+            dome.CreateExposureAttr(float(settings.env_exposure_ev))
+            dome.CreateIntensityAttr(1.0)
+            if env_file is not None:
+                dome.CreateTextureFileAttr(Sdf.AssetPath(_rel(env_file, out)))
+                dome.CreateTextureFormatAttr(UsdLux.Tokens.latlong)
+            else:
+                dome.CreateColorAttr(Gf.Vec3f(1.0, 1.0, 1.0))
         custom(dome.GetPrim(), "environment", Sdf.ValueTypeNames.String, env_name)
 
         sized = settings if options.size is None else _with_size(settings, width, height)
         eye, target = camera_placement(sized, bbox)
         cam = UsdGeom.Camera.Define(stage, "/Scene/Camera")
+        h_ap, v_ap = apertures(sized)
         cam.CreateFocalLengthAttr(float(settings.camera_focal_mm))
-        cam.CreateHorizontalApertureAttr(float(settings.camera_sensor_mm))
-        cam.CreateVerticalApertureAttr(float(settings.camera_sensor_mm * height / width))
+        cam.CreateHorizontalApertureAttr(float(h_ap))
+        cam.CreateVerticalApertureAttr(float(v_ap))
         cam.CreateClippingRangeAttr(Gf.Vec2f(0.01, 1000.0))
         cam.CreateProjectionAttr(UsdGeom.Tokens.perspective)
-        m = camera_matrix(eye, target, settings.camera_roll_deg)
-        cam.AddTransformOp().Set(Gf.Matrix4d(*m.T.reshape(-1).tolist()))  # USD matrices are row-vector
+        # The recipe columns' own form: translate, rotateY(yaw), rotateX(-pitch), rotateZ(roll).
+        cam.AddTranslateOp().Set(Gf.Vec3d(*map(float, eye)))
+        cam.AddRotateYOp().Set(float(settings.camera_yaw_deg))
+        cam.AddRotateXOp().Set(float(-settings.camera_pitch_deg))
+        cam.AddRotateZOp().Set(float(settings.camera_roll_deg))
+        custom(cam.GetPrim(), "lookAt", Sdf.ValueTypeNames.Double3, Gf.Vec3d(*map(float, target)))
         rs = UsdRender.Settings.Define(stage, "/Scene/RenderSettings")
         rs.CreateResolutionAttr(Gf.Vec2i(int(width), int(height)))
         rs.CreateCameraRel().SetTargets([cam.GetPath()])
@@ -350,6 +372,7 @@ def build_scene(
                 "environment": env_name,
                 "garments": Vt.StringArray(list(surface.garments)),
                 "accessories": Vt.StringArray(acc_ids),
+                "hair": Vt.StringArray(hair_ids),
             }
         }
         if not layer.Save():
@@ -362,9 +385,88 @@ def build_scene(
         environment=env_name,
         garments=surface.garments,
         accessories=tuple(acc_ids),
+        hair=tuple(hair_ids),
         defaulted=settings.defaulted,
         segmentation=segmentation,
     )
+
+
+def hair_albedo(melanin: float, redness: float) -> tuple[float, float, float]:
+    """Linear RGB albedo approximating a hair fibre of ``melanin``/``redness`` (0..1, Blender's Principled
+    Hair BSDF parameters): its absorption ``σ = eu·(0.506, 0.841, 1.653) + pheo·(0.343, 0.733, 1.924)``
+    with ``eu + pheo = -ln(1 - melanin)`` split by redness (d'Eon et al. 2011, as Cycles does), and
+    ``exp(-σ)`` the colour after one pass through the fibre. For UsdPreviewSurface, which has no hair
+    model; the renderer swaps in the real hair shader (docs/rendering.md)."""
+    amount = -np.log(max(1.0 - float(melanin), 1e-4))
+    eu, pheo = amount * (1.0 - float(redness)), amount * float(redness)
+    sigma = eu * np.array([0.506, 0.841, 1.653]) + pheo * np.array([0.343, 0.733, 1.924])
+    r, g, b = np.exp(-sigma)
+    return float(r), float(g), float(b)
+
+
+def _author_hair(stage, library, record, columns, out, head_world, catalog, *, first_id, row, segmentation):
+    """``/Scene/Hair/<Kind>`` for each ``hair_<kind>`` of the row: the catalog asset placed at the posed
+    head, coloured by the row's part colour (``hair_part_melanin``/``redness``, else ``hair_melanin``/
+    ``redness``, else the asset's own). Returns the asset ids."""
+    from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
+
+    from ..hair.paths import KINDS
+
+    wanted = [(k, kind, record.get(f"hair_{kind}")) for k, kind in enumerate(KINDS) if f"hair_{kind}" in columns]
+    wanted = [w for w in wanted if w[2]]
+    if not wanted:
+        return []
+    if catalog is None:
+        from ..hair.catalog import read_catalog
+
+        catalog = read_catalog(library)
+    group = UsdGeom.Scope.Define(stage, "/Scene/Hair")
+    Usd.ModelAPI(group.GetPrim()).SetKind("group")
+    UsdGeom.Scope.Define(stage, "/Scene/Hair/Looks")
+    ids = []
+    for k, kind, asset in wanted:
+        entry = catalog.entries.get(asset)
+        if entry is None:
+            raise LibraryError(f"row {row} names hair {asset!r}, which the hair catalog does not hold", asset_id=asset)
+        part = record.get("hair_part_melanin"), record.get("hair_part_redness")
+        if part[0] is not None and part[1] is not None:
+            melanin, redness = float(part[0][k]), float(part[1][k])
+        elif record.get("hair_melanin") is not None:
+            melanin, redness = float(record["hair_melanin"]), float(record.get("hair_redness") or 0.0)
+        else:
+            melanin, redness = float(entry.sidecar.melanin), float(entry.sidecar.redness)
+        name = kind.capitalize()
+        xf = UsdGeom.Xform.Define(stage, f"/Scene/Hair/{name}")
+        xf.AddTransformOp().Set(Gf.Matrix4d(*head_world.T.reshape(-1).tolist()))
+        xf.GetPrim().GetReferences().AddReference(_rel(library.catalog("hair"), out), entry.prim_path)
+        mat = _constant_material(stage, f"/Scene/Hair/Looks/{name}", hair_albedo(melanin, redness), roughness=0.4)
+        # Bound on the curves themselves (overs on the payload's prims): Blender's importer takes a
+        # curve's material from its own binding, not one inherited from a parent Xform.
+        for prim in Usd.PrimRange(xf.GetPrim()):
+            if prim.IsA(UsdGeom.BasisCurves):
+                UsdShade.MaterialBindingAPI.Apply(prim).Bind(mat)
+        prim = xf.GetPrim()
+        for attr, vtype, value in (
+            ("melanin", Sdf.ValueTypeNames.Float, melanin),
+            ("redness", Sdf.ValueTypeNames.Float, redness),
+            ("segmentationId", Sdf.ValueTypeNames.Int, first_id + len(ids)),
+        ):
+            prim.CreateAttribute(f"assetkit:{attr}", vtype, custom=True, variability=Sdf.VariabilityUniform).Set(value)
+        segmentation[first_id + len(ids)] = str(xf.GetPath())
+        ids.append(asset)
+    return ids
+
+
+def _environment_entry(library: Library, env_id: str, row: int, catalog=None):
+    """The environments catalog entry of ``env_id``; a clear error when the library has none by that id."""
+    if catalog is None:
+        from ..environments.catalog import read_catalog
+
+        catalog = read_catalog(library)
+    entry = catalog.entries.get(env_id)
+    if entry is None:
+        raise LibraryError(f"row {row} names environment {env_id!r}, which the environments catalog does not hold")
+    return entry
 
 
 def _with_size(s: SceneSettings, width: int, height: int) -> SceneSettings:
@@ -457,13 +559,13 @@ def _textured_material(stage, path: str, albedo: str, roughness: float, ior: flo
     return mat
 
 
-def _constant_material(stage, path: str, colour: tuple[float, float, float]):
+def _constant_material(stage, path: str, colour: tuple[float, float, float], roughness: float = 1.0):
     from pxr import Gf, Sdf, UsdShade
 
     mat = UsdShade.Material.Define(stage, path)
     surface = UsdShade.Shader.Define(stage, f"{path}/Surface")
     surface.CreateIdAttr("UsdPreviewSurface")
     surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*colour))
-    surface.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(1.0)
+    surface.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(float(roughness))
     mat.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
     return mat

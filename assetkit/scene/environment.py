@@ -1,7 +1,9 @@
 """Environment lighting for scenes: equirectangular (latlong) HDR maps carried as ``UsdLux.DomeLight``.
 
-Until the library has an environments domain (issue 13), scenes use built-in maps written beside
-them (``<out>/environments/<name>.exr``, linear Rec.709 radiance, 32-bit float):
+A row's ``env_id`` names the library's environment (its catalog DomeLight is referenced). Tables
+without environments, rows whose ``env_id`` is null (a library without environments) and tests use
+built-in maps written beside the scenes (``<out>/environments/<name>.exr``, linear Rec.709
+radiance, 32-bit float):
 
 - ``sky``: a daylight sky — a blue zenith fading to a brighter horizon, a grey ground below the
   horizon and a small sun (40° up) bright enough to cast a clear shadow; the default.
@@ -80,16 +82,10 @@ def write_builtin(name: str, folder: Path) -> Path | None:
 
 
 def resolve_environment(library, env_id: str, folder: Path) -> tuple[str, Path | None]:
-    """(environment name, latlong map file or None for a uniform dome) for a row's ``env_id``.
-
-    ``""`` is the built-in ``sky``; ``builtin:<name>`` a built-in map; anything else an id of the
-    library's environments catalog, which this version cannot read yet (a clear error, not a
-    silent substitute).
-    """
+    """(environment name, latlong map file or None for a uniform dome) of a built-in ``env_id``:
+    ``""`` is ``builtin:sky``; ``builtin:<name>`` a built-in map (catalog ids are resolved by the
+    scene builder)."""
     name = env_id or "builtin:sky"
-    if name.startswith("builtin:"):
-        return name, write_builtin(name.split(":", 1)[1], folder)
-    raise BadArgument(
-        f"the recipe names environment {env_id!r}, but this assetkit has no environments catalog to resolve it; "
-        "use builtin:sky, builtin:sun or builtin:uniform"
-    )
+    if not name.startswith("builtin:"):
+        raise BadArgument(f"{env_id!r} is not a built-in environment; expected builtin:{', builtin:'.join(BUILTIN)}")
+    return name, write_builtin(name.split(":", 1)[1], folder)

@@ -144,6 +144,10 @@ def settings_of(record: dict, columns: set[str], row: int) -> SceneSettings:
             defaulted.append(name)
             continue
         v = record[name]
+        if v is None and name == "env_id":  # null: the library has no environments (issue 13)
+            values[name] = DEFAULTS[name]
+            defaulted.append("env_id (null)")
+            continue
         if v is None:
             raise BadArgument(f"row {row}: column {name!r} is null; a scene needs a value")
         values[name] = v
@@ -178,36 +182,27 @@ def settings_of(record: dict, columns: set[str], row: int) -> SceneSettings:
     )
 
 
-def camera_matrix(eye: np.ndarray, target: np.ndarray, roll_deg: float) -> np.ndarray:
-    """(4,4) camera-to-world, column vectors: the camera at ``eye`` looks down its -Z at ``target``,
-    +Y up (world +Y projected), rolled by ``roll_deg`` counter-clockwise in the image."""
-    forward = target - eye
-    forward = forward / np.linalg.norm(forward)
-    up = np.array([0.0, 1.0, 0.0])
-    if abs(forward @ up) > 0.999:  # looking straight up or down: any perpendicular up will do
-        up = np.array([0.0, 0.0, -1.0])
-    right = np.cross(forward, up)
-    right /= np.linalg.norm(right)
-    true_up = np.cross(right, forward)
-    r = math.radians(roll_deg)
-    right, true_up = math.cos(r) * right + math.sin(r) * true_up, -math.sin(r) * right + math.cos(r) * true_up
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, true_up, -forward, eye
-    return m
+def apertures(s: SceneSettings) -> tuple[float, float]:
+    """(horizontal, vertical) aperture, mm: ``camera_sensor_mm`` spans the image's longer side (as the
+    recipe columns define it, Blender's sensor fit AUTO)."""
+    long_side = max(s.image_width, s.image_height)
+    return s.camera_sensor_mm * s.image_width / long_side, s.camera_sensor_mm * s.image_height / long_side
 
 
 def camera_placement(s: SceneSettings, bbox: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(eye, target) in metres: the camera ``distance`` from ``look_at`` in direction (yaw about +Y
-    from +Z, the body's front; pitch up from the horizontal). ``bbox`` (2,3) frames the posed body
-    where the table has no look-at or distance."""
+    from +Z, the body's front; pitch up from the horizontal), as the recipe columns define it.
+    ``bbox`` (2,3) frames the posed body where the table has no look-at or distance."""
+    from ..recipes.camera import camera_position
+
     target = np.asarray(s.camera_look_at, dtype=np.float64) if s.camera_look_at else bbox.mean(axis=0)
-    yaw, pitch = math.radians(s.camera_yaw_deg), math.radians(s.camera_pitch_deg)
-    direction = np.array([math.cos(pitch) * math.sin(yaw), math.sin(pitch), math.cos(pitch) * math.cos(yaw)])
     if s.camera_distance_m is not None:
         distance = s.camera_distance_m
     else:
         radius = 0.5 * float(np.linalg.norm(bbox[1] - bbox[0]))
-        aspect = s.image_width / s.image_height
-        half_fov = math.atan(0.5 * s.camera_sensor_mm * min(1.0, 1.0 / aspect) / s.camera_focal_mm)
+        half_fov = math.atan(0.5 * min(apertures(s)) / s.camera_focal_mm)
         distance = 1.1 * radius / math.sin(half_fov)
-    return target + distance * direction, target
+    eye = camera_position(
+        target[None], np.array([distance]), np.array([s.camera_yaw_deg]), np.array([s.camera_pitch_deg])
+    )
+    return eye[0], target
