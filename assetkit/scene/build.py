@@ -12,9 +12,12 @@
         /Looks/SkinBody, /SkinFace   UsdPreviewSurface: composited body albedo / the face texture
       /Accessories/<slot>        Xform at the posed head joint × the sidecar's attach matrix,
                                  referencing the accessory's payload in the library
+      /Hair/<Kind>               Xform at the posed head joint referencing the hair catalog's asset,
+                                 its curves bound to a material of the part's melanin colour
       /Ground                    a 40 m square at the posed body's lowest point; assetkit:shadowCatcher
-      /Environment               DomeLight: latlong map (or a constant white), rotateY, exposure
-      /Camera                    Camera: focal length, apertures (mm), look-at transform
+      /Environment               DomeLight: the environments catalog's entry (or a built-in map, or a
+                                 constant white), rotateY = offset + row rotation, total exposure
+      /Camera                    Camera: focal length, apertures (mm), the recipe columns' transform
       /RenderSettings            UsdRender.Settings: resolution, camera
 
 Every ``/Scene`` child that is an object in the image has ``assetkit:segmentationId`` (Body 1,
