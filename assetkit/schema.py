@@ -27,14 +27,23 @@ POSE_CLASSES_READABLE = frozenset({2})
 IDENTITY_FIT_SCHEMA_VERSION = 1
 IDENTITY_FIT_READABLE = frozenset({1})
 
+# Render bundles (assetkit bundle): bundle.json "schema_version" (layout in docs/bundles.md).
+BUNDLE_SCHEMA_VERSION = 1
+BUNDLE_READABLE = frozenset({1})
+
 # Sampling tables: Parquet key-value metadata "assetkit" -> JSON with "schema_version".
 TABLE_SCHEMA_VERSIONS: dict[str, int] = {
     "poses": 2,  # 2: is_tpose = tpose_prob >= 0.5 over all T-pose components; metadata tpose_classes
     "clothing": 1,  # outfit samples (assetkit sample-clothing)
     "identities": 1,
-    "recipes": 1,  # render-recipe shards and manifest.json (assetkit sample)
+    # render-recipe shards and manifest.json (assetkit sample); 2: path columns (tables.path_field)
+    # for every file a renderer needs, relative to the manifest's asset_root
+    "recipes": 2,
     "textures": 1,  # texture_stats (data/textures/stats-*.parquet) and texture_samples tables
 }
+# Recipe folders readers accept: 1 (no path columns) still gives its rows (export-pose); bundles
+# need the path columns of 2 (assetkit.recipes.bundle refuses 1, saying to sample again).
+RECIPES_READABLE = frozenset({1, 2})
 
 
 def check_version(found: object, readable: frozenset[int], what: str, path: str | None = None) -> int:
