@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -297,3 +298,23 @@ def test_expression_blend_shapes_where_the_model_has_them(default_lib, recipes, 
     )
     world = model.world_transforms(joints, pose.reshape(-1, 3), np.asarray(record["pose_trans"]))
     np.testing.assert_allclose(got, model.pose_vertices(shaped, joints, world), atol=1e-4)
+
+
+def test_scenes_of_a_bundle_reference_the_bundle(default_lib, recipes, tmp_path):
+    """Built from a bundle, a scene's textures, payloads and catalogs are the bundle's own files."""
+    from pxr import UsdUtils
+
+    from assetkit.recipes.bundle import make_bundle
+
+    make_bundle(recipes, tmp_path / "bundle", library=default_lib, link=False)
+    r = build_scenes(default_lib, tmp_path / "bundle" / "recipes", (0, 1), tmp_path / "scenes")[0]
+    assert r.validation_errors == [] and r.validation_warnings == [], r.validation_errors + r.validation_warnings
+    layers, assets, unresolved = UsdUtils.ComputeAllDependencies(r.path)
+    assert unresolved == []
+    outside = [
+        p for p in [*(layer.realPath for layer in layers), *assets]
+        if not (Path(p).resolve().is_relative_to((tmp_path / "bundle").resolve())
+                or Path(p).resolve().is_relative_to((tmp_path / "scenes").resolve()))
+    ]  # fmt: skip
+    assert outside == []
+    assert any("bundle/data/" in str(a) for a in assets)  # the skin and garment maps came from it

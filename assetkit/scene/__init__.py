@@ -85,7 +85,12 @@ def build_scenes(
     progress: ProgressSink = NULL_PROGRESS,
 ) -> list[SceneResult]:
     """Write one scene per recipe row in ``rows`` [start, stop) (stop None: every row from start) to
-    ``out_dir``; see the module docstring."""
+    ``out_dir``; see the module docstring.
+
+    ``library`` gives the body model (and its fit); the files and catalogs the rows name are read
+    from the recipes' asset root (``manifest.json["asset_root"]``): the library they were sampled
+    from, or the bundle they were gathered into (``assetkit bundle``), so a bundle's scenes reference
+    the bundle's files."""
     out = Path(out_dir)
     options = options or SceneOptions()
     start, stop = rows
@@ -97,24 +102,25 @@ def build_scenes(
     )
     columns = set(table.column_names)
     content_hash = library.content_hash()
+    assets = _asset_library(recipes, library)
     from ..clothing.catalog import read_catalog
 
-    clothing = read_catalog(library)  # catalogs once for all rows
+    clothing = read_catalog(assets)  # catalogs once for all rows
     env_catalog = hair_catalog = None
     if any(c.startswith("env_") for c in columns):
         from ..environments.catalog import read_catalog as read_environments
 
-        env_catalog = read_environments(library)
+        env_catalog = read_environments(assets)
     if any(c.startswith("hair_") for c in columns):
         from ..hair.catalog import read_catalog as read_hair
 
-        hair_catalog = read_hair(library)
+        hair_catalog = read_hair(assets)
     results = []
     with progress.task("scenes", total=table.num_rows, unit="scene") as task:
         for i, record in enumerate(table.to_pylist()):
             row = start + i
             result = build_scene(
-                library, model, record, columns, settings_of(record, columns, row),
+                assets, model, record, columns, settings_of(record, columns, row),
                 out / f"row_{row:09d}{SCENE_SUFFIX}", row=row, head_faces=heads, expression_names=names,
                 options=options, content_hash=content_hash, clothing=clothing, env_catalog=env_catalog,
                 hair_catalog=hair_catalog,
@@ -124,6 +130,21 @@ def build_scenes(
             results.append(result)
             task.advance(1)
     return results
+
+
+def _asset_library(recipes: str | Path, library: Library) -> Library:
+    """The library (or bundle, laid out like one) the recipes' path columns and asset ids resolve in."""
+    path = Path(recipes)
+    folder = path if path.is_dir() else path.parent
+    if not (folder / "manifest.json").is_file():
+        return library  # a lone Parquet table: the library it came from
+    from ..recipes.shards import asset_root, read_manifest
+
+    manifest = read_manifest(folder)
+    if "asset_root" not in manifest:
+        return library
+    root = asset_root(folder, manifest)
+    return library if root.resolve() == library.root.resolve() else Library(root)
 
 
 def _validate(result: SceneResult) -> None:

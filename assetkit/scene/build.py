@@ -138,7 +138,9 @@ def build_scene(
     clothing = clothing if clothing is not None else read_clothing(library)
     garments: list[S.Garment] = []
     accessories: list = []
-    for col in sorted(c for c in columns if c.startswith("outfit_")):
+    from ..clothing.outfits import SLOTS
+
+    for col in (f"outfit_{slot}" for slot in SLOTS if f"outfit_{slot}" in columns):  # not the path columns
         asset = record[col]
         if not asset:
             continue
