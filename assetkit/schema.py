@@ -11,6 +11,7 @@ from .errors import SchemaVersionError
 # Catalog layers (catalogs/*.usda): customLayerData["assetkit"]["schemaVersion"].
 # 2: every domain root under the one default prim, /Library/<Domain> (1: /<Domain> beside /Library;
 # refused by readers, migrated in place by the next ingest: assetkit.usd.migrate_catalog_layer).
+# environments.usda (DomeLights) and hair.usda (payloads) were introduced at version 2.
 CATALOG_SCHEMA_VERSION = 2
 CATALOG_READABLE = frozenset({2})
 
@@ -37,7 +38,8 @@ TABLE_SCHEMA_VERSIONS: dict[str, int] = {
     "clothing": 1,  # outfit samples (assetkit sample-clothing)
     "identities": 1,
     # render-recipe shards and manifest.json (assetkit sample); 2: path columns (tables.path_field)
-    # for every file a renderer needs, relative to the manifest's asset_root
+    # for every file a renderer needs, relative to the manifest's asset_root, and the environment,
+    # camera and hair columns (env_*, camera_*, image_*, ground_plane, hair_*; parameters.scene)
     "recipes": 2,
     "textures": 1,  # texture_stats (data/textures/stats-*.parquet) and texture_samples tables
 }
