@@ -9,13 +9,19 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 from .budgets import DEFAULT_MAX_FRAMES
 
 
 @dataclass
 class IngestOptions:
-    """Options of one ingest run (see ``assetkit ingest --help``)."""
+    """Options of one ingest run (see ``assetkit ingest --help``).
+
+    ``workers``: reader threads in this process. ``client``: a ``distributed.Client``
+    (:mod:`assetkit.cluster`) whose workers decode and measure texture sets; this process still
+    writes everything (the same bytes either way).
+    """
 
     fps: float = 30.0
     dataset: str | None = None
@@ -25,6 +31,7 @@ class IngestOptions:
     face_mask: Path | None = None
     body_mask: Path | None = None
     max_frames: int = DEFAULT_MAX_FRAMES  # stored frames per sequence after resampling
+    client: Any = field(default=None, repr=False, compare=False)
 
 
 @dataclass

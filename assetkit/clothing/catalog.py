@@ -229,6 +229,11 @@ def entry_path(library: Library, rel: str) -> Path:
     return library.root / rel
 
 
+def referenced_files(library: Library, catalog: ClothingCatalog) -> list[tuple[str, str, str | None]]:
+    """``(asset, file, sha256)`` of every stored file of every catalogued asset."""
+    return [(e.asset_id, rel, sha) for e in catalog.sorted_entries() for rel, sha in sorted(e.files.items())]
+
+
 # The files a renderer needs per asset, by role: a garment's maps (the material's textures); an
 # accessory's mesh payload and the textures its material binds (images named for a role beside
 # the mesh; displacement is never bound on a mesh).

@@ -24,19 +24,18 @@ frame order of :class:`~assetkit.poses.frames.FrameIndex`.
 from __future__ import annotations
 
 import json
-import os
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..atomic import TEMP_PREFIX, _fsync_dir
+from ..atomic import atomic_folder
 from ..errors import BadArgument, LibraryError
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..schema import POSE_CLASSES_READABLE, POSE_CLASSES_SCHEMA_VERSION
 from . import layout as L
+from . import paths
 from .features import body_6d, body_features, tpose_features
 from .frames import FrameIndex
 from .mixture import split_mixed_components
@@ -78,7 +77,7 @@ class PoseClasses:
 
 
 def classes_dir(library: Library) -> Path:
-    return library.domain_data("poses") / "classes"
+    return paths.classes_dir(library)
 
 
 def poses_hash(library: Library) -> str:
@@ -287,26 +286,12 @@ def _initial_params(
 
 def _write(folder: Path, meta: dict, model: dict, klass, tprob, interest) -> None:
     # The whole folder is replaced by one rename, so readers never see a mix of two fits.
-    parent = folder.parent
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = parent / f"{TEMP_PREFIX}classes"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    np.savez(tmp / "model.npz", **model)
-    np.save(tmp / "class.npy", klass)
-    np.save(tmp / "tpose_prob.npy", tprob)
-    np.save(tmp / "interest.npy", interest)
-    (tmp / "meta.json").write_text(json.dumps(meta, sort_keys=True, indent=1) + "\n")
-    _fsync_dir(tmp)
-    old = parent / f"{TEMP_PREFIX}classes-old"
-    if old.exists():
-        shutil.rmtree(old)
-    if folder.exists():
-        os.replace(folder, old)
-    os.replace(tmp, folder)
-    shutil.rmtree(old, ignore_errors=True)
-    _fsync_dir(parent)
+    with atomic_folder(folder, replace=True) as tmp:
+        np.savez(tmp / "model.npz", **model)
+        np.save(tmp / "class.npy", klass)
+        np.save(tmp / "tpose_prob.npy", tprob)
+        np.save(tmp / "interest.npy", interest)
+        (tmp / "meta.json").write_text(json.dumps(meta, sort_keys=True, indent=1) + "\n")
 
 
 def load_classes(library: Library) -> PoseClasses | None:

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..poses import paths as poses_paths
 from .context import QAContext
 from .findings import CannotCheck, Finding
 from .rule import Rule, register
@@ -302,12 +303,12 @@ class PoseBalanceRule(Rule):
         if not cov.tpose_classes:
             from ..poses.tpose import describe_tpose
 
-            yield self.failed(describe_tpose(ctx.classes.meta), "pose-classes", "data/poses/classes")
+            yield self.failed(describe_tpose(ctx.classes.meta), "pose-classes", poses_paths.CLASSES)
         if s["tpose_share_after"] > MAX_TPOSE_SHARE_AFTER:
             yield self.failed(
                 f"T-pose share is {s['tpose_share_after']:.1%} after weighting ({s['tpose_share_before']:.1%} before)",
                 "pose-classes",
-                "data/poses/classes",
+                poses_paths.CLASSES,
             )
 
 

@@ -14,8 +14,6 @@ from .hashcache import HashCache
 from .rule import Rule
 from .rules import catalogs, select_rules
 
-REPORT_SCHEMA_VERSION = 1
-
 
 @dataclass
 class QAReport:
@@ -102,12 +100,15 @@ def run_qa(
     use_hash_cache: bool = True,
     workers: int | None = None,
     rehash: bool = False,
+    client=None,
 ) -> QAReport:
     """Run QA over ``library``. ``rules``/``skip``: rule ids or group prefixes (``poses``).
 
     Pose classes are fitted (and stored, as ``classify-poses`` does) when missing and
     ``fit_classes``; file hashes are cached in ``data/qa/`` (keyed by size and mtime) unless ``use_hash_cache``
     is False; ``rehash`` ignores the cache and hashes every file (see docs/robustness.md).
+    ``client``: a ``distributed.Client`` (:mod:`assetkit.cluster`): files are hashed on its workers
+    (the report is the same bytes); ``workers``: threads for in-process hashing.
     Raises :class:`~assetkit.errors.LibraryError` when the folder is not a library and
     :class:`~assetkit.errors.BadArgument` for unknown rule names.
     """
@@ -115,7 +116,7 @@ def run_qa(
     selected: list[Rule] = select_rules(rules, skip)
     ctx = QAContext(
         library,
-        HashCache(library, workers=workers, use_cache=use_hash_cache, rehash=rehash),
+        HashCache(library, workers=workers, use_cache=use_hash_cache, rehash=rehash, client=client),
         progress,
         fit_classes,
         readers={d.name: d.read_catalog for d in domains.DOMAINS if d.read_catalog is not None},

@@ -37,13 +37,14 @@ class TextureMapsRule(Rule):
     catalog = "textures"
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
+        from ..textures.catalog import referenced_files
         from ..textures.checks import check_texture_set
 
         catalog = ctx.textures
         if catalog is None or not catalog.entries:
             return
         entries = catalog.sorted_entries()
-        refs = [FileRef("textures", e.texture_id, m.file, m.sha256) for e in entries for m in e.maps.values()]
+        refs = [FileRef("textures", *ref) for ref in referenced_files(ctx.library, catalog)]
         status = ctx.file_status(refs)
         masks = _region_masks(ctx, catalog)
         todo, out = [], []
@@ -72,8 +73,8 @@ class TextureMapsRule(Rule):
         ):
             for e, findings in pool.map(run, todo):
                 for f in findings:
-                    file = f.file.removeprefix(root)
-                    make = self.failed if f.severity == "error" else self.warning
-                    out.append(make(f.message, e.texture_id, file, check=f.code))
+                    judged = self.judge(f, e.texture_id, f.file.removeprefix(root))
+                    if judged is not None:
+                        out.append(judged)
                 task.advance()
         yield from out
