@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .app import JsonOpt, LibraryOpt, command, emit_json, err, progress_sink
+from .app import JsonOpt, LibraryOpt, command, emit_json, err, open_lib, progress_sink
 
 
 @command("browse")
@@ -21,13 +21,18 @@ def browse_cmd(
 ) -> None:
     """Write a static catalog browser (open index.html from disk; no server, no network):
     textures by ITA° with Monk buckets and filters, garments by category, pose classes and
-    sequences with stick-figure previews, a page per asset with its attributes and files."""
-    from ..browse.site import build_site
-    from ..default_library import resolve_library
+    sequences with stick-figure previews, a page per asset with its attributes and files.
 
-    lib = resolve_library(library)
+    Example:
+
+    \b
+        assetkit browse --out site
+    """
+    from ..browse.site import build_site
+
+    lib = open_lib(library)
     with progress_sink() as sink:
-        result = build_site(lib, out, fit_classes=fit, progress=sink)
+        result = build_site(lib.folder, out, fit_classes=fit, progress=sink)
     if json_out:
         emit_json(result.to_dict())
         return

@@ -23,13 +23,18 @@ def bundle_cmd(
     copy: Annotated[bool, typer.Option("--copy", help="Always copy files (default: hard-link when possible).")] = False,
     json_out: JsonOpt = False,
 ) -> None:
-    """Gather recipes and exactly the library files they reference into a folder that opens anywhere."""
-    from ..default_library import resolve_library
-    from ..recipes.bundle import make_bundle
+    """Gather recipes and exactly the library files they reference into a folder that opens anywhere.
 
-    lib = resolve_library(library) if library else None
+    Example:
+
+    \b
+        assetkit sample --n 100 --out recipes
+        assetkit bundle recipes --out bundle
+    """
+    from ..api import bundle
+
     with progress_sink() as sink:
-        result = make_bundle(recipes_dir, out, library=lib, link=not copy, progress=sink)
+        result = bundle(recipes_dir, out, library=library, copy=copy, progress=sink)
     if json_out:
         emit_json(result.to_dict())
         return
@@ -46,11 +51,17 @@ def verify_cmd(
     bundle: Annotated[Path, typer.Argument(help="Bundle folder (bundle.json).")],
     json_out: JsonOpt = False,
 ) -> None:
-    """Recheck every file of a bundle against its bundle.json; exit 1 naming any missing or modified file."""
-    from ..recipes.bundle import verify_bundle
+    """Recheck every file of a bundle against its bundle.json; exit 1 naming any missing or modified file.
+
+    Example:
+
+    \b
+        assetkit verify bundle
+    """
+    from ..api import verify
 
     with progress_sink() as sink:
-        result = verify_bundle(bundle, sink)
+        result = verify(bundle, sink)
     for rel in result.missing:
         err(f"missing: {bundle / rel}")
     for rel in result.modified:

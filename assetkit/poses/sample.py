@@ -20,8 +20,10 @@ streams to disk in bounded memory.
 from __future__ import annotations
 
 import warnings
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -97,7 +99,10 @@ class PoseSampleParams:
 
 @dataclass
 class PoseSampleResult:
-    path: Path
+    """What :func:`sample_poses` made: ``path`` (None for an in-memory table, then in ``table``),
+    row count, the weight summary and the per-class / per-dataset counts."""
+
+    path: Path | None
     rows: int
     weight_summary: dict
     class_counts_frames: dict[str, int]
@@ -106,10 +111,11 @@ class PoseSampleResult:
     tpose_classes: list[int]
     refitted: bool
     warnings: list[str] = field(default_factory=list)
+    table: Any = field(default=None, repr=False, compare=False)  # pyarrow.Table when path is None
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        d["path"] = str(self.path)
+        d = {k: v for k, v in asdict(self).items() if k != "table"}
+        d["path"] = None if self.path is None else str(self.path)
         return d
 
 
@@ -145,7 +151,7 @@ def pose_table_schema(n_expr: int):
             ("trans", vec(3)),
             ("left_hand_source", pa.string()),
             ("right_hand_source", pa.string()),
-            # Arrow has no zero-width fixed list: without an expression library the lists are empty.
+            # Arrow has no zero-width fixed list: without an expression library both are null.
             ("expression_id", pa.string()),
             ("expression", vec(n_expr) if n_expr else pa.list_(pa.float32())),
         ]
@@ -244,10 +250,11 @@ class PoseSampler:
         c = u.shape[0]
         frames = np.searchsorted(self.cdf, u[:, U_FRAME], side="right")
         np.minimum(frames, index.n_frames - 1, out=frames)
-        seq = index.sequence_of(frames)
-        pose = index.gather("pose", frames)
-        jaw = index.gather("jaw", frames)
-        trans = index.gather("trans", frames)
+        plan = index.plan(frames)  # one row mapping for the five columns gathered below
+        seq = plan.seq
+        pose = index.gather("pose", frames, plan)
+        jaw = index.gather("jaw", frames, plan)
+        trans = index.gather("trans", frames, plan)
         force = u[:, U_SPLICE] < params.hand_splice_prob
         rows_l = rows_r = np.full(c, -1, dtype=np.int64)
         if self.left_bank is not None:
@@ -258,7 +265,7 @@ class PoseSampler:
                 pose[:, L.RIGHT_HAND], ~self.cap_r[seq] | force, self.right_bank, u[:, U_RIGHT]
             )
         mirrored = u[:, U_MIRROR] < params.mirror_prob
-        pose, jaw, trans = mirror_rows(pose, jaw, trans, mirrored)
+        pose, jaw, trans = mirror_rows(pose, jaw, trans, mirrored, in_place=True)  # gathered copies, ours
         erows = None
         if self.bank is not None:
             # After the mirror: the expression is drawn independently of the body, so its eyes
@@ -279,8 +286,8 @@ class PoseSampler:
             "rows_l": rows_l,
             "rows_r": rows_r,
             "erows": erows,
-            "source_frame": index.gather("source_frame", frames).astype(np.int64),
-            "time": index.gather("time", frames),
+            "source_frame": index.gather("source_frame", frames, plan).astype(np.int64),
+            "time": index.gather("time", frames, plan),
             "klass": classes.klass[frames],
         }
 
@@ -333,8 +340,9 @@ class PoseSampler:
             cols["expression_id"] = self.bank.ids(d["erows"])
             cols["expression"] = _fixed(self.bank.weights[d["erows"]], self.n_expr)
         else:
-            cols["expression_id"] = pa.array([""] * n)
-            cols["expression"] = pa.array([[]] * n, pa.list_(pa.float32()))
+            # Absent, so null (as every table marks an absent value), not "" and [].
+            cols["expression_id"] = pa.nulls(n, pa.string())
+            cols["expression"] = pa.nulls(n, pa.list_(pa.float32()))
         return {prefix + k: v for k, v in cols.items()}
 
     def metadata(self) -> dict:
@@ -422,21 +430,23 @@ def _chunk_task(job: _ChunkJob) -> tuple[str, np.ndarray, np.ndarray]:
 def sample_poses(
     library: Library,
     params: PoseSampleParams,
-    out: str | Path,
+    out: str | Path | None,
     fmt: str | None = None,
     progress: ProgressSink = NULL_PROGRESS,
     client=None,
 ) -> PoseSampleResult:
     """Write the pose sampling table to ``out``; returns counts and the weight summary.
+    With ``out=None`` nothing is written and the result's ``table`` holds the rows.
 
     ``client``: a ``distributed.Client`` (:mod:`assetkit.cluster`): each chunk of
     :data:`CHUNK_ROWS` rows is drawn on a worker; the table is the same bytes.
     """
     params.validate()
-    out = Path(out)
-    if out.is_dir():
-        raise BadArgument("--out is a folder; give a file name (e.g. poses.parquet)", path=out)
-    fmt = format_from_path(out, fmt)
+    if out is not None:
+        out = Path(out)
+        if out.is_dir():
+            raise BadArgument("--out is a folder; give a file name (e.g. poses.parquet)", path=out)
+        fmt = format_from_path(out, fmt)
     sampler = PoseSampler(library, params, progress)
     for msg in sampler.notes:
         warnings.warn(msg, AssetkitWarning, stacklevel=2)
@@ -446,12 +456,21 @@ def sample_poses(
     chunks = [(start, min(CHUNK_ROWS, params.n - start)) for start in range(0, params.n, CHUNK_ROWS)]
     with TableWriter(out, schema, fmt) as writer, progress.task("sample poses", total=params.n, unit="rows") as task:
         if client is None:
-            for start, count in chunks:
-                table, kc, dc = _chunk(sampler, params, start, count)
-                class_counts += kc
-                ds_counts += dc
-                writer.write(table)
-                task.advance(table.num_rows)
+            # Row groups are encoded and written on one background thread (pyarrow releases the
+            # GIL) while the next chunk is drawn; at most one write is pending, so memory holds
+            # two chunks and the row groups stay in order (the same bytes as a serial write).
+            with ThreadPoolExecutor(1) as background:
+                pending: Future | None = None
+                for start, count in chunks:
+                    table, kc, dc = _chunk(sampler, params, start, count)
+                    class_counts += kc
+                    ds_counts += dc
+                    if pending is not None:
+                        pending.result()  # re-raises the write's error here
+                    pending = background.submit(writer.write, table)
+                    task.advance(table.num_rows)
+                if pending is not None:
+                    pending.result()
         else:
             # Chunks drawn on the workers travel as Arrow files in a staging folder beside the
             # output, not through the scheduler; this process writes them in row order.
@@ -503,4 +522,5 @@ def sample_poses(
                 },
             )
         )
+    result.table = writer.table
     return result

@@ -147,10 +147,9 @@ class TextureIndex:
 
 def load_index(library: Library) -> TextureIndex:
     """The index of ``library`` (reads the catalog and its stats table, no images)."""
-    import pyarrow.parquet as pq
 
     from ..schema import check_version, table_readable
-    from ..tables import read_metadata
+    from ..tables import read_metadata, read_parquet
 
     catalog = read_catalog(library)
     if not catalog.entries or not catalog.stats_table:
@@ -162,7 +161,7 @@ def load_index(library: Library) -> TextureIndex:
     path = library.root / catalog.stats_table
     meta = read_metadata(path)
     check_version(meta.get("schema_version"), table_readable("textures"), "texture stats table", str(path))
-    t = pq.read_table(str(path))
+    t = read_parquet(str(path))
 
     def arr(name):
         return np.asarray(t.column(name).to_pylist())
