@@ -52,7 +52,13 @@ def scene_cmd(
     library: LibraryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Write each recipe row as a complete USD scene (UsdSkel body, skin, garments, environment, camera)."""
+    """Write each recipe row as a complete USD scene (UsdSkel body, skin, garments, environment, camera).
+
+    Example:
+
+    \b
+        assetkit scene recipes --rows 0:10 --out scenes
+    """
     results = _scenes(library, recipes, rows, out, body_model)
     bad = _report_scenes(results)
     if json_out:
@@ -81,7 +87,13 @@ def render_cmd(
     library: LibraryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Render scenes (recipe rows are made into scenes under OUT/scenes first) with Cycles: one PNG per row."""
+    """Render scenes (recipe rows are made into scenes under OUT/scenes first) with Cycles: one PNG per row.
+
+    Example:
+
+    \b
+        assetkit render recipes --rows 0:10 --out renders --samples 16 --passes depth,segmentation
+    """
     from ..render import SCENE_SUFFIXES, render_scenes
 
     inputs = inputs or [Path("recipes")]  # where `assetkit sample` writes by default
