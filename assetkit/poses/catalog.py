@@ -24,6 +24,7 @@ import io
 import json
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -247,7 +248,7 @@ def write_catalog(library: Library, catalog: PoseCatalog) -> None:
     if catalog.libraries:
         root_names = groups[()][1]
         libroot = usd.define_prim(root, _unique_name(root_names, "PoseLibraries", "\0libraries"), kind="group")
-        kinds = {}
+        kinds: dict[str, tuple[Any, set[str]]] = {}
         for entry in catalog.sorted_libraries():
             if entry.kind not in kinds:
                 kinds[entry.kind] = (usd.define_prim(libroot, entry.kind.capitalize(), kind="group"), set())

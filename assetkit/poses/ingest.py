@@ -20,7 +20,7 @@ import numpy as np
 
 from ..atomic import atomic_path, remove_stale_temps
 from ..budgets import MAX_SOURCE_BYTES, check_frames_budget
-from ..errors import AssetkitError, BadArgument, LibraryError, UnreadableFile
+from ..errors import AssetkitError, BadArgument, BadFrameRate, LibraryError, UnreadableFile
 from ..hashing import sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome, SourceFile
 from ..library import Library
@@ -221,15 +221,15 @@ def ingest_pose_files(
                         Outcome(path, "ingested", kind=rec.kind, asset_id=key, message=msg, frames=entry.frame_count)
                     )
                 else:
-                    entry = _store_library(library, rec, sf, key, name, sha)
-                    catalog.libraries[key] = entry
+                    lib_entry = _store_library(library, rec, sf, key, name, sha)
+                    catalog.libraries[key] = lib_entry
                     outcomes.append(
                         Outcome(
                             path,
                             "ingested",
-                            kind=entry.source_kind,
+                            kind=lib_entry.source_kind,
                             asset_id=key,
-                            message=f"{entry.kind} library, {entry.count} entries",
+                            message=f"{lib_entry.kind} library, {lib_entry.count} entries",
                         )
                     )
                 changed = True
@@ -301,8 +301,11 @@ def _store_motion(
 ) -> SequenceEntry:
     # A source slower than --fps keeps its own rate: resampling up would store frames twice
     # (24 -> 30 fps repeats every fourth), giving the sequence extra sampling share.
-    stored_fps = min(float(m.fps), float(options.fps))
-    idx, times = resample_indices(m.frames, m.fps, stored_fps)
+    if m.fps is None:  # readers give every motion a rate (the file's or --source-fps) or reject it
+        raise BadFrameRate("motion has no frame rate", path=sf.path)
+    fps = float(m.fps)
+    stored_fps = min(fps, float(options.fps))
+    idx, times = resample_indices(m.frames, fps, stored_fps)
     pose = m.pose[idx]
     rng = writer.add(key, pose, m.jaw[idx], m.trans[idx], idx.astype(np.int32), times)
     gender, gender_origin = m.gender, "file"
@@ -326,12 +329,12 @@ def _store_motion(
         source_sha256=sha,
         source_kind=m.kind,
         surface_model=m.surface_model,
-        source_fps=float(m.fps),
+        source_fps=fps,
         fps_origin=m.fps_source,
         stored_fps=stored_fps,
         frame_count=int(idx.size),
         source_frame_count=m.frames,
-        duration=float((m.frames - 1) / m.fps),
+        duration=float((m.frames - 1) / fps),
         gender=gender,
         gender_origin=gender_origin,
         # float32, as the catalog's float[] stores them: the JSON index and the layer agree.
@@ -370,7 +373,7 @@ def _store_library(library: Library, rec, sf: SourceFile, key: str, name: str, s
         arrays["jaw"] = rec.jaw.astype(np.float32)
     with atomic_path(library.root / rel) as tmp:
         with open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
+            np.savez(fh, **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as allow_pickle
     return PoseLibraryEntry(
         key,
         "expressions",

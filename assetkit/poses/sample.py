@@ -236,7 +236,7 @@ class PoseSampler:
             self.n_expr = len(self.bank.names)
             self.ecdf = np.cumsum(expression_probabilities(self.bank.activation, params.expression_power))
             self.ecdf /= self.ecdf[-1]
-        self._strings = None
+        self._strings: dict[str, Any] | None = None
 
     def schema(self, prefix: str = ""):
         s = pose_table_schema(self.n_expr)
@@ -257,7 +257,7 @@ class PoseSampler:
         trans = index.gather("trans", frames, plan)
         force = u[:, U_SPLICE] < params.hand_splice_prob
         rows_l = rows_r = np.full(c, -1, dtype=np.int64)
-        if self.left_bank is not None:
+        if self.left_bank is not None and self.right_bank is not None:  # loaded as a pair
             pose[:, L.LEFT_HAND], rows_l = splice_hands(
                 pose[:, L.LEFT_HAND], ~self.cap_l[seq] | force, self.left_bank, u[:, U_LEFT]
             )
@@ -477,6 +477,8 @@ def sample_poses(
             from ..atomic import temp_folder
             from ..cluster import map_ordered
 
+            if out is None:
+                raise BadArgument("sampling on a Dask cluster stages its chunks beside the output: give --out")
             staging = temp_folder(out)
             try:
                 jobs = [

@@ -190,7 +190,7 @@ class RecipeSampler:
             sel = np.arange(r.size)
         else:
             idx, sel = block["outfit"], inv
-        names = np.append(self.outfits.ids, None).astype(object)
+        names = _ids_and_null(self.outfits.ids)
         for s in SLOTS:
             cols["outfit_" + s] = pa.array(names[idx[s][sel]], pa.string())
         for name, (slot, files) in self._outfit_files.items():
@@ -218,7 +218,7 @@ class RecipeSampler:
         cam = draw_camera(cam_cfg, u_cam)
         pose = draw["pose"]  # (n, 162) axis-angle in assetkit.poses.layout order; the columns' source
         look = look_at(cam_cfg, pose[:, L.ROOT], pose[:, L.BODY], draw["trans"], u_cam[:, 5])
-        ids = np.append(self.env.ids, None).astype(object)
+        ids = _ids_and_null(self.env.ids)
         f32 = pa.float32()
         cols = {
             "env_id": pa.array(ids[env["index"]], pa.string()),
@@ -237,7 +237,7 @@ class RecipeSampler:
             "image_height": pa.array(np.full(r.size, cam_cfg.image_height, np.int32)),
         }
         for kind in KINDS:
-            names = np.append(self.hair.ids[kind], None).astype(object)
+            names = _ids_and_null(self.hair.ids[kind])
             cols[f"hair_{kind}"] = pa.array(names[hair[kind][inv]], pa.string())
             cols[f"hair_{kind}_payload"] = _take(self._scene_files[f"hair_{kind}_payload"], hair[kind][inv])
         for key in ("melanin", "redness"):
@@ -292,7 +292,9 @@ def _outfit_file_tables(outfits) -> dict[str, tuple[str, np.ndarray]]:
     out = {}
     for slot in SLOTS:
         cat = category(slot_category(slot))
-        for role in RENDER_ROLES[cat.kind] if cat else ():
+        if cat is None:
+            continue
+        for role in RENDER_ROLES[cat.kind]:
             paths = [
                 f.get(role) if e.category == cat.name else None for e, f in zip(outfits.entries, files, strict=True)
             ]
@@ -363,3 +365,8 @@ def scene_fields() -> list:
         pa.field("hair_redness", f32),
         pa.field("hair_part_redness", pa.list_(f32, 4)),
     ]
+
+
+def _ids_and_null(ids) -> np.ndarray:
+    """Object array (N+1,): the ids, then ``None`` at index N (what index -1, an empty draw, reads)."""
+    return np.array([*ids, None], dtype=object)

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -208,7 +209,7 @@ def write_usd_shard(library: Library, table_path: Path, out: Path, prims: AssetP
         for name, vtype, values in (*scalars, *vectors):
             if values[i] is not None:  # absent (null): no attribute
                 Sdf.AttributeSpec(row, name, vtype, uniform, True).default = values[i]
-        groups = {}
+        groups: dict[str, Any] = {}
         for group, ids, values in refs:
             asset = values[i]
             if not asset:
