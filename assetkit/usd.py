@@ -71,6 +71,20 @@ def domain_root(layer, prim: str):
     return layer.GetPrimAtPath(f"/{LIBRARY_PRIM}/{prim}")
 
 
+def asset_specs(specs, id_attr: str):
+    """``(prim spec, attrs)`` of every spec at or below ``specs`` that carries the ``assetkit:``
+    attribute ``id_attr`` (an asset entry of a catalog layer); specs without it are walked into,
+    an asset's own children are not. Depth first, last child first (the order readers relied on)."""
+    stack = list(specs)
+    while stack:
+        spec = stack.pop()
+        attrs = get_attrs(spec)
+        if id_attr not in attrs:
+            stack.extend(spec.nameChildren)
+            continue
+        yield spec, attrs
+
+
 def migrate_catalog_layer(path: str | Path, prim: str | None) -> bool:
     """Bring a catalog layer of an older schema to the current one in place (atomically).
 

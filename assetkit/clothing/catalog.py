@@ -187,13 +187,7 @@ def read_catalog(library: Library) -> ClothingCatalog:
     if not path.exists():
         return catalog
     layer = usd.open_layer(path)
-    stack = list(layer.rootPrims)
-    while stack:
-        spec = stack.pop()
-        a = usd.get_attrs(spec)
-        if "assetId" not in a:
-            stack.extend(spec.nameChildren)
-            continue
+    for spec, a in usd.asset_specs(layer.rootPrims, "assetId"):
         sidecar = Sidecar.from_dict(json.loads(a["sidecarJson"]))
         entry = ClothingEntry(
             asset_id=a["assetId"],

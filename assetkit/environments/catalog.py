@@ -120,13 +120,7 @@ def read_catalog(library: Library) -> EnvCatalog:
         return catalog
     layer = usd.open_layer(path)
     root = usd.domain_root(layer, PRIM)
-    stack = list(root.nameChildren) if root is not None else []
-    while stack:
-        spec = stack.pop()
-        a = usd.get_attrs(spec)
-        if "envId" not in a:
-            stack.extend(spec.nameChildren)
-            continue
+    for spec, a in usd.asset_specs(root.nameChildren if root is not None else (), "envId"):
         stats = EnvStats(
             **{key: float(a[attr]) for key, attr in _STATS},
             dominant_direction=tuple(float(v) for v in a["stats:dominantDirection"]),  # type: ignore[arg-type]

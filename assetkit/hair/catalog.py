@@ -104,13 +104,7 @@ def read_catalog(library: Library) -> HairCatalog:
         return catalog
     layer = usd.open_layer(path)
     root = usd.domain_root(layer, PRIM)
-    stack = list(root.nameChildren) if root is not None else []
-    while stack:
-        spec = stack.pop()
-        a = usd.get_attrs(spec)
-        if "assetId" not in a:
-            stack.extend(spec.nameChildren)
-            continue
+    for spec, a in usd.asset_specs(root.nameChildren if root is not None else (), "assetId"):
         entry = HairEntry(
             asset_id=a["assetId"],
             sidecar=HairSidecar.from_dict(json.loads(a["sidecarJson"])),
