@@ -2,8 +2,9 @@
 
 Global frame ``i`` runs over the catalogued sequences sorted by sequence id, each sequence's
 stored frames in order. Derived per-frame data (pose classes, interest) is aligned to this
-order, and samplers address frames by it. Nothing here loads the whole store: columns stay
-memory-mapped and rows are gathered segment by segment.
+order, and samplers address frames by it. Nothing here loads the whole store: columns are
+read in place (memory-mapped for passes over all frames, positioned reads for chosen rows) and
+rows are gathered segment by segment.
 """
 
 from __future__ import annotations
@@ -18,8 +19,6 @@ from ..library import Library
 from .catalog import PoseCatalog, SequenceEntry, read_catalog
 from .paths import store_dir
 from .store import COLUMNS, FrameStore, check_holds
-
-GATHER_BLOCK = 1 << 14
 
 
 @dataclass
@@ -62,12 +61,13 @@ class FrameIndex:
         segments = sorted({e.store.segment for e in seqs})
         seg_pos = {name: i for i, name in enumerate(segments)}
         store = FrameStore(store_dir(library))
-        # Map every column now: a later ingest may delete segments this catalog state refers to,
-        # and an open mapping survives the unlink, while a lazy open would find them gone.
+        # Open every column now: a later ingest may delete segments this catalog state refers to,
+        # and an open mapping or descriptor survives the unlink, while a lazy open would find them gone.
         for name in segments:
             segment = store.segment(name)
             for column in COLUMNS:
                 segment.column(column)
+                segment.reader(column)
         for e in seqs:  # sampling refuses a catalog whose rows another sequence wrote
             check_holds(store.segment(e.store.segment), e.sequence_id, e.store)
         return cls(
@@ -108,14 +108,12 @@ class FrameIndex:
         (``plan``: :meth:`plan` of the same ``frames``, to share the mapping across columns)."""
         if plan is None:
             plan = self.plan(frames)
-        first = self.store.segment(self.segments[0]).column(column)
-        out = np.empty((plan.size,) + first.shape[1:], dtype=first.dtype)
+        first = self.store.segment(self.segments[0]).reader(column)
+        out = np.empty((plan.size, *first.row_shape), dtype=first.dtype)
         for k, sel, rows in plan.parts:
-            segment = self.store.segment(self.segments[k])
-            col = segment.column(column)
-            for i in range(0, sel.size, GATHER_BLOCK):  # blocks bound the resident mapped pages
-                out[sel[i : i + GATHER_BLOCK]] = col[rows[i : i + GATHER_BLOCK]]
-                segment.release()
+            # positioned reads, not the mapping: a random gather would make every page it
+            # touches (and its fault-around neighbours) resident in this process
+            self.store.segment(self.segments[k]).reader(column).take(rows, out, where=sel)
         return out
 
     def iter_column(self, column: str, chunk: int = 1 << 17) -> Iterator[tuple[int, np.ndarray]]:

@@ -38,6 +38,7 @@ from ..errors import LibraryError
 from ..hashing import sha256_file
 from ..schema import STORE_READABLE, STORE_SCHEMA_VERSION, check_version
 from .layout import POSE_WIDTH
+from .npy_rows import NpyRows
 
 COLUMNS: dict[str, tuple[str, tuple[int, ...]]] = {
     "pose": ("<f4", (POSE_WIDTH,)),
@@ -191,6 +192,7 @@ class Segment:
         check_version(self.meta.get("schema_version"), STORE_READABLE, "frame-store segment", str(meta_path))
         self.rows = int(self.meta["rows"])
         self._cols: dict[str, np.ndarray] = {}
+        self._readers: dict[str, NpyRows] = {}
         self._ranges: dict[str, tuple[int, int]] | None = None
 
     def ranges(self) -> dict[str, tuple[int, int]]:
@@ -215,6 +217,19 @@ class Segment:
                 raise LibraryError(f"frame-store column has {arr.shape[0]} rows, segment says {self.rows}", path=path)
             self._cols[name] = arr
         return self._cols[name]
+
+    def reader(self, name: str) -> NpyRows:
+        """Positioned-read access to one column (:class:`~.npy_rows.NpyRows`), opened on first
+        use and kept open: gathers of chosen rows cost their bytes, not mapped pages."""
+        if name not in self._readers:
+            reader = NpyRows(self.path / f"{name}.npy")
+            if reader.shape[0] != self.rows:
+                reader.close()
+                raise LibraryError(
+                    f"frame-store column has {reader.shape[0]} rows, segment says {self.rows}", path=reader.path
+                )
+            self._readers[name] = reader
+        return self._readers[name]
 
     def release(self) -> None:
         """Drop this process's mapped pages of every open column (they stay in the page cache).
