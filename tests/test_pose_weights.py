@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from assetkit.errors import BadArgument
+from assetkit.poses import weights
 from assetkit.poses.features import mean_joint_angle
-from assetkit.poses.weights import effective_sample_size, frame_weights
+from assetkit.poses.weights import effective_sample_size, frame_weights, pairwise_sums, sampling_cdf
 
 
 def test_reference_values_by_hand():
@@ -105,3 +108,88 @@ def test_extreme_interest_power_stays_finite():
     assert p[0] == pytest.approx(1.0)
     p, _ = frame_weights(np.zeros(3, bool), np.array([0.0, 0.5, 1.0]), interest_power=-1.0)
     assert p[0] == 0.0 and p[1] == pytest.approx(2 / 3)  # m = 0 has no interest for p != 0
+
+
+# --- blocked weights (sampling_cdf): the same bits as the whole-array computation --------------
+
+
+def _whole_array_reference(q, m, codes, tpose_weight, interest_power, balance):
+    """The weights as one expression over whole arrays (the definition the blocks must match)."""
+    qq = np.clip(np.asarray(q, dtype=np.float64), 0.0, 1.0)
+    mm = np.asarray(m, dtype=np.float64)
+    with np.errstate(divide="ignore"):
+        logw = np.log(1.0 - qq * (1.0 - tpose_weight))
+        if interest_power != 0:
+            logw = logw + np.where(mm > 0, interest_power * np.log(np.where(mm > 0, mm, 1.0)), -np.inf)
+    fin = np.isfinite(logw)
+    w = np.zeros_like(mm)
+    w[fin] = np.exp(logw[fin] - logw[fin].max())
+    if balance == "dataset":
+        totals = np.bincount(codes, weights=w)
+        scale = np.zeros_like(totals)
+        scale[totals > 0] = 1.0 / totals[totals > 0]
+        w = w * scale[codes]
+    p = w / w.sum()
+    return p, qq
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    n=st.integers(1, 3000),
+    block=st.sampled_from([8, 64, 200, 1 << 16]),
+    balance=st.sampled_from(["none", "dataset"]),
+    power=st.sampled_from([0.0, 1.0, 2.5, -1.0]),
+    tw=st.sampled_from([0.0, 0.05, 1.0]),
+    seed=st.integers(0, 2**16),
+)
+def test_blocked_weights_are_bit_identical(monkeypatch, n, block, balance, power, tw, seed):
+    """Any block size: probabilities, CDF and summary sums have the whole-array bits, and a
+    frame's probability recomputed from its own values (as draws do) equals its entry."""
+    rng = np.random.default_rng(seed)
+    q = (rng.random(n) ** 3).astype(np.float32)
+    q[rng.random(n) < 0.2] = 1.0
+    m = (rng.random(n) * 1.5).astype(np.float32)
+    m[rng.random(n) < 0.05] = 0.0
+    m[0] = 0.7  # at least one frame with weight
+    q[0] = 0.0
+    codes = rng.integers(0, 5, n)
+    p_ref, qq = _whole_array_reference(q, m, codes, tw, power, balance)
+    monkeypatch.setattr(weights, "BLOCK", block)  # set on every example: no state carried over
+    kw = dict(tpose_weight=tw, interest_power=power, balance=balance)
+    p, s = frame_weights(q, m, codes, **kw)
+    assert np.array_equal(p, p_ref)
+    assert s.tpose_share_before == float(qq.mean()) and s.tpose_share_after == float(np.sum(p_ref * qq))
+    assert s.ess_after == float(p_ref.sum() ** 2 / np.sum(p_ref * p_ref))
+    model, cdf, s2 = sampling_cdf(n, lambda lo, hi: (q[lo:hi], m[lo:hi], codes[lo:hi]), datasets=5, **kw)
+    c = np.cumsum(p_ref)
+    assert np.array_equal(cdf, c / c[-1]) and s2 == s
+    pick = rng.integers(0, n, 50)
+    assert np.array_equal(model.probabilities(q[pick], m[pick], codes[pick]), p_ref[pick])
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(0, 5000), block=st.sampled_from([8, 128, 136, 1000, 4096]), seed=st.integers(0, 2**16))
+def test_pairwise_sums_match_numpy_sum(n, block, seed):
+    a = np.random.default_rng(seed).random(n) ** 5
+    b = -a[::-1].copy()
+    got = pairwise_sums(n, lambda lo, hi: [float(np.add.reduce(a[lo:hi])), float(np.add.reduce(b[lo:hi]))], block)
+    assert got == [float(np.sum(a)), float(np.sum(b))]
+
+
+def test_summary_does_not_depend_on_blas_threads():
+    """ESS used a BLAS dot product, whose threaded kernel rounds with the thread count."""
+    from threadpoolctl import threadpool_limits
+
+    q = np.zeros(300_000, dtype=np.float32)
+    m = np.random.default_rng(1).random(300_000).astype(np.float32)
+    with threadpool_limits(1):
+        _, one = frame_weights(q, m)
+    with threadpool_limits(2):
+        _, two = frame_weights(q, m)
+    assert one == two
+
+
+def test_sampling_cdf_all_zero_is_an_error():
+    q = np.ones(10, dtype=np.float32)
+    with pytest.raises(BadArgument, match="zero weight"):
+        sampling_cdf(10, lambda lo, hi: (q[lo:hi], q[lo:hi], None), tpose_weight=0.0)

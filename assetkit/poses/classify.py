@@ -73,6 +73,9 @@ class PoseClasses:
         return self.tpose_prob >= 0.5
 
     def counts(self) -> dict[str, int]:
+        """Frames per class, ``{"0": n0, ...}`` (as the fit recorded them; counted when it did not)."""
+        if isinstance(self.meta.get("counts"), dict):
+            return {str(k): int(v) for k, v in self.meta["counts"].items()}
         return {str(k): int(c) for k, c in enumerate(np.bincount(self.klass, minlength=self.meta["components"]))}
 
 
@@ -303,10 +306,10 @@ def load_classes(library: Library) -> PoseClasses | None:
         return None
     if meta.get("schema_version") not in POSE_CLASSES_READABLE or meta.get("poses_content_hash") != poses_hash(library):
         return None  # an older fit (e.g. one T-pose class by the zero pose) is refitted, not misread
-    try:
-        klass = np.load(folder / "class.npy", allow_pickle=False)
-        tprob = np.load(folder / "tpose_prob.npy", allow_pickle=False)
-        interest = np.load(folder / "interest.npy", allow_pickle=False)
+    try:  # mapped, not read: a sampler reads the rows it draws (npy_rows.rows_of), not 12 bytes a frame
+        klass = np.load(folder / "class.npy", mmap_mode="r", allow_pickle=False)
+        tprob = np.load(folder / "tpose_prob.npy", mmap_mode="r", allow_pickle=False)
+        interest = np.load(folder / "interest.npy", mmap_mode="r", allow_pickle=False)
     except (OSError, ValueError) as exc:
         raise LibraryError(f"pose classes are unreadable ({exc}); run `assetkit classify-poses`", path=folder) from None
     if not (klass.shape == tprob.shape == interest.shape == (meta["frames"],)):

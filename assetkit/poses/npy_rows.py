@@ -81,7 +81,7 @@ class NpyRows:
             raise IndexError(f"rows {start}..{stop} outside 0..{self.shape[0]} of {self.path}")
         out = np.empty((stop - start, *self.row_shape), dtype=self.dtype)
         if out.size:
-            self._read_into(memoryview(out).cast("B"), self.offset + start * self.row_bytes)
+            self._read_into(out.data.cast("B"), self.offset + start * self.row_bytes)
         return out
 
     def take(self, rows: np.ndarray, out: np.ndarray | None = None, where: np.ndarray | None = None) -> np.ndarray:
@@ -110,7 +110,7 @@ class NpyRows:
         span = (rows[stops - 1] - first + 1) * rb
         pos = (first % cap) * rb  # where each run sits in the staging buffer
         stage = np.empty((min(cap, self.shape[0]), *self.row_shape), dtype=self.dtype)
-        mv = memoryview(stage).cast("B")
+        mv = stage.data.cast("B")
         # Batches: the runs of one block, flushed to ``out`` with one vectorised take.
         run_block = block[starts]
         bounds = np.concatenate(([0], np.flatnonzero(np.diff(run_block)) + 1, [starts.size])).tolist()
@@ -127,3 +127,37 @@ class NpyRows:
             else:
                 out[where[a:z]] = picked
         return out
+
+
+class ArrayRows:
+    """The :class:`NpyRows` interface over an array already in memory (e.g. a fresh fit's)."""
+
+    def __init__(self, array: np.ndarray):
+        self.array = array
+        self.dtype: np.dtype = array.dtype
+        self.shape: tuple[int, ...] = array.shape
+        self.row_shape = array.shape[1:]
+
+    def read(self, start: int, stop: int) -> np.ndarray:
+        if not 0 <= start <= stop <= self.shape[0]:
+            raise IndexError(f"rows {start}..{stop} outside 0..{self.shape[0]}")
+        return np.array(self.array[start:stop])
+
+    def take(self, rows: np.ndarray, out: np.ndarray | None = None, where: np.ndarray | None = None) -> np.ndarray:
+        picked = self.array[np.asarray(rows, dtype=np.int64)]
+        if out is None:
+            return picked
+        out[slice(None) if where is None else where] = picked
+        return out
+
+
+def rows_of(array: np.ndarray) -> NpyRows | ArrayRows:
+    """Positioned reads of the file behind a memory-mapped ``.npy`` array (``np.load(...,
+    mmap_mode="r")``), so its rows are read without making its pages resident; an array in
+    memory is used as it is."""
+    if isinstance(array, np.memmap) and array.filename is not None:
+        reader = NpyRows(array.filename)
+        if reader.shape == array.shape and reader.dtype == array.dtype:
+            return reader
+        reader.close()  # the file changed under the mapping: read the mapping itself
+    return ArrayRows(array)

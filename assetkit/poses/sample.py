@@ -34,13 +34,14 @@ from ..schema import TABLE_SCHEMA_VERSIONS
 from ..tables import TableWriter, format_from_path, table_metadata
 from . import layout as L
 from .catalog import read_catalog
-from .classify import DEFAULT_COMPONENTS, DEFAULT_SUBSAMPLE, ensure_classes
+from .classify import DEFAULT_COMPONENTS, DEFAULT_SUBSAMPLE, ensure_classes, load_classes
 from .expressions import expression_probabilities, load_expression_bank
 from .frames import FrameIndex
 from .hands import load_hand_banks, splice_hands
 from .mirror import mirror_rows
+from .npy_rows import rows_of
 from .tpose import DEFAULT_TPOSE_THRESHOLD, check_tpose_threshold, describe_tpose
-from .weights import BALANCE_METHODS, frame_weights
+from .weights import BALANCE_METHODS, sampling_cdf
 
 CHUNK_ROWS = 1 << 16  # fixed: output bytes must not depend on memory or machine
 MAX_ROWS = 10**9
@@ -201,23 +202,32 @@ class PoseSampler:
             tpose_threshold=params.tpose_threshold,
             progress=progress,
         )
+        if self.refitted:  # the fit's in-memory arrays, swapped for the files it wrote
+            stored = load_classes(library)
+            if stored is not None and stored.meta == self.classes.meta:
+                self.classes = stored
         if not self.classes.tpose_classes:
             self.notes.append(describe_tpose(self.classes.meta))
         seqs = index.sequences
         self.datasets = sorted({e.dataset for e in seqs})
         self.dataset_of_seq = np.array([self.datasets.index(e.dataset) for e in seqs], dtype=np.int64)
-        seq_of_frame = np.repeat(np.arange(len(seqs)), np.diff(index.offsets))
-        self.p, self.summary = frame_weights(
-            self.classes.tpose_prob,
-            self.classes.interest,
-            self.dataset_of_seq[seq_of_frame],
+        # Per-frame class columns are read where they are stored, a block or the drawn rows
+        # at a time: the sampler holds one per-frame array, the CDF (8 bytes a frame).
+        self.class_rows = {name: rows_of(getattr(self.classes, name)) for name in ("klass", "tpose_prob", "interest")}
+        balanced = params.balance == "dataset"
+
+        def blocks(lo: int, hi: int):
+            codes = self.dataset_of_seq[index.sequence_of(np.arange(lo, hi))] if balanced else None
+            return self.class_rows["tpose_prob"].read(lo, hi), self.class_rows["interest"].read(lo, hi), codes
+
+        self.weights, self.cdf, self.summary = sampling_cdf(
+            index.n_frames,
+            blocks,
             tpose_weight=params.tpose_weight,
             interest_power=params.interest_power,
             balance=params.balance,
+            datasets=len(self.datasets),
         )
-        del seq_of_frame
-        self.cdf = np.cumsum(self.p)
-        self.cdf /= self.cdf[-1]
         self.left_bank, self.right_bank = load_hand_banks(library, catalog)
         self.cap_l = np.array([e.left_hand_captured for e in seqs])
         self.cap_r = np.array([e.right_hand_captured for e in seqs])
@@ -246,7 +256,7 @@ class PoseSampler:
 
     def draw(self, u: np.ndarray) -> dict:
         """Pose rows for uniforms ``u`` (n, 6) (columns ``U_*``): a dict of numpy arrays."""
-        params, index, classes = self.params, self.index, self.classes
+        params, index = self.params, self.index
         c = u.shape[0]
         frames = np.searchsorted(self.cdf, u[:, U_FRAME], side="right")
         np.minimum(frames, index.n_frames - 1, out=frames)
@@ -288,7 +298,22 @@ class PoseSampler:
             "erows": erows,
             "source_frame": index.gather("source_frame", frames, plan).astype(np.int64),
             "time": index.gather("time", frames, plan),
-            "klass": classes.klass[frames],
+            **self._frame_classes(frames, seq),
+        }
+
+    def _frame_classes(self, frames: np.ndarray, seq: np.ndarray) -> dict:
+        """Class, T-pose probability and sampling probability of drawn ``frames`` (n,)."""
+        order = np.argsort(frames, kind="stable")
+        ascending = frames[order]
+        got = {
+            name: rows.take(ascending, where=order, out=np.empty(frames.size, rows.dtype))
+            for name, rows in self.class_rows.items()
+        }
+        codes = self.dataset_of_seq[seq] if self.weights.scale is not None else None
+        return {
+            "klass": got["klass"],
+            "tpose_prob": got["tpose_prob"],
+            "weight": self.weights.probabilities(got["tpose_prob"], got["interest"], codes),
         }
 
     def columns(self, d: dict, sample_ids: np.ndarray, prefix: str = "") -> dict:
@@ -320,9 +345,9 @@ class PoseSampler:
                 "source_frame": pa.array(d["source_frame"]),
                 "time": pa.array(d["time"]),
                 "pose_class": pa.array(klass.astype(np.int32)),
-                "is_tpose": pa.array(self.classes.is_tpose[frames]),
-                "tpose_prob": pa.array(self.classes.tpose_prob[frames]),
-                "weight": pa.array(self.p[frames]),
+                "is_tpose": pa.array(d["tpose_prob"] >= 0.5),  # as PoseClasses.is_tpose
+                "tpose_prob": pa.array(d["tpose_prob"]),
+                "weight": pa.array(d["weight"]),
                 "mirrored": pa.array(d["mirrored"]),
                 "root_orient": _fixed(pose[:, L.ROOT], 3),
                 "body_pose": _fixed(pose[:, L.BODY], 63),
