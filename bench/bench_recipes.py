@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_sample_poses import sampling_library  # noqa: E402
+from bench_sample_poses import same_stamp, sampling_library  # noqa: E402
 from paper_library import DEFAULT_OUT  # noqa: E402
 from timing import ASSETKIT, timed  # noqa: E402
 
@@ -32,7 +32,8 @@ def recipe_library(out_dir: Path) -> Path:
 
     base = sampling_library(out_dir)
     dest = out_dir / "recipe-library"
-    if (dest / "data" / "identity").is_dir():
+    stamp = base / "built-from.json"  # the paper library it comes from: rebuilt when that changed
+    if (dest / "data" / "identity").is_dir() and same_stamp(stamp, dest):
         return dest
     if dest.exists():
         shutil.rmtree(dest)
@@ -48,7 +49,7 @@ def recipe_library(out_dir: Path) -> Path:
     report = ingest(lib, roots, IngestOptions())
     assert report.ok, report.rejected
     identity.after_ingest(lib, src, DEFAULT_SEED)
-    return dest
+    return dest  # its built-from.json is the base's (hard-linked by the copy)
 
 
 def main() -> int:

@@ -24,20 +24,24 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from paper_library import DEFAULT_OUT, ensure_paper_library  # noqa: E402
+from paper_library import DEFAULT_FRAMES, DEFAULT_OUT, ensure_paper_library  # noqa: E402
 from timing import ASSETKIT, timed  # noqa: E402
 
 
-def sampling_library(out_dir: Path) -> Path:
+def sampling_library(out_dir: Path, frames: int = DEFAULT_FRAMES) -> Path:
     """A hard-linked copy of the paper library plus the default library's MANO and expression
-    sources (the paper library has none), so splicing and expressions are on the measured path."""
+    sources (the paper library has none), so splicing and expressions are on the measured path.
+
+    ``out_dir`` must hold a paper library of ``frames`` frames or none (another size is refused,
+    not rebuilt: one folder per size); the copy is rebuilt when the paper library changed."""
     from assetkit.default_library import poses as default_poses
     from assetkit.ingest import IngestOptions, ingest
     from assetkit.library import Library
 
-    paper = ensure_paper_library(out_dir)
+    paper = ensure_paper_library(out_dir, frames=frames)
     dest = out_dir / "sampling-library"
-    if not (dest / "catalogs" / "library.usda").is_file():
+    stamp = paper.root / "paper-library.json"
+    if not (dest / "catalogs" / "library.usda").is_file() or not same_stamp(stamp, dest):
         if dest.exists():
             shutil.rmtree(dest)
         subprocess.run(["cp", "-al", str(paper.root), str(dest)], check=True)
@@ -47,7 +51,14 @@ def sampling_library(out_dir: Path) -> Path:
         roots = default_poses.make_sources(extra, seed=1)
         report = ingest(Library(dest), [r for r in roots if r.name != "amass"], IngestOptions())
         assert report.ok, report.rejected
+        shutil.copyfile(stamp, dest / "built-from.json")
     return dest
+
+
+def same_stamp(stamp: Path, dest: Path) -> bool:
+    """Whether ``dest`` was built from the paper library ``stamp`` describes (its build stamp)."""
+    built = dest / "built-from.json"
+    return built.is_file() and built.read_bytes() == stamp.read_bytes()
 
 
 def naive_loop(lib_root: Path, samples: int, seed: int = 0) -> float:

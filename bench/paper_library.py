@@ -14,8 +14,11 @@ ingested library, built deterministically from a seed and cached.
     library/                                              the ingested library (ensure_paper_library)
 
 Source rates are mixed 30/60/120 fps with a few 50 and 59.94 fps takes; every take starts and
-ends in a held T-pose (zero body pose) as real capture sessions do; hands are captured
-(varying), a constant MANO-mean-like pose, or zeros. Each file is written atomically, so an
+ends in a held T-pose (the rest pose plus a per-subject offset and frame jitter, never exact
+zeros) as real capture sessions do, then blends into motion about a standing stance with the
+arms down (each shoulder about 1.1 rad from the T-pose, elbows a little bent, per-take style),
+as real mocap stands; some takes raise an arm now and then. Hands are captured (varying), a
+constant MANO-mean-like pose, or zeros. Each file is written atomically, so an
 interrupted build resumes where it stopped; a complete tree with the same parameters is reused.
 
 Other benchmarks use :func:`ensure_paper_library` (returns the ingested ``Library``).
@@ -33,11 +36,15 @@ from pathlib import Path
 
 import numpy as np
 
+from assetkit.poses.layout import BODY_JOINTS
+
 DEFAULT_OUT = Path("/tmp/akbench")
 DEFAULT_SEED = 20240613
 DEFAULT_FRAMES = 2_000_000  # stored frames after resampling to TARGET_FPS
 TARGET_FPS = 30.0
-GENERATOR_VERSION = 1  # bump when the generated content changes
+# Bump when the generated content changes (every paper library then rebuilds): 2 = motion about
+# an arms-down stance and per-subject T-pose holds (version 1 moved within 0.46 rad of rest).
+GENERATOR_VERSION = 2
 
 # (rate, weight): mostly AMASS's common rates, a few 50 / 59.94 fps takes.
 RATES = ((30.0, 0.34), (60.0, 0.34), (120.0, 0.24), (50.0, 0.04), (59.94, 0.04))
@@ -108,6 +115,42 @@ def plan(seed: int = DEFAULT_SEED, frames: int = DEFAULT_FRAMES) -> list[dict]:
     return out
 
 
+def _joint(name: str, axis: int) -> int:
+    """Column of body joint ``name``'s axis-angle component ``axis`` within the 63 body values."""
+    return 3 * (BODY_JOINTS.index(name) - 1) + axis
+
+
+def _stance(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
+    """(F, 63) body offset of one take's standing stance: arms down and per-take style.
+
+    SMPL's zero pose is the T-pose; standing with the arms down rotates each shoulder about z
+    by about 1.1 rad (left negative, right positive: the arms point along +x and -x in the rest
+    pose), with the elbows a little bent. Subjects differ (shoulders 1.1 rad with sd 0.08, 0.04
+    rad style on every joint); about one take in four raises an arm toward the side or front now
+    and then (up to 0.6-1.3 rad back toward the T-pose), so arm heights spread as in real capture.
+    """
+    stance = rng.normal(0.0, 0.04, 63)
+    stance[_joint("left_shoulder", 2)] -= rng.normal(1.1, 0.08)
+    stance[_joint("right_shoulder", 2)] += rng.normal(1.1, 0.08)
+    stance[_joint("left_elbow", 1)] -= rng.uniform(0.1, 0.4)
+    stance[_joint("right_elbow", 1)] += rng.uniform(0.1, 0.4)
+    out = np.broadcast_to(stance, (t.size, 63)).copy()
+    if rng.random() < 0.25:
+        side, sgn = ("left", 1.0) if rng.random() < 0.5 else ("right", -1.0)
+        lift = 0.5 - 0.5 * np.cos(2 * np.pi * rng.uniform(0.1, 0.5) * t + rng.uniform(0, 2 * np.pi))
+        out[:, _joint(f"{side}_shoulder", 2)] += sgn * rng.uniform(0.6, 1.3) * lift
+        out[:, _joint(f"{side}_shoulder", 1)] -= sgn * rng.uniform(0.0, 0.8) * lift
+        out[:, _joint(f"{side}_elbow", 1)] -= sgn * rng.uniform(0.0, 0.8) * lift
+    return out
+
+
+def _subject_hold(seed: int, spec: dict) -> np.ndarray:
+    """(63,) a subject's T-pose calibration hold: the rest pose plus a per-subject offset (sd
+    0.05 rad per component; real subjects never hold the T-pose exactly), the same in each take."""
+    key = sum(ord(c) for c in spec["dataset"] + spec["subject"])
+    return np.random.default_rng([seed, 3, key]).normal(0.0, 0.05, 63)
+
+
 def _poses(spec: dict, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """(F,156) float64 SMPL+H poses and (F,3) trans of one planned sequence, vectorised."""
     rng = np.random.default_rng([seed, 1, spec["index"]])
@@ -122,8 +165,10 @@ def _poses(spec: dict, seed: int) -> tuple[np.ndarray, np.ndarray]:
     poses = np.zeros((n, 156))
     body = np.sin(np.multiply.outer(2 * np.pi * t, freq) + phase)
     body *= amp
-    body += rng.normal(0, 0.01, 63)
+    body += _stance(rng, t)
     body *= blend[:, None]
+    hold_pose = _subject_hold(seed, spec) + rng.normal(0, 0.01, (n, 63))  # T-pose holds: never exact zeros
+    body += (1.0 - blend)[:, None] * hold_pose
     poses[:, 3:66] = body
     yaw0 = rng.uniform(-np.pi, np.pi)
     poses[:, 1] = yaw0 + 0.4 * blend * np.sin(0.2 * t)
@@ -189,6 +234,20 @@ def _params(seed: int, frames: int) -> dict:
     return {"generator_version": GENERATOR_VERSION, "seed": seed, "frames": frames, "target_fps": TARGET_FPS}
 
 
+def _check_same_size(where: Path, found: dict, wanted: dict) -> None:
+    """Refuse to replace a tree of another seed or size: a benchmark asking for the default
+    size must not silently delete (and spend minutes rebuilding) a 4 M-frame library someone
+    built in that folder. Only a generator bump rebuilds in place."""
+    keys = ("seed", "frames", "target_fps")
+    if any(found.get(k) != wanted[k] for k in keys):
+        have = ", ".join(f"{k} {found.get(k)}" for k in keys)
+        ask = ", ".join(f"{k} {wanted[k]}" for k in keys)
+        raise SystemExit(
+            f"{where}: this folder holds a paper library of {have}, not {ask}; pass the same --frames/--seed "
+            "or use another folder (one folder per size)"
+        )
+
+
 def ensure_sources(
     out_dir: str | Path = DEFAULT_OUT, seed: int = DEFAULT_SEED, frames: int = DEFAULT_FRAMES, log=None
 ) -> tuple[Path, dict]:
@@ -201,12 +260,14 @@ def ensure_sources(
         manifest = json.loads(manifest_path.read_text())
         if manifest.get("parameters") == params:
             return root / "amass", manifest
-        # other parameters: start over (file names are keyed by index, so files of another seed or
-        # size would otherwise be reused or left over)
+        _check_same_size(manifest_path, manifest.get("parameters") or {}, params)
+        # an older generator: start over (file names are keyed by index, so files of the old
+        # content would otherwise be reused). Unlinking is safe in a hard-linked copy.
         manifest_path.unlink()
         shutil.rmtree(root / "amass", ignore_errors=True)
     building = root / "building.json"  # parameters of a build in progress (for resuming it)
-    if building.is_file() and json.loads(building.read_text()) != params:
+    if building.is_file() and (found := json.loads(building.read_text())) != params:
+        _check_same_size(building, found, params)
         shutil.rmtree(root / "amass", ignore_errors=True)
     root.mkdir(parents=True, exist_ok=True)
     building.write_text(json.dumps(params, sort_keys=True))
