@@ -41,9 +41,11 @@ BASELINE = [sys.executable, str(Path(__file__).parent / "minimal_gather.py")]
 
 
 def sampling_library(out_dir: Path, frames: int = DEFAULT_FRAMES) -> Path:
-    """A hard-linked copy of the paper library (``frames`` stored frames; another size in the same
-    ``out_dir`` is rebuilt) plus the default library's MANO and expression sources (the paper
-    library has none), so splicing and expressions are on the measured path."""
+    """A hard-linked copy of the paper library plus the default library's MANO and expression
+    sources (the paper library has none), so splicing and expressions are on the measured path.
+
+    ``out_dir`` must hold a paper library of ``frames`` frames or none (another size is refused,
+    not rebuilt: one folder per size); the copy is rebuilt when the paper library changed."""
     from assetkit.default_library import poses as default_poses
     from assetkit.ingest import IngestOptions, ingest
     from assetkit.library import Library
@@ -51,12 +53,7 @@ def sampling_library(out_dir: Path, frames: int = DEFAULT_FRAMES) -> Path:
     paper = ensure_paper_library(out_dir, frames=frames)
     dest = out_dir / "sampling-library"
     stamp = paper.root / "paper-library.json"
-    copied = dest / "paper-library.json"
-    if (
-        not (dest / "catalogs" / "library.usda").is_file()
-        or not copied.is_file()
-        or copied.read_bytes() != stamp.read_bytes()
-    ):
+    if not (dest / "catalogs" / "library.usda").is_file() or not same_stamp(stamp, dest):
         if dest.exists():
             shutil.rmtree(dest)
         subprocess.run(["cp", "-al", str(paper.root), str(dest)], check=True)
@@ -66,7 +63,14 @@ def sampling_library(out_dir: Path, frames: int = DEFAULT_FRAMES) -> Path:
         roots = default_poses.make_sources(extra, seed=1)
         report = ingest(Library(dest), [r for r in roots if r.name != "amass"], IngestOptions())
         assert report.ok, report.rejected
+        shutil.copyfile(stamp, dest / "built-from.json")
     return dest
+
+
+def same_stamp(stamp: Path, dest: Path) -> bool:
+    """Whether ``dest`` was built from the paper library ``stamp`` describes (its build stamp)."""
+    built = dest / "built-from.json"
+    return built.is_file() and built.read_bytes() == stamp.read_bytes()
 
 
 def naive_loop(lib_root: Path, samples: int, seed: int = 0) -> float:
