@@ -289,14 +289,30 @@ class Library:
         fmt: str | None = None,
         progress: ProgressSink = NULL_PROGRESS,
         client: Any = None,
+        shards: int | None = None,
+        shard_index: int | None = None,
         **options: Any,
     ) -> Any:
         """The pose table (``assetkit sample-poses``). ``options``: the fields of
         :class:`assetkit.poses.sample.PoseSampleParams` (``tpose_weight``, ``mirror_prob``, ...);
-        ``client``: a ``distributed.Client`` to draw the chunks on (:mod:`assetkit.cluster`)."""
+        ``client``: a ``distributed.Client`` to draw the chunks on (:mod:`assetkit.cluster`).
+        ``shards``: write ``out`` as a folder of that many Parquet shards and ``manifest.json``
+        (``shard_index``: shard ``I`` alone, merged later by :func:`merge_manifest`)."""
         from .poses.sample import PoseSampleParams, sample_poses
 
         params = _make(PoseSampleParams, "sample_poses", n=n, seed=seed, **options)
+        if shards is not None or shard_index is not None:
+            from .poses.shards import write_pose_shards
+
+            if out is None:
+                raise BadArgument("shards are written to a folder: give out=")
+            if fmt not in (None, "parquet"):
+                raise BadArgument(f"shards are Parquet files; --format {fmt} writes one table, without --shards")
+            if shards is None:
+                raise BadArgument("--shard-index needs --shards")
+            return write_pose_shards(
+                self.folder, params, out, shards, shard_index=shard_index, progress=progress, client=client
+            )
         result = sample_poses(self.folder, params, out, fmt, progress=progress, client=client)
         return result.table if out is None else result
 
@@ -545,9 +561,17 @@ def verify(bundle_dir: PathLike, progress: ProgressSink = NULL_PROGRESS) -> Any:
     return verify_bundle(bundle_dir, progress)
 
 
-def merge_manifest(recipes: PathLike) -> Any:
-    """Assemble ``manifest.json`` of a recipe folder from the shard manifests of
-    ``sample_recipes(shard_index=...)`` runs (``assetkit merge-manifest``)."""
-    from .recipes.shards import merge_manifest as _merge
+def merge_manifest(folder: PathLike) -> Any:
+    """Assemble ``manifest.json`` of a sharded folder — recipes (``sample_recipes(shard_index=...)``)
+    or pose shards (``sample_poses(shards=K, shard_index=...)``) — from its shard manifests
+    (``assetkit merge-manifest``)."""
+    from .sharding import merge_manifest as _merge
 
-    return _merge(recipes)
+    table, manifest = _merge(folder)
+    if table == "poses":
+        from .poses.shards import PoseShardsResult
+
+        return PoseShardsResult(Path(folder), manifest)
+    from .recipes.shards import RecipeResult
+
+    return RecipeResult(Path(folder), manifest)

@@ -103,7 +103,13 @@ def sample_poses_cmd(
     library: LibraryOpt = None,
     n: Annotated[int, typer.Option("--n", help="Rows (images) to sample.")] = 100_000,
     seed: Annotated[int, typer.Option(help="Seed: same library, options and seed give the same bytes.")] = 0,
-    out: Annotated[Path, typer.Option(help="Output table.")] = Path("pose_samples.parquet"),
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="Output table (default pose_samples.parquet); with --shards, a folder (default pose_shards).",
+            show_default=False,
+        ),
+    ] = None,
     fmt: FormatOpt = None,
     tpose_weight: TposeWeightOpt = 0.05,
     interest_power: InterestPowerOpt = 1.0,
@@ -115,6 +121,21 @@ def sample_poses_cmd(
     classify_seed: ClassifySeedOpt = 0,
     classify_subsample: ClassifySubsampleOpt = 200_000,
     tpose_threshold: TposeThresholdOpt = DEFAULT_TPOSE_THRESHOLD,
+    shards: Annotated[
+        int | None,
+        typer.Option(
+            help="Write --out as a folder of this many Parquet shards of near-equal size plus manifest.json.",
+            show_default=False,
+        ),
+    ] = None,
+    shard_index: Annotated[
+        int | None,
+        typer.Option(
+            help="Write shard I of --shards alone, with its part of the manifest (for a batch system's array "
+            "job); `assetkit merge-manifest OUT` then assembles manifest.json.",
+            show_default=False,
+        ),
+    ] = None,
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
     json_out: JsonOpt = False,
@@ -125,6 +146,7 @@ def sample_poses_cmd(
 
     
         assetkit sample-poses --n 1000 --seed 0 --mirror-prob 0.5 --out poses.parquet
+        assetkit sample-poses --n 1000 --shards 4 --shard-index 0 --out pose_shards
     """
     from ..errors import AssetkitWarning
 
@@ -147,12 +169,35 @@ def sample_poses_cmd(
     with warnings.catch_warnings(record=True) as caught, progress_sink() as sink:
         warnings.simplefilter("always", AssetkitWarning)
         with dask_client(workers, scheduler) as client:
-            result = lib.sample_poses(n, seed, out=out, fmt=fmt, progress=sink, client=client, **options)
+            sharded = shards is not None or shard_index is not None
+            target = out if out is not None else Path("pose_shards" if sharded else "pose_samples.parquet")
+            result = lib.sample_poses(
+                n,
+                seed,
+                out=target,
+                fmt=fmt,
+                progress=sink,
+                client=client,
+                shards=shards,
+                shard_index=shard_index,
+                **options,
+            )
     for w in caught:
         if issubclass(w.category, AssetkitWarning):
             err(f"warning: {w.message}")
     if json_out:
         emit_json(result.to_dict())
+        return
+    if sharded:
+        entries = result.manifest["shards"]
+        if shard_index is not None:
+            r0, r1 = entries[0]["rows"]
+            typer.echo(
+                f"wrote shard {shard_index} of {shards} ({r1 - r0:,} rows) to {result.out_dir}; run "
+                f"`assetkit merge-manifest {result.out_dir}` once every shard is written"
+            )
+        else:
+            typer.echo(f"wrote {result.manifest['rows']:,} rows in {len(entries)} shard(s) to {result.out_dir}")
         return
     ws = result.weight_summary
     typer.echo(f"wrote {result.rows:,} rows to {result.path}")

@@ -160,12 +160,14 @@ def sample_cmd(
 
 @command("merge-manifest")
 def merge_manifest_cmd(
-    out: Annotated[Path, typer.Argument(help="Recipe folder holding the shards written with --shard-index.")],
+    out: Annotated[
+        Path, typer.Argument(help="Recipe or pose-shard folder holding the shards written with --shard-index.")
+    ],
     json_out: JsonOpt = False,
 ) -> None:
-    """Assemble manifest.json from the shard manifests of `assetkit sample --shard-index` runs.
+    """Assemble manifest.json from the shard manifests of `sample` or `sample-poses` --shard-index runs.
 
-    The result is byte-identical to one `assetkit sample --shards K` run.
+    The result is byte-identical to one `assetkit sample --shards K` (or `sample-poses --shards K`) run.
 
     Example:
 

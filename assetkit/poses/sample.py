@@ -452,6 +452,92 @@ def _chunk_task(job: _ChunkJob) -> tuple[str, np.ndarray, np.ndarray]:
     return str(path), kc, dc
 
 
+def write_rows(
+    sampler: PoseSampler,
+    params: PoseSampleParams,
+    writer: TableWriter,
+    start: int,
+    stop: int,
+    task=None,
+    client=None,
+    staging_beside: Path | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Write rows ``[start, stop)`` through ``writer``, in chunks of :data:`CHUNK_ROWS` from
+    ``start``; returns their (per-class, per-dataset) counts. ``client``: draw the chunks on a
+    Dask cluster, staged as Arrow files in a temp folder beside ``staging_beside``."""
+    class_counts = np.zeros(params.components, dtype=np.int64)
+    ds_counts = np.zeros(len(sampler.datasets), dtype=np.int64)
+    chunks = [(a, min(CHUNK_ROWS, stop - a)) for a in range(start, stop, CHUNK_ROWS)]
+    if client is None:
+        # Row groups are encoded and written on one background thread (pyarrow releases the
+        # GIL) while the next chunk is drawn; at most one write is pending, so memory holds
+        # two chunks and the row groups stay in order (the same bytes as a serial write).
+        with ThreadPoolExecutor(1) as background:
+            pending: Future | None = None
+            for a, count in chunks:
+                table, kc, dc = _chunk(sampler, params, a, count)
+                class_counts += kc
+                ds_counts += dc
+                if pending is not None:
+                    pending.result()  # re-raises the write's error here
+                pending = background.submit(writer.write, table)
+                if task is not None:
+                    task.advance(table.num_rows)
+            if pending is not None:
+                pending.result()
+        return class_counts, ds_counts
+    # Chunks drawn on the workers travel as Arrow files in a staging folder beside the
+    # output, not through the scheduler; this process writes them in row order.
+    import shutil
+
+    import pyarrow.ipc as ipc
+
+    from ..atomic import temp_folder
+    from ..cluster import map_ordered
+
+    if staging_beside is None:
+        raise BadArgument("sampling on a Dask cluster stages its chunks beside the output: give --out")
+    library = sampler.library
+    staging = temp_folder(staging_beside)
+    try:
+        jobs = [_ChunkJob(str(library.root), library.embedded, params, a, count, str(staging)) for a, count in chunks]
+        for path, kc, dc in map_ordered(client, _chunk_task, jobs):
+            with ipc.open_file(path) as f:
+                table = f.read_all()
+            class_counts += kc
+            ds_counts += dc
+            writer.write(table)
+            if task is not None:
+                task.advance(table.num_rows)
+            Path(path).unlink()
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return class_counts, ds_counts
+
+
+def counts_by_name(sampler: PoseSampler, class_counts: np.ndarray, ds_counts: np.ndarray) -> tuple[dict, dict]:
+    """Per-class ``{"0": n, ...}`` and per-dataset ``{name: n}`` row counts, as tables record them."""
+    return (
+        {str(k): int(v) for k, v in enumerate(class_counts)},
+        {d: int(v) for d, v in zip(sampler.datasets, ds_counts, strict=True)},
+    )
+
+
+def pose_table_metadata(
+    library: Library, sampler: PoseSampler, params: PoseSampleParams, per_class: dict, per_dataset: dict, **extra
+) -> dict:
+    """The provenance a pose table (or shard) records: parameters, seed, library hash, the
+    sampler's metadata and the rows' counts (``extra``: more keys, e.g. a shard's place)."""
+    return table_metadata(
+        table="poses",
+        schema_version=TABLE_SCHEMA_VERSIONS["poses"],
+        parameters=asdict(params),
+        seed=params.seed,
+        library_content_hash=library.content_hash(),
+        extra={**sampler.metadata(), "counts_per_class": per_class, "counts_per_dataset": per_dataset, **extra},
+    )
+
+
 def sample_poses(
     library: Library,
     params: PoseSampleParams,
@@ -465,6 +551,7 @@ def sample_poses(
 
     ``client``: a ``distributed.Client`` (:mod:`assetkit.cluster`): each chunk of
     :data:`CHUNK_ROWS` rows is drawn on a worker; the table is the same bytes.
+    (Shards, written together or one at a time: :mod:`assetkit.poses.shards`.)
     """
     params.validate()
     if out is not None:
@@ -475,79 +562,23 @@ def sample_poses(
     sampler = PoseSampler(library, params, progress)
     for msg in sampler.notes:
         warnings.warn(msg, AssetkitWarning, stacklevel=2)
-    schema = sampler.schema()
-    class_counts = np.zeros(params.components, dtype=np.int64)
-    ds_counts = np.zeros(len(sampler.datasets), dtype=np.int64)
-    chunks = [(start, min(CHUNK_ROWS, params.n - start)) for start in range(0, params.n, CHUNK_ROWS)]
-    with TableWriter(out, schema, fmt) as writer, progress.task("sample poses", total=params.n, unit="rows") as task:
-        if client is None:
-            # Row groups are encoded and written on one background thread (pyarrow releases the
-            # GIL) while the next chunk is drawn; at most one write is pending, so memory holds
-            # two chunks and the row groups stay in order (the same bytes as a serial write).
-            with ThreadPoolExecutor(1) as background:
-                pending: Future | None = None
-                for start, count in chunks:
-                    table, kc, dc = _chunk(sampler, params, start, count)
-                    class_counts += kc
-                    ds_counts += dc
-                    if pending is not None:
-                        pending.result()  # re-raises the write's error here
-                    pending = background.submit(writer.write, table)
-                    task.advance(table.num_rows)
-                if pending is not None:
-                    pending.result()
-        else:
-            # Chunks drawn on the workers travel as Arrow files in a staging folder beside the
-            # output, not through the scheduler; this process writes them in row order.
-            from ..atomic import temp_folder
-            from ..cluster import map_ordered
-
-            if out is None:
-                raise BadArgument("sampling on a Dask cluster stages its chunks beside the output: give --out")
-            staging = temp_folder(out)
-            try:
-                jobs = [
-                    _ChunkJob(str(library.root), library.embedded, params, start, count, str(staging))
-                    for start, count in chunks
-                ]
-                for path, kc, dc in map_ordered(client, _chunk_task, jobs):
-                    import pyarrow.ipc as ipc
-
-                    with ipc.open_file(path) as f:
-                        table = f.read_all()
-                    class_counts += kc
-                    ds_counts += dc
-                    writer.write(table)
-                    task.advance(table.num_rows)
-                    Path(path).unlink()
-            finally:
-                import shutil
-
-                shutil.rmtree(staging, ignore_errors=True)
+    with (
+        TableWriter(out, sampler.schema(), fmt) as writer,
+        progress.task("sample poses", total=params.n, unit="rows") as task,
+    ):
+        kc, dc = write_rows(sampler, params, writer, 0, params.n, task, client, out)
+        per_class, per_dataset = counts_by_name(sampler, kc, dc)
         result = PoseSampleResult(
             path=out,
             rows=params.n,
             weight_summary=sampler.summary.to_dict(),
             class_counts_frames=sampler.classes.counts(),
-            class_counts_samples={str(k): int(v) for k, v in enumerate(class_counts)},
-            dataset_counts_samples={d: int(v) for d, v in zip(sampler.datasets, ds_counts, strict=True)},
+            class_counts_samples=per_class,
+            dataset_counts_samples=per_dataset,
             tpose_classes=sampler.classes.tpose_classes,
             refitted=sampler.refitted,
             warnings=sampler.notes,
         )
-        writer.finish(
-            table_metadata(
-                table="poses",
-                schema_version=TABLE_SCHEMA_VERSIONS["poses"],
-                parameters=asdict(params),
-                seed=params.seed,
-                library_content_hash=library.content_hash(),
-                extra={
-                    **sampler.metadata(),
-                    "counts_per_class": result.class_counts_samples,
-                    "counts_per_dataset": result.dataset_counts_samples,
-                },
-            )
-        )
+        writer.finish(pose_table_metadata(library, sampler, params, per_class, per_dataset))
     result.table = writer.table
     return result

@@ -24,30 +24,33 @@ resolves as ``(manifest folder / asset_root / value)``; :func:`resolve_path` doe
 from __future__ import annotations
 
 import json
-import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_write_text
 from ..errors import AssetkitWarning
 from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..safe_io import check_output_dir
 from ..schema import RECIPES_READABLE, TABLE_SCHEMA_VERSIONS
+from ..sharding import (
+    MANIFEST,
+    ShardedTable,
+    check_shard_index,
+    commit_manifest,
+    merge_parts,
+    shard_name,
+    write_part,
+)
 from ..tables import TableWriter, path_columns, table_metadata
 from ..version import __version__
 from .compose import RecipeSampler
 from .params import RecipeParams
 
 CHUNK_ROWS = 1 << 15
-SHARD_NAME = re.compile(r"shard-\d+-of-\d+\.(parquet|usdc)")  # only files this module writes
-PART_SUFFIX = ".manifest.json"  # one shard's part of the manifest (sample --shard-index)
-PART_NAME = re.compile(r"shard-\d+-of-\d+\.manifest\.json")
-MANIFEST = "manifest.json"
 TABLE = "recipes"
 
 
@@ -80,11 +83,6 @@ class ShardJob:
     index: int
     usd: bool
     library_content_hash: str
-
-
-def shard_name(k: int, shards: int) -> str:
-    width = max(5, len(str(shards)))
-    return f"shard-{k:0{width}d}-of-{shards:0{width}d}"
 
 
 def _write_shard(job: ShardJob, sampler: RecipeSampler | None = None, task=None, prims=None) -> tuple[dict, dict]:
@@ -198,12 +196,7 @@ def write_recipes(
     from ..cluster import map_ordered
 
     params.validate()
-    if shard_index is not None and not 0 <= shard_index < params.shards:
-        from ..errors import BadArgument
-
-        raise BadArgument(
-            f"--shard-index must be in 0..{params.shards - 1} (--shards {params.shards}), got {shard_index}"
-        )
+    check_shard_index(shard_index, params.shards)
     out_dir = Path(out_dir)
     check_output_dir(out_dir)  # it receives the shards and manifest.json
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -249,26 +242,10 @@ def write_recipes(
         "shards": [entry for entry, _ in results],
     }
     if shard_index is not None:
-        part_path = out_dir / f"{shard_name(shard_index, params.shards)}{PART_SUFFIX}"
-        atomic_write_text(part_path, _dumps(manifest))
+        write_part(out_dir, shard_index, params.shards, manifest)
         return RecipeResult(out_dir, manifest)
-    _commit_manifest(out_dir, manifest)
+    commit_manifest(out_dir, manifest)
     return RecipeResult(out_dir, manifest)
-
-
-def _dumps(manifest: dict) -> str:
-    return json.dumps(manifest, sort_keys=True, indent=1, allow_nan=False) + "\n"
-
-
-def _commit_manifest(out_dir: Path, manifest: dict) -> None:
-    """Write ``manifest.json`` (the commit point), then remove shard files and shard manifests
-    of earlier runs that it does not list."""
-    entries = manifest["shards"]
-    atomic_write_text(out_dir / MANIFEST, _dumps(manifest))
-    keep = {e["file"] for e in entries} | {e["usd"]["file"] for e in entries if "usd" in e}
-    for stale in out_dir.iterdir():
-        if (SHARD_NAME.fullmatch(stale.name) and stale.name not in keep) or PART_NAME.fullmatch(stale.name):
-            stale.unlink()
 
 
 def merge_manifest(out_dir: str | Path) -> RecipeResult:
@@ -276,52 +253,11 @@ def merge_manifest(out_dir: str | Path) -> RecipeResult:
 
     Every shard 0..K-1 must be there exactly once, written from the same library, parameters
     and assetkit version; the result is byte-identical to a single run's manifest. Raises
-    :class:`~assetkit.errors.BadManifest` naming what is missing or disagrees.
+    :class:`~assetkit.errors.BadManifest` naming what is missing or disagrees
+    (:func:`assetkit.sharding.merge_parts`).
     """
-    from ..errors import BadManifest
-
     out_dir = Path(out_dir)
-    parts = sorted(p for p in out_dir.iterdir() if PART_NAME.fullmatch(p.name)) if out_dir.is_dir() else []
-    if not parts:
-        raise BadManifest(
-            f"no shard manifests (*{PART_SUFFIX}) to merge; run `assetkit sample --shard-index`", path=out_dir
-        )
-    loaded = []
-    for p in parts:
-        m = read_manifest_file(p)
-        if len(m.get("shards") or []) != 1:
-            raise BadManifest("a shard manifest lists exactly one shard", path=p)
-        loaded.append((p, m))
-    first_path, first = loaded[0]
-    same = {k: v for k, v in first.items() if k not in ("shards", "counts")}
-    shards = first["parameters"].get("shards")
-    plan_index = {rows: k for k, rows in enumerate(_plans(first))}
-    by_index: dict[int, tuple[Path, dict]] = {}
-    for p, m in loaded:
-        diff = sorted(k for k in set(same) | set(m) if k not in ("shards", "counts") and m.get(k) != same.get(k))
-        if diff:
-            raise BadManifest(f"shard manifest disagrees with {first_path.name} on {', '.join(diff)}", path=p)
-        index = plan_index.get(tuple(m["shards"][0].get("rows") or ()))
-        if index is None:
-            raise BadManifest(f"shard rows {m['shards'][0].get('rows')} are not one of the {shards} planned", path=p)
-        if index in by_index:
-            raise BadManifest(f"shard {index} is there twice ({by_index[index][0].name})", path=p)
-        by_index[index] = (p, m)
-    missing = [k for k in range(shards) if k not in by_index]
-    if missing:
-        raise BadManifest(f"shards {missing} of {shards} are not written yet", path=out_dir)
-    counts = _zero_counts()
-    entries = []
-    for k in range(shards):
-        p, m = by_index[k]
-        entry = m["shards"][0]
-        if not (out_dir / entry["file"]).is_file() or sha256_file(out_dir / entry["file"]) != entry["sha256"]:
-            raise BadManifest(f"shard file {entry['file']} is missing or differs from its manifest", path=p)
-        _add_counts(counts, m["counts"])
-        entries.append(entry)
-    manifest = {**same, "counts": counts, "shards": entries}
-    _commit_manifest(out_dir, manifest)
-    return RecipeResult(out_dir, manifest)
+    return RecipeResult(out_dir, merge_parts(out_dir, SHARDED))
 
 
 def _plans(manifest: dict) -> list[tuple[int, int]]:
@@ -374,3 +310,13 @@ def asset_root(out_dir: str | Path, manifest: dict) -> Path:
 def resolve_path(out_dir: str | Path, manifest: dict, value: str) -> Path:
     """The file a path-column ``value`` of the recipes in ``out_dir`` names."""
     return asset_root(out_dir, manifest) / value
+
+
+SHARDED = ShardedTable(
+    table=TABLE,
+    read=read_manifest_file,
+    plans=_plans,
+    zero_counts=lambda manifest: _zero_counts(),
+    add_counts=_add_counts,
+    writer="assetkit sample --shard-index I",
+)
