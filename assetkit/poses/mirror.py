@@ -65,7 +65,12 @@ def mirror_rows(
     if not in_place:
         pose, jaw, trans = pose.copy(), jaw.copy(), trans.copy()
     if mask.any():
-        pose[mask] = mirror_pose(pose[mask])
-        jaw[mask] = mirror_axis_angle(jaw[mask])
-        trans[mask, 0] *= -1
+        rows = np.flatnonzero(mask)
+        # one 2-D gather of the mirrored rows' permuted columns (mirror_pose of pose[mask], with
+        # one copy instead of three), the signs applied in place: the same values
+        flipped = pose[rows[:, None], _COLUMNS]
+        flipped *= _COLUMN_SIGN.astype(pose.dtype)
+        pose[rows] = flipped
+        jaw[rows] = mirror_axis_angle(jaw[rows])
+        trans[rows, 0] *= -1
     return pose, jaw, trans

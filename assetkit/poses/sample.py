@@ -258,7 +258,11 @@ class PoseSampler:
         """Pose rows for uniforms ``u`` (n, 6) (columns ``U_*``): a dict of numpy arrays."""
         params, index = self.params, self.index
         c = u.shape[0]
-        frames = np.searchsorted(self.cdf, u[:, U_FRAME], side="right")
+        # Searched in ascending order (the same index for every key; sorted keys walk the CDF
+        # forwards instead of missing the cache at random), and that order is the frames' too.
+        order = np.argsort(u[:, U_FRAME], kind="stable")
+        frames = np.empty(c, dtype=np.int64)
+        frames[order] = np.searchsorted(self.cdf, u[order, U_FRAME], side="right")
         np.minimum(frames, index.n_frames - 1, out=frames)
         plan = index.plan(frames)  # one row mapping for the five columns gathered below
         seq = plan.seq
@@ -298,12 +302,12 @@ class PoseSampler:
             "erows": erows,
             "source_frame": index.gather("source_frame", frames, plan).astype(np.int64),
             "time": index.gather("time", frames, plan),
-            **self._frame_classes(frames, seq),
+            **self._frame_classes(frames, order, seq),
         }
 
-    def _frame_classes(self, frames: np.ndarray, seq: np.ndarray) -> dict:
-        """Class, T-pose probability and sampling probability of drawn ``frames`` (n,)."""
-        order = np.argsort(frames, kind="stable")
+    def _frame_classes(self, frames: np.ndarray, order: np.ndarray, seq: np.ndarray) -> dict:
+        """Class, T-pose probability and sampling probability of drawn ``frames`` (n,);
+        ``frames[order]`` is ascending."""
         ascending = frames[order]
         got = {
             name: rows.take(ascending, where=order, out=np.empty(frames.size, rows.dtype))
