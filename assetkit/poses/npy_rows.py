@@ -115,11 +115,14 @@ class NpyRows:
         run_block = block[starts]
         bounds = np.concatenate(([0], np.flatnonzero(np.diff(run_block)) + 1, [starts.size])).tolist()
         offsets = (self.offset + first * rb).tolist()
-        pos_l, span_l, starts_l, stops_l = pos.tolist(), span.tolist(), starts.tolist(), stops.tolist()
-        read = self._read_into
+        begin_l, end_l = pos.tolist(), (pos + span).tolist()
+        starts_l, stops_l = starts.tolist(), stops.tolist()
+        fd, preadv = self.fd, os.preadv
         for b0, b1 in zip(bounds[:-1], bounds[1:], strict=True):
-            for r in range(b0, b1):
-                read(mv[pos_l[r] : pos_l[r] + span_l[r]], offsets[r])
+            # the hot loop: one system call per run, nothing else (a short read is rare: redo it)
+            for p0, p1, off in zip(begin_l[b0:b1], end_l[b0:b1], offsets[b0:b1], strict=True):
+                if preadv(fd, [mv[p0:p1]], off) != p1 - p0:
+                    self._read_into(mv[p0:p1], off)
             a, z = starts_l[b0], stops_l[b1 - 1]
             picked = stage[rows[a:z] % cap]
             if where is None:
