@@ -9,7 +9,8 @@ libraries with fewer shapes are not diluted); ``power = 0`` samples frames unifo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -34,15 +35,16 @@ class ExpressionBank:
     library_ids: list[str]
     library_of: np.ndarray
     frame_in_library: np.ndarray
+    _ids: Any = field(default=None, repr=False, compare=False)  # every row's id, built on first use
 
     def ids(self, rows: np.ndarray):
         """``<library id>:<frame>`` strings for bank rows, as a pyarrow string array."""
-        import pyarrow as pa
-        import pyarrow.compute as pc
+        from ..arrow_arrays import strings, take
 
-        lib = pc.take(pa.array(self.library_ids), pa.array(self.library_of[rows]))
-        frame = pc.cast(pa.array(self.frame_in_library[rows]), pa.string())
-        return pc.binary_join_element_wise(lib, frame, ":")
+        if self._ids is None:  # every row's id once (no pa.array / pc.cast: see arrow_arrays)
+            pairs = zip(self.library_of.tolist(), self.frame_in_library.tolist(), strict=True)
+            self._ids = strings([f"{self.library_ids[k]}:{f}" for k, f in pairs])
+        return take(self._ids, rows)
 
 
 def load_expression_bank(library: Library, catalog: PoseCatalog | None = None) -> ExpressionBank | None:

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ..arrow_arrays import from_numpy, strings, take
 from ..errors import AssetkitWarning, BadArgument
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
@@ -162,19 +163,14 @@ def pose_table_schema(n_expr: int):
 def _fixed(values: np.ndarray, width: int):
     import pyarrow as pa
 
-    flat = pa.array(np.ascontiguousarray(values, dtype=np.float32).reshape(-1))
+    flat = from_numpy(np.ascontiguousarray(values, dtype=np.float32).reshape(-1))
     return pa.FixedSizeListArray.from_arrays(flat, width)
 
 
-def _hand_source(rows: np.ndarray, origin: str):
-    import pyarrow as pa
-    import pyarrow.compute as pc
-
-    kept = pa.array(rows < 0)
-    label = pc.binary_join_element_wise(
-        pa.scalar(f"mano:{origin}"), pc.cast(pa.array(np.maximum(rows, 0)), pa.string()), ":"
-    )
-    return pc.if_else(kept, pa.scalar("captured"), label)
+def hand_source_labels(origin: str, rows: int):
+    """``captured`` then ``mano:<origin>:<row>`` for each of a hand bank's ``rows``: a row's
+    hand source is entry ``bank row + 1`` (``-1``, kept, is ``captured``)."""
+    return strings(["captured", *(f"mano:{origin}:{k}" for k in range(rows))])
 
 
 # Columns of the uniform matrix a draw consumes, one decision each.
@@ -247,6 +243,7 @@ class PoseSampler:
             self.ecdf = np.cumsum(expression_probabilities(self.bank.activation, params.expression_power))
             self.ecdf /= self.ecdf[-1]
         self._strings: dict[str, Any] | None = None
+        self._hand_labels: tuple[Any, Any] = (None, None)
 
     def schema(self, prefix: str = ""):
         s = pose_table_schema(self.n_expr)
@@ -325,34 +322,34 @@ class PoseSampler:
         import pyarrow as pa
         import pyarrow.compute as pc
 
+        # Arrays from their buffers, strings by taking from per-sequence / per-bank-row labels:
+        # pa.array, pa.scalar and pc.cast would import pandas (arrow_arrays).
         if self._strings is None:
             seqs = self.index.sequences
+            lb, rb = self.left_bank, self.right_bank
             self._strings = {
-                k: pa.array([getattr(e, a) for e in seqs])
-                for k, a in (
-                    ("dataset", "dataset"),
-                    ("sequence_id", "sequence_id"),
-                    ("source_file", "source_file"),
-                    ("subject", "subject"),
-                    ("gender", "gender"),
-                )
+                k: strings([getattr(e, k) for e in seqs])
+                for k in ("dataset", "sequence_id", "source_file", "subject", "gender")
             }
-        seq_arr = pa.array(d["seq"])
+            self._hand_labels = (
+                hand_source_labels(lb.origin if lb else "L", lb.poses.shape[0] if lb else 0),
+                hand_source_labels(rb.origin if rb else "R", rb.poses.shape[0] if rb else 0),
+            )
         pose, klass, frames = d["pose"], d["klass"], d["frames"]
-        lb, rb = self.left_bank, self.right_bank
-        cols = {"sample_id": pa.array(np.asarray(sample_ids, dtype=np.int64))}
+        seq_arr = from_numpy(np.asarray(d["seq"], dtype=np.int64))
+        cols = {"sample_id": from_numpy(np.asarray(sample_ids, dtype=np.int64))}
         for k, arr in self._strings.items():
             cols[k] = pc.take(arr, seq_arr)
         cols.update(
             {
-                "frame": pa.array(frames - self.index.offsets[d["seq"]]),
-                "source_frame": pa.array(d["source_frame"]),
-                "time": pa.array(d["time"]),
-                "pose_class": pa.array(klass.astype(np.int32)),
-                "is_tpose": pa.array(d["tpose_prob"] >= 0.5),  # as PoseClasses.is_tpose
-                "tpose_prob": pa.array(d["tpose_prob"]),
-                "weight": pa.array(d["weight"]),
-                "mirrored": pa.array(d["mirrored"]),
+                "frame": from_numpy(frames - self.index.offsets[d["seq"]]),
+                "source_frame": from_numpy(d["source_frame"]),
+                "time": from_numpy(d["time"]),
+                "pose_class": from_numpy(klass.astype(np.int32)),
+                "is_tpose": from_numpy(d["tpose_prob"] >= 0.5),  # as PoseClasses.is_tpose
+                "tpose_prob": from_numpy(d["tpose_prob"]),
+                "weight": from_numpy(d["weight"]),
+                "mirrored": from_numpy(d["mirrored"]),
                 "root_orient": _fixed(pose[:, L.ROOT], 3),
                 "body_pose": _fixed(pose[:, L.BODY], 63),
                 "left_hand_pose": _fixed(pose[:, L.LEFT_HAND], 45),
@@ -360,8 +357,8 @@ class PoseSampler:
                 "eye_pose": _fixed(pose[:, L.EYES], 6),
                 "jaw_pose": _fixed(d["jaw"], 3),
                 "trans": _fixed(d["trans"], 3),
-                "left_hand_source": _hand_source(d["rows_l"], lb.origin if lb else "L"),
-                "right_hand_source": _hand_source(d["rows_r"], rb.origin if rb else "R"),
+                "left_hand_source": take(self._hand_labels[0], d["rows_l"] + 1),
+                "right_hand_source": take(self._hand_labels[1], d["rows_r"] + 1),
             }
         )
         n = frames.size
