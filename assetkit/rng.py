@@ -20,12 +20,23 @@ _M2 = np.uint64(0x94D049BB133111EB)
 
 
 def splitmix64(x: np.ndarray) -> np.ndarray:
-    """SplitMix64's output function over a uint64 array (wrapping arithmetic)."""
+    """SplitMix64's output function over a uint64 array (wrapping arithmetic); a new array."""
     z = np.asarray(x, dtype=np.uint64) + _GOLDEN
+    return _mix_inplace(z)
+
+
+def _mix_inplace(z: np.ndarray) -> np.ndarray:
+    """SplitMix64's mixing steps on ``z`` (uint64) in place: one temporary instead of six, which
+    matters for the (n, k) uniform blocks of whole chunks."""
+    t = np.empty_like(z)
     with np.errstate(over="ignore"):
-        z = (z ^ (z >> np.uint64(30))) * _M1
-        z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
+        for shift, mult in ((30, _M1), (27, _M2)):
+            np.right_shift(z, np.uint64(shift), out=t)
+            z ^= t
+            z *= mult
+    np.right_shift(z, np.uint64(31), out=t)
+    z ^= t
+    return z
 
 
 def stream_key(seed: int, stream: str) -> np.uint64:
@@ -45,8 +56,12 @@ def uniforms(seeds: np.ndarray, k: int) -> np.ndarray:
     """(n, k) float64 uniforms in [0, 1), column j a pure function of (seed, j)."""
     s = np.asarray(seeds, dtype=np.uint64)[:, None]
     with np.errstate(over="ignore"):
-        bits = splitmix64(s + np.arange(1, k + 1, dtype=np.uint64) * _GOLDEN)
-    return (bits >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)  # 53-bit mantissa
+        bits = s + (np.arange(1, k + 1, dtype=np.uint64) * _GOLDEN + _GOLDEN)  # splitmix64's increment folded in
+    _mix_inplace(bits)
+    bits >>= np.uint64(11)
+    u = bits.astype(np.float64)
+    u *= 1.0 / 9007199254740992.0  # 53-bit mantissa: exact, so the same values as a divide
+    return u
 
 
 def normals(seeds: np.ndarray, k: int, offset: int = 0) -> np.ndarray:

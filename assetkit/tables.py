@@ -245,6 +245,44 @@ class TableWriter:
             atomic_write_text(meta_sidecar(self.path), dumps_stable(sidecar) + "\n")
 
 
+class BackgroundWrites:
+    """A :class:`TableWriter`'s batches written on one background thread while the caller builds
+    the next: pyarrow releases the GIL while it encodes and compresses, so on two cores the
+    Parquet write overlaps the sampling. At most one write is pending (memory holds two
+    batches) and batches are written in the order given, so the file is the same bytes as
+    serial writes. Use as a context manager around the loop; :meth:`write` re-raises an earlier
+    write's error."""
+
+    def __init__(self, writer: TableWriter):
+        self.writer = writer
+        self._pool: Any = None
+        self._pending: Any = None
+
+    def __enter__(self) -> BackgroundWrites:
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="assetkit-writer")
+        return self
+
+    def write(self, batch) -> None:
+        self._wait()
+        self._pending = self._pool.submit(self.writer.write, batch)
+
+    def _wait(self) -> None:
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            pending.result()
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            if exc_type is None:
+                self._wait()
+            elif self._pending is not None:
+                self._pending.exception()  # let it finish; the caller's error is the one raised
+        finally:
+            self._pool.shutdown(wait=True)
+
+
 def _json_values(field, col):
     """One column as JSON value texts (a string array without nulls), computed by Arrow:
     numbers as their shortest round-trip decimals (NaN/Inf as null), strings escaped by

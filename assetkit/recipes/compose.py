@@ -48,7 +48,7 @@ class RecipeSampler:
         from ..poses.sample import PoseSampleParams, PoseSampler
         from ..textures.index import load_index
         from ..textures.match import check_max_delta
-        from ..textures.sample import samples_schema
+        from ..textures.sample import samples_schema, string_sources
 
         params.validate()
         self.library, self.params = library, params
@@ -72,14 +72,25 @@ class RecipeSampler:
         self.outfits = OutfitSampler.from_library(library, config)
         self.genders = identity_genders(params)
         self._skin_schema = samples_schema()
+        self._skin_strings = string_sources(self.skin_index)
         self._outfit_files = _outfit_file_tables(self.outfits)
+        # Arrow arrays the columns take from (built once, not per chunk)
+        self._genders = _strings(GENDERS)
+        self._fits = _strings([self.identity.body_fit_hash, self.identity.face_fit_hash])
+        self._outfit_ids = _strings([*self.outfits.ids, None])
         if params.scene_columns:
+            from ..environments.catalog import read_catalog as read_env
             from ..environments.sample import EnvSampler
+            from ..hair.catalog import read_catalog as read_hair
             from ..hair.sample import HairSampler
 
             self.env = EnvSampler.from_library(library, params.scene.environment)
             self.hair = HairSampler.from_library(library, params.scene.hair)
-            self._scene_files = _scene_file_tables(library, self.env, self.hair)
+            # read once: the file tables and every shard's metadata use them
+            self._env_entries, self._hair_entries = read_env(library).entries, read_hair(library).entries
+            self._scene_files = _scene_file_tables(self._env_entries, self._hair_entries, self.env, self.hair)
+            self._env_ids = _strings([*self.env.ids, None])
+            self._hair_ids = {k: _strings([*v, None]) for k, v in self.hair.ids.items()}
 
     # --- schema -------------------------------------------------------------------------
     def schema(self):
@@ -145,6 +156,15 @@ class RecipeSampler:
 
     def rows(self, start: int, stop: int):
         """Rows ``[start, stop)`` as a ``pyarrow.Table`` with :meth:`schema`."""
+        from threadpoolctl import threadpool_limits
+
+        # One BLAS thread: the products here are small (m x 48 by 48 x 48), and two BLAS threads
+        # contending with the Parquet writer (and other jobs) on two cores made them ~3x slower.
+        # GEMM splits rows and columns, not the sums, so the values are the same either way.
+        with threadpool_limits(limits=1, user_api="blas"):
+            return self._rows(start, stop)
+
+    def _rows(self, start: int, stop: int):
         import pyarrow as pa
 
         from ..clothing.outfits import SLOTS
@@ -158,25 +178,33 @@ class RecipeSampler:
             raise BadArgument(f"rows must satisfy 0 <= start <= stop <= n ({p.n}), got [{start}, {stop})")
         r = np.arange(start, stop, dtype=np.int64)
         ident = r // p.frames_per_identity
-        uniq, inv = np.unique(ident, return_inverse=True)
+        # rows are in identity order, so the identities are a contiguous range
+        uniq = np.arange(ident[0], ident[-1] + 1, dtype=np.int64) if r.size else ident
+        inv = ident - (ident[0] if r.size else 0)
         block = self._identity_block(uniq)
         row_seeds = derive_seeds(p.seed, "row", r)
         draw = self.pose.draw(uniforms(row_seeds, POSE_U))
+        zeros = pa.array(np.zeros(r.size, dtype=np.int8))
         cols = {
             "sample_id": pa.array(r),
             "identity_id": pa.array(ident),
             "frame_in_identity": pa.array((r % p.frames_per_identity).astype(np.int32)),
-            "gender": pa.array(np.array(GENDERS)[block["codes"][inv]]),
+            "gender": self._genders.take(pa.array(block["codes"][inv])),
             "seed": pa.array(seed_column(row_seeds)),
             "identity_seed": pa.array(seed_column(block["seeds"][inv])),
             "body_betas": _fixed(block["body"][inv]),
             "face_identity": _fixed(block["face"][inv]),
-            "body_fit": pa.array([self.identity.body_fit_hash] * r.size),
-            "face_fit": pa.array([self.identity.face_fit_hash] * r.size),
+            "body_fit": self._fits.take(zeros),
+            "face_fit": self._fits.take(pa.array(np.ones(r.size, dtype=np.int8))),
         }
         skin = block["skin"]
+        rows_of = {side: pa.array(skin[f"{side}_row"][inv].astype(np.int32)) for side in ("face", "body")}
         for f in self._skin_schema:
             if f.name == "sample_id":
+                continue
+            if f.name in self._skin_strings:  # taken from the index's strings, not converted per row
+                side, column = self._skin_strings[f.name]
+                cols["skin_" + f.name] = column.take(rows_of[side])
                 continue
             v = np.asarray(skin[f.name])[inv]
             if pa.types.is_fixed_size_list(f.type):
@@ -190,11 +218,11 @@ class RecipeSampler:
             sel = np.arange(r.size)
         else:
             idx, sel = block["outfit"], inv
-        names = _ids_and_null(self.outfits.ids)
+        picks = {s: _null_last(idx[s][sel], len(self._outfit_ids)) for s in SLOTS}  # one index array per slot
         for s in SLOTS:
-            cols["outfit_" + s] = pa.array(names[idx[s][sel]], pa.string())
+            cols["outfit_" + s] = self._outfit_ids.take(picks[s])
         for name, (slot, files) in self._outfit_files.items():
-            cols[name] = _take(files, idx[slot][sel])
+            cols[name] = files.take(picks[slot])
         pose_cols = self.pose.columns(draw, r, prefix="pose_")
         del pose_cols["pose_sample_id"]
         cols.update(pose_cols)
@@ -218,11 +246,11 @@ class RecipeSampler:
         cam = draw_camera(cam_cfg, u_cam)
         pose = draw["pose"]  # (n, 162) axis-angle in assetkit.poses.layout order; the columns' source
         look = look_at(cam_cfg, pose[:, L.ROOT], pose[:, L.BODY], draw["trans"], u_cam[:, 5])
-        ids = _ids_and_null(self.env.ids)
         f32 = pa.float32()
+        env_pick = _null_last(env["index"], len(self._env_ids))
         cols = {
-            "env_id": pa.array(ids[env["index"]], pa.string()),
-            "env_map": _take(self._scene_files["env_map"], env["index"]),
+            "env_id": self._env_ids.take(env_pick),
+            "env_map": self._scene_files["env_map"].take(env_pick),
             "env_rotation_deg": pa.array(env["rotation"], f32),
             "env_exposure_ev": pa.array(env["exposure"], f32),
             "ground_plane": pa.array(env["ground"]),
@@ -237,9 +265,9 @@ class RecipeSampler:
             "image_height": pa.array(np.full(r.size, cam_cfg.image_height, np.int32)),
         }
         for kind in KINDS:
-            names = _ids_and_null(self.hair.ids[kind])
-            cols[f"hair_{kind}"] = pa.array(names[hair[kind][inv]], pa.string())
-            cols[f"hair_{kind}_payload"] = _take(self._scene_files[f"hair_{kind}_payload"], hair[kind][inv])
+            pick = _null_last(hair[kind][inv], len(self._hair_ids[kind]))
+            cols[f"hair_{kind}"] = self._hair_ids[kind].take(pick)
+            cols[f"hair_{kind}_payload"] = self._scene_files[f"hair_{kind}_payload"].take(pick)
         for key in ("melanin", "redness"):
             v = hair[key][inv]
             cols[f"hair_{key}"] = pa.array(v, f32, mask=np.isnan(v))
@@ -261,8 +289,6 @@ class RecipeSampler:
         }
 
     def _scene_metadata(self) -> dict:
-        from ..environments.catalog import read_catalog as read_env
-        from ..hair.catalog import read_catalog as read_hair
         from .camera import EXTENT_M, apertures
 
         h, v = apertures(self.params.scene.camera)
@@ -270,8 +296,8 @@ class RecipeSampler:
             "config": self.params.scene.to_dict(),
             "environments": list(self.env.ids),
             "hair_assets": {k: list(v) for k, v in self.hair.ids.items()},
-            "environments_content": sorted(e.source_sha256 for e in read_env(self.library).entries.values()),
-            "hair_content": sorted(e.source_sha256 for e in read_hair(self.library).entries.values()),
+            "environments_content": sorted(e.source_sha256 for e in self._env_entries.values()),
+            "hair_content": sorted(e.source_sha256 for e in self._hair_entries.values()),
             "camera": {"apertures_mm": [h, v], "framed_extent_m": EXTENT_M[self.params.scene.camera.framing]},
             "conventions": "metres, degrees, Y up; env rotation about +Y; camera yaw/pitch about camera_look_at "
             "(docs/environments-hair.md)",
@@ -302,27 +328,33 @@ def _outfit_file_tables(outfits) -> dict[str, tuple[str, np.ndarray]]:
     return out
 
 
-def _scene_file_tables(library: Library, env, hair) -> dict:
-    """File tables (see :func:`_take`) of the scene path columns: ``env_map`` (each map's stored
-    file) and ``hair_<kind>_payload``, indexed like the samplers' ids."""
-    import pyarrow as pa
-
-    from ..environments.catalog import read_catalog as read_env
-    from ..hair.catalog import read_catalog as read_hair
+def _scene_file_tables(envs: dict, hairs: dict, env, hair) -> dict:
+    """File tables (see :func:`_null_last`) of the scene path columns: ``env_map`` (each map's
+    stored file) and ``hair_<kind>_payload``, indexed like the samplers' ids; ``envs`` and
+    ``hairs`` the catalogs' entries by id."""
     from ..hair.paths import KINDS
 
-    envs, hairs = read_env(library).entries, read_hair(library).entries
-    out = {"env_map": pa.array([*(envs[i].map_file for i in env.ids), None], pa.string())}
+    out = {"env_map": _strings([*(envs[i].map_file for i in env.ids), None])}
     for kind in KINDS:
-        out[f"hair_{kind}_payload"] = pa.array([*(hairs[i].payload for i in hair.ids[kind]), None], pa.string())
+        out[f"hair_{kind}_payload"] = _strings([*(hairs[i].payload for i in hair.ids[kind]), None])
     return out
 
 
-def _take(files, index: np.ndarray):
-    """``files[index]`` for a file table (N+1,) whose last entry is null: index -1 (none) -> null."""
+def _strings(values):
+    """A ``pyarrow`` string array of ``values`` (str or None: null)."""
     import pyarrow as pa
 
-    return files.take(pa.array(np.where(index < 0, len(files) - 1, index)))
+    return pa.array(list(values), pa.string())
+
+
+def _null_last(index: np.ndarray, size: int):
+    """Take indices into a table of ``size`` entries whose last entry is null (ids and file
+    tables): index -1 (none) -> the null. An int32 Arrow array, made once per slot and reused
+    by every column taken with it."""
+    import pyarrow as pa
+
+    index = np.asarray(index)
+    return pa.array(np.where(index < 0, size - 1, index).astype(np.int32))
 
 
 def _fixed(values: np.ndarray):
@@ -365,8 +397,3 @@ def scene_fields() -> list:
         pa.field("hair_redness", f32),
         pa.field("hair_part_redness", pa.list_(f32, 4)),
     ]
-
-
-def _ids_and_null(ids) -> np.ndarray:
-    """Object array (N+1,): the ids, then ``None`` at index N (what index -1, an empty draw, reads)."""
-    return np.array([*ids, None], dtype=object)

@@ -38,7 +38,7 @@ from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..safe_io import check_output_dir
 from ..schema import RECIPES_READABLE, TABLE_SCHEMA_VERSIONS
-from ..tables import TableWriter, path_columns, table_metadata
+from ..tables import BackgroundWrites, TableWriter, path_columns, table_metadata
 from ..version import __version__
 from .compose import RecipeSampler
 from .params import RecipeParams
@@ -102,12 +102,13 @@ def _write_shard(job: ShardJob, sampler: RecipeSampler | None = None, task=None,
     path = out_dir / f"{name}.parquet"
     counts = _zero_counts()
     with TableWriter(path, sampler.schema(), "parquet") as writer:
-        for a in range(r0, r1, CHUNK_ROWS):
-            table = sampler.rows(a, min(a + CHUNK_ROWS, r1))
-            _count(table, counts)
-            writer.write(table)
-            if task is not None:
-                task.advance(table.num_rows)
+        with BackgroundWrites(writer) as background:  # row groups encoded while the next chunk is drawn
+            for a in range(r0, r1, CHUNK_ROWS):
+                table = sampler.rows(a, min(a + CHUNK_ROWS, r1))
+                _count(table, counts)
+                background.write(table)
+                if task is not None:
+                    task.advance(table.num_rows)
         writer.finish(
             table_metadata(
                 table=TABLE,

@@ -103,7 +103,8 @@ def sample_skin(
     ``body_monk``; ``adjust_scale``/``adjust_offset`` (n, 3) float64 per CIELAB channel
     (L*, a*, b*), applied as ``Lab' = scale * Lab + offset`` to the body albedo in
     ``adjust_space`` ("CIELAB-D65", computed from linear sRGB); and per map role
-    ``face_<role>``/``body_<role>`` file paths relative to the library root ("" if absent).
+    ``face_<role>``/``body_<role>`` file paths relative to the library root ("" if absent);
+    ``face_row``/``body_row`` the chosen textures' rows of the index (for :func:`string_sources`).
 
     ``uniforms`` (n, :data:`N_UNIFORMS`) in [0, 1) replaces every draw from ``rng`` (render
     recipes pass counter-based per-identity uniforms, so one row can be regenerated alone).
@@ -181,6 +182,7 @@ def sample_skin(
     for role in FILE_ROLES:
         out[f"face_{role}"] = index.files[role][face_rows]
         out[f"body_{role}"] = index.files[role][body_rows]
+    out["face_row"], out["body_row"] = face_rows, body_rows  # index rows (not columns of the table)
     return out
 
 
@@ -214,6 +216,21 @@ def string_column(values):
 
     arr = pa.array(np.asarray(values).astype(str), type=pa.string())
     return pc.if_else(pc.equal(arr, ""), pa.scalar(None, pa.string()), arr)
+
+
+def string_sources(index: TextureIndex) -> dict[str, tuple[str, object]]:
+    """Per string column of :func:`samples_schema` that names a texture's property (all but
+    ``adjust_space``): ``(side, column over the index's rows)``, side ``"face"`` or ``"body"``,
+    the column a ``pyarrow`` string array ("" as null, as :func:`string_column`). A caller
+    holding :func:`sample_skin`'s ``face_row``/``body_row`` takes its columns from these (built
+    once per index) instead of converting every row's strings."""
+    out: dict[str, tuple[str, object]] = {}
+    for side in ("face", "body"):
+        out[f"{side}_texture"] = (side, string_column(index.ids))
+        out[f"{side}_gender"] = (side, string_column(index.gender))
+        for role in FILE_ROLES:
+            out[f"{side}_{role}"] = (side, string_column(index.files[role]))
+    return out
 
 
 def samples_table(samples: dict):
