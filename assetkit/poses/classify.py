@@ -1,7 +1,7 @@
 """Pose classes: a Gaussian mixture over body-pose features, and which classes are T-poses.
 
 Mocap sessions start and end in the canonical T-pose, so uniform sampling over-represents it.
-We fit a GMM (scikit-learn; one initial mean at the T-pose, the others from k-means) on
+We fit a GMM (numpy, :mod:`.gmm`; one initial mean at the T-pose, the others from k-means) on
 continuous 6D features of body joints 1..21 (root excluded), after a PCA to ``PCA_DIMS``
 dimensions (full covariances in 126 dimensions are slow to fit and poorly conditioned on 200k
 frames), on a deterministic subsample.
@@ -46,8 +46,10 @@ DEFAULT_COMPONENTS = 8
 DEFAULT_SUBSAMPLE = 200_000
 REG_COVAR = 1e-4
 COARSE = 10  # the warm start fits every 10th fit frame first
-# How classes are fitted: stored classes fitted otherwise are refitted, not reused.
-FIT_METHOD = "pca16-kmeans+tpose-init-warm1/10-em-split-mixed"
+# How classes are fitted: stored classes fitted otherwise are refitted, not reused. "numpy-em":
+# PCA, k-means++ and EM of assetkit.poses.gmm (until 2026-12-15 scikit-learn's, whose fits
+# differ in the last bits and in the k-means start).
+FIT_METHOD = "numpy-em:pca16-kmeans++tpose-init-warm1/10-em-split-mixed"
 CHUNK = 1 << 16
 
 
@@ -106,16 +108,11 @@ def fit_classes(
     n = index.n_frames
     if n < 10 * components:
         raise BadArgument(f"{n} frames are too few to fit {components} pose classes")
-    # Imported before the limit: threadpoolctl limits only the libraries loaded when it is
-    # entered (scikit-learn's OpenMP runtime and scipy's BLAS load with these modules).
-    import sklearn.cluster
-    import sklearn.decomposition
-    import sklearn.mixture  # noqa: F401
     from threadpoolctl import threadpool_limits
 
-    # One BLAS/OpenMP thread throughout: the same bytes on any core count (KMeans' and BLAS
-    # reductions round differently with 1 or 2 threads), and on a loaded machine the many
-    # 16x16 LAPACK calls of EM run ~8x faster than with threads contending for the cores.
+    # One BLAS thread throughout: the same bytes on any core count (BLAS reductions may round
+    # differently with 1 or 2 threads), and on a loaded machine the many 16x16 LAPACK calls of
+    # EM run ~8x faster than with threads contending for the cores.
     with threadpool_limits(limits=1):
         return _fit(library, index, content, components, seed, subsample, tpose_threshold, progress)
 
@@ -130,8 +127,7 @@ def _fit(
     tpose_threshold: float,
     progress: ProgressSink,
 ) -> PoseClasses:
-    from sklearn.decomposition import PCA
-    from sklearn.mixture import GaussianMixture
+    from .gmm import PCA, fit_em
 
     n = index.n_frames
     rng = np.random.default_rng(seed)
@@ -147,17 +143,17 @@ def _fit(
         cosines = np.concatenate(cos_parts)
         del parts, cos_parts
         t.advance()
-        pca = PCA(n_components=min(PCA_DIMS, x.shape[1]), svd_solver="covariance_eigh").fit(x)
+        pca = PCA.fit(x, min(PCA_DIMS, x.shape[1]))
         z = pca.transform(x)
         t.advance()
         # Warm start: EM from the k-means start on every COARSE-th fit frame, then EM on all of
         # them from that solution, which converges in a few iterations instead of ~100.
         coarse = z[::COARSE] if z.shape[0] >= COARSE * 100 * components else z
-        w0, m0, p0 = _initial_params(coarse, pca.transform(tpose_features()), components, seed, REG_COVAR)
-        gmm = _em(GaussianMixture, coarse, w0, m0, p0, seed)
+        w0, m0, c0 = _initial_params(coarse, pca.transform(tpose_features()), components, seed, REG_COVAR)
+        gmm = fit_em(coarse, w0, m0, c0, REG_COVAR)
         warm_frames = int(coarse.shape[0]) if coarse is not z else 0
         if warm_frames:
-            gmm = _em(GaussianMixture, z, gmm.weights_, gmm.means_, gmm.precisions_, seed)
+            gmm = fit_em(z, gmm.weights, gmm.means, gmm.covariances, REG_COVAR)
         del coarse
         t.advance()
     class_worst, class_joint = component_rest_distances(cosines, gmm.predict_proba(z))
@@ -214,15 +210,15 @@ def _fit(
         "split_classes": [int(k) for k in np.flatnonzero(split)],
         "fit_method": FIT_METHOD,
         "warm_start_frames": warm_frames,
-        "pca_dims": int(pca.n_components_),
-        "converged": bool(gmm.converged_),
-        "iterations": int(gmm.n_iter_),
+        "pca_dims": pca.dims,
+        "converged": bool(gmm.converged),
+        "iterations": int(gmm.iterations or 0),
         "counts": {str(k): int(c) for k, c in enumerate(np.bincount(klass, minlength=components))},
         "tpose_share": float(np.mean(tprob, dtype=np.float64)),
     }
     model = {
-        "pca_mean": pca.mean_,
-        "pca_components": pca.components_,
+        "pca_mean": pca.mean,
+        "pca_components": pca.components,
         "weights": mixture.weights,
         "means": mixture.means,
         "covariances": mixture.covariances,
@@ -233,55 +229,34 @@ def _fit(
     return PoseClasses(klass, tprob, interest, tpose_classes, class_worst, meta)
 
 
-def _em(mixture_cls, z: np.ndarray, weights: np.ndarray, means: np.ndarray, precisions: np.ndarray, seed: int):
-    """EM of a full-covariance mixture from the given start (scikit-learn's GaussianMixture)."""
-    return mixture_cls(
-        n_components=weights.size,
-        covariance_type="full",
-        reg_covar=REG_COVAR,
-        max_iter=100,
-        weights_init=weights,
-        means_init=means,
-        precisions_init=precisions,
-        init_params="random_from_data",  # unused when all three are given; skips its k-means
-        random_state=seed,
-    ).fit(z)
-
-
 def _initial_params(
     z: np.ndarray, tpose: np.ndarray, components: int, seed: int, reg: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Initial ``(weights (K,), means (K, d), precisions (K, d, d))``: k-means centres for
+    """Initial ``(weights (K,), means (K, d), covariances (K, d, d))``: k-means centres for
     ``components - 1`` components plus one at the canonical T-pose, each frame assigned to the
     nearest of them, and weights and covariances estimated from that assignment.
 
     EM from k-means++ alone often leaves a tight T-pose cluster inside a broad component (a
     local optimum); seeding one mean at the T-pose lets EM find that cluster when the data
-    has one. All three are given to scikit-learn together: given means alone, it estimates
-    weights and covariances from its own k-means labelling, whose clusters are in another
-    order than these means, and EM then starts from mismatched pairs and empties components.
+    has one. Weights and covariances come from the same assignment as the means, so EM starts
+    from matched pairs (estimated from another labelling, they would empty components).
     Membership is still decided by the fitted mixture; which components are T-poses by their
     fitted means (:mod:`.tpose`).
     """
-    from sklearn.cluster import KMeans
+    from .gmm import kmeans, nearest
 
-    # The caller limits BLAS/OpenMP to one thread: KMeans' reductions are thread-sensitive.
-    km = KMeans(n_clusters=components - 1, n_init=1, random_state=seed).fit(z)
-    means = np.vstack([km.cluster_centers_, tpose])
-    d2 = (z * z).sum(1)[:, None] - 2.0 * z @ means.T + (means * means).sum(1)[None]
-    label = np.argmin(d2, axis=1)
+    means = np.vstack([kmeans(z, components - 1, seed), tpose])
+    label = nearest(z, means)
     d = z.shape[1]
     total = np.cov(z, rowvar=False).reshape(d, d) + reg * np.eye(d)
     counts = np.bincount(label, minlength=components).astype(np.float64)
-    precisions = np.empty((components, d, d))
+    covariances = np.empty((components, d, d))
     for k in range(components):
         member = z[label == k]
         # Fewer frames than dimensions give a singular covariance: use the data's own.
-        cov = np.cov(member, rowvar=False).reshape(d, d) + reg * np.eye(d) if member.shape[0] > d else total
-        precisions[k] = np.linalg.inv(cov)
-        precisions[k] = (precisions[k] + precisions[k].T) / 2.0
+        covariances[k] = np.cov(member, rowvar=False).reshape(d, d) + reg * np.eye(d) if member.shape[0] > d else total
     weights = np.maximum(counts, 1.0)
-    return weights / weights.sum(), means, precisions
+    return weights / weights.sum(), means, covariances
 
 
 def _write(folder: Path, meta: dict, model: dict, klass, tprob, interest) -> None:

@@ -39,26 +39,48 @@ def body_6d(body: np.ndarray) -> np.ndarray:
 
 
 def _six_d(v: np.ndarray, t2: np.ndarray, t: np.ndarray) -> np.ndarray:
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    # Component planes (x, y, z, and the six outputs) as contiguous arrays: strided (..., 3)
+    # views made every elementwise pass ~1.5x slower. Same operations, same float32 results.
+    n = v.shape[0]
+    flat = v.reshape(-1, 3)
+    x, y, z = (np.ascontiguousarray(flat[:, k]) for k in range(3))
+    t2, t = t2.reshape(-1), t.reshape(-1)
     small = t < _SMALL
     safe = np.where(small, np.float32(1.0), t)
-    a = np.where(small, 1.0 - t2 / 6.0, np.sin(safe) / safe).astype(np.float32, copy=False)
-    h = np.sin(0.5 * safe) / safe
-    b = np.where(small, 0.5 - t2 / 24.0, 2.0 * h * h).astype(np.float32, copy=False)
-    c = 1.0 - b * t2
+    a = np.sin(safe)
+    a /= safe
+    h = np.multiply(safe, np.float32(0.5))
+    np.sin(h, out=h)
+    h /= safe
+    b = np.multiply(h, h, out=h)
+    b *= np.float32(2.0)
+    if small.any():  # series forms (exact to float32 near 0, where sin(t)/t loses digits)
+        a[small] = (1.0 - t2[small] / 6.0).astype(np.float32)
+        b[small] = (0.5 - t2[small] / 24.0).astype(np.float32)
+    c = b * t2
+    np.subtract(np.float32(1.0), c, out=c)
     bx, by = b * x, b * y
-    out = np.empty(v.shape[:-1] + (6,), dtype=np.float32)
-    out[..., 0] = c + bx * x
-    out[..., 1] = bx * y + a * z
-    out[..., 2] = bx * z - a * y
-    out[..., 3] = bx * y - a * z
-    out[..., 4] = c + by * y
-    out[..., 5] = by * z + a * x
-    return out.reshape(-1, N_BODY * 6)
+    out = np.empty((6, x.size), dtype=np.float32)
+    np.multiply(bx, x, out=out[0])
+    out[0] += c
+    az = a * z
+    np.multiply(bx, y, out=out[1])
+    out[3] = out[1]
+    out[1] += az
+    out[3] -= az
+    np.multiply(bx, z, out=out[2])
+    out[2] -= a * y
+    np.multiply(by, y, out=out[4])
+    out[4] += c
+    np.multiply(by, z, out=out[5])
+    out[5] += a * x
+    return out.T.reshape(n, N_BODY * 6)
 
 
 def _wrap(t: np.ndarray) -> np.ndarray:
     two_pi = np.asarray(2.0 * np.pi, dtype=t.dtype)
+    if t.size and 0.0 <= t.min() and t.max() < 3.0:  # norms below pi (nearly all poses): already wrapped
+        return t.copy()
     t = np.mod(t, two_pi)
     return np.minimum(t, two_pi - t)
 

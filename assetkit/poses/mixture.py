@@ -8,60 +8,27 @@ again as two Gaussians (EM on its own frames); when one half is T-pose-like and 
 not, the split is kept. The classes users see stay the fitted ones (a split component's two
 halves keep its class number); only the T-pose probability uses the halves.
 
-Densities are computed here in numpy (as scikit-learn does, from the Cholesky factors of the
-precisions), so the mixture can hold components that were not fitted together.
+The halves are fitted by the same numpy EM as the classes (:mod:`.gmm`); the resulting
+:class:`~.gmm.Mixture` holds components that were not fitted together.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from .gmm import Mixture, fit_em
 from .tpose import component_rest_distances
+
+__all__ = ["Mixture", "split_mixed_components"]
 
 NEAR_SHARE = 0.05  # a component is examined when this share of its frames is near the rest pose
 SPLIT_FRAMES = 5_000  # at most about this many of a component's frames fit its two halves
 
 
-@dataclass
-class Mixture:
-    """Gaussian mixture in PCA space: ``weights`` (M,), ``means`` (M, d), ``covariances``
-    (M, d, d); ``parent`` (M,) the fitted class each component belongs to."""
-
-    weights: np.ndarray
-    means: np.ndarray
-    covariances: np.ndarray
-    parent: np.ndarray
-
-    def __post_init__(self) -> None:
-        d = self.means.shape[1]
-        chol = np.linalg.cholesky(self.covariances)
-        # prec_chol = L^-T, so (z - mu) @ prec_chol is the whitened offset
-        self._prec_chol = np.linalg.solve(chol, np.broadcast_to(np.eye(d), chol.shape)).transpose(0, 2, 1)
-        self._log_norm = (
-            np.log(self.weights)
-            - 0.5 * d * np.log(2 * np.pi)
-            + np.log(np.diagonal(self._prec_chol, axis1=1, axis2=2)).sum(axis=1)
-        )
-
-    def predict_proba(self, z: np.ndarray) -> np.ndarray:
-        """(n, d) -> (n, M) responsibilities, float64 rows summing to 1."""
-        z = np.asarray(z, dtype=np.float64)
-        logp = np.empty((z.shape[0], self.weights.size))
-        for k in range(self.weights.size):
-            y = (z - self.means[k]) @ self._prec_chol[k]
-            logp[:, k] = self._log_norm[k] - 0.5 * np.einsum("ij,ij->i", y, y)
-        logp -= logp.max(axis=1, keepdims=True)
-        p = np.exp(logp)
-        p /= p.sum(axis=1, keepdims=True)
-        return p
-
-
 def split_mixed_components(
-    gmm, z: np.ndarray, cosines: np.ndarray, threshold: float, seed: int, reg: float
+    gmm: Mixture, z: np.ndarray, cosines: np.ndarray, threshold: float, seed: int, reg: float
 ) -> tuple[Mixture, np.ndarray, np.ndarray]:
-    """The fitted ``gmm`` (scikit-learn, full covariances) with its mixed components split.
+    """The fitted ``gmm`` (full covariances) with its mixed components split.
 
     ``z`` (n, d) the fit frames in PCA space, ``cosines`` (n, 21) their joint-angle cosines
     (:func:`~.tpose.joint_cosines`). Returns ``(mixture, worst (M,), per_joint (M, 21))``,
@@ -83,14 +50,14 @@ def split_mixed_components(
         if np.isfinite(worst[k]) and n_near >= least and n_far >= least:
             halves = _split(z, cosines, near, member, threshold, seed, reg)
         if halves is None:
-            weights.append(gmm.weights_[k : k + 1])
-            means.append(gmm.means_[k : k + 1])
-            covs.append(gmm.covariances_[k : k + 1])
+            weights.append(gmm.weights[k : k + 1])
+            means.append(gmm.means[k : k + 1])
+            covs.append(gmm.covariances[k : k + 1])
             parent.append([k])
         else:
-            weights.append(gmm.weights_[k] * halves.weights_)
-            means.append(halves.means_)
-            covs.append(halves.covariances_)
+            weights.append(gmm.weights[k] * halves.weights)
+            means.append(halves.means)
+            covs.append(halves.covariances)
             parent.append([k, k])
     mixture = Mixture(
         np.concatenate(weights), np.concatenate(means), np.concatenate(covs), np.concatenate(parent).astype(np.int32)
@@ -104,8 +71,6 @@ def split_mixed_components(
 def _split(z, cosines, near, member, threshold: float, seed: int, reg: float):
     """Two Gaussians fitted on one component's frames (EM from its near-rest and other frames),
     or None unless exactly one half is T-pose-like."""
-    from sklearn.mixture import GaussianMixture
-
     d = z.shape[1]
     # A strided subset bounds the cost: the split only needs the halves' shapes.
     rows = np.flatnonzero(member)
@@ -113,18 +78,12 @@ def _split(z, cosines, near, member, threshold: float, seed: int, reg: float):
     zk, ck, groups = z[rows], cosines[rows], near[rows]
     if min(int(groups.sum()), int((~groups).sum())) <= d:
         return None
-    init_means = np.stack([zk[groups].mean(0), zk[~groups].mean(0)])
-    init_prec = np.stack([np.linalg.inv(np.cov(zk[g], rowvar=False) + reg * np.eye(d)) for g in (groups, ~groups)])
-    sub = GaussianMixture(
-        2,
-        covariance_type="full",
-        reg_covar=reg,
-        max_iter=100,
-        weights_init=np.array([groups.mean(), 1 - groups.mean()]),
-        means_init=init_means,
-        precisions_init=(init_prec + init_prec.transpose(0, 2, 1)) / 2,
-        init_params="random_from_data",
-        random_state=seed,
-    ).fit(zk)
+    sub = fit_em(
+        zk,
+        np.array([groups.mean(), 1 - groups.mean()]),
+        np.stack([zk[groups].mean(0), zk[~groups].mean(0)]),
+        np.stack([np.cov(zk[g], rowvar=False) + reg * np.eye(d) for g in (groups, ~groups)]),
+        reg,
+    )
     sw, _ = component_rest_distances(ck, sub.predict_proba(zk))
-    return sub if (sw <= threshold).sum() == 1 and np.all(sub.weights_ > 0) else None
+    return sub if (sw <= threshold).sum() == 1 and np.all(sub.weights > 0) else None
