@@ -69,7 +69,8 @@ def normals(seeds: np.ndarray, k: int, offset: int = 0) -> np.ndarray:
     from scipy.special import ndtri
 
     u = uniforms(seeds, offset + k)[:, offset:]
-    return ndtri(np.clip(u, 2.0**-60, 1.0 - 2.0**-53))
+    np.clip(u, 2.0**-60, 1.0 - 2.0**-53, out=u)
+    return ndtri(u, out=u)
 
 
 def seed_column(seeds: np.ndarray) -> np.ndarray:

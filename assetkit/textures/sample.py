@@ -13,6 +13,8 @@ identity's gender (or the face's, when the identity is neutral).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..errors import BadArgument, EmptyLibrary
@@ -218,13 +220,13 @@ def string_column(values):
     return pc.if_else(pc.equal(arr, ""), pa.scalar(None, pa.string()), arr)
 
 
-def string_sources(index: TextureIndex) -> dict[str, tuple[str, object]]:
+def string_sources(index: TextureIndex) -> dict[str, tuple[str, Any]]:
     """Per string column of :func:`samples_schema` that names a texture's property (all but
     ``adjust_space``): ``(side, column over the index's rows)``, side ``"face"`` or ``"body"``,
     the column a ``pyarrow`` string array ("" as null, as :func:`string_column`). A caller
     holding :func:`sample_skin`'s ``face_row``/``body_row`` takes its columns from these (built
     once per index) instead of converting every row's strings."""
-    out: dict[str, tuple[str, object]] = {}
+    out: dict[str, tuple[str, Any]] = {}
     for side in ("face", "body"):
         out[f"{side}_texture"] = (side, string_column(index.ids))
         out[f"{side}_gender"] = (side, string_column(index.gender))
