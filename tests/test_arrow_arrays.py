@@ -47,9 +47,8 @@ def test_take_with_numpy_indices():
 
 def test_pose_table_without_pandas(tmp_path):
     """pyarrow imports pandas (0.3-1 s) on pa.array / pa.scalar / pc.cast: the sampler uses none."""
-    from tests.sampling_fixtures import build_library
-
     from assetkit.poses.classify import ensure_classes
+    from tests.sampling_fixtures import build_library
 
     lib = build_library(tmp_path / "lib")
     ensure_classes(lib, components=6)  # the fit (scikit-learn) is not the sampler's path

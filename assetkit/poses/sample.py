@@ -20,7 +20,6 @@ streams to disk in bounded memory.
 from __future__ import annotations
 
 import warnings
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,7 +31,7 @@ from ..errors import AssetkitWarning, BadArgument
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..schema import TABLE_SCHEMA_VERSIONS
-from ..tables import TableWriter, format_from_path, table_metadata
+from ..tables import BackgroundWrites, TableWriter, format_from_path, table_metadata
 from . import layout as L
 from .catalog import read_catalog
 from .classify import DEFAULT_COMPONENTS, DEFAULT_SUBSAMPLE, ensure_classes, load_classes
@@ -470,22 +469,16 @@ def write_rows(
     ds_counts = np.zeros(len(sampler.datasets), dtype=np.int64)
     chunks = [(a, min(CHUNK_ROWS, stop - a)) for a in range(start, stop, CHUNK_ROWS)]
     if client is None:
-        # Row groups are encoded and written on one background thread (pyarrow releases the
-        # GIL) while the next chunk is drawn; at most one write is pending, so memory holds
-        # two chunks and the row groups stay in order (the same bytes as a serial write).
-        with ThreadPoolExecutor(1) as background:
-            pending: Future | None = None
+        # Row groups are encoded and written on a background thread while the next chunk is
+        # drawn (tables.BackgroundWrites: in order, at most one pending, the same bytes).
+        with BackgroundWrites(writer) as background:
             for a, count in chunks:
                 table, kc, dc = _chunk(sampler, params, a, count)
                 class_counts += kc
                 ds_counts += dc
-                if pending is not None:
-                    pending.result()  # re-raises the write's error here
-                pending = background.submit(writer.write, table)
+                background.write(table)
                 if task is not None:
                     task.advance(table.num_rows)
-            if pending is not None:
-                pending.result()
         return class_counts, ds_counts
     # Chunks drawn on the workers travel as Arrow files in a staging folder beside the
     # output, not through the scheduler; this process writes them in row order.
