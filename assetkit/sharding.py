@@ -50,6 +50,28 @@ def dumps_manifest(manifest: dict) -> str:
     return json.dumps(manifest, sort_keys=True, indent=1, allow_nan=False) + "\n"
 
 
+def read_manifest_json(path: Path, table: str, readable: frozenset[int], what: str) -> dict:
+    """A manifest (or a shard's part of one) of table kind ``table``, its schema version checked
+    against ``readable``; ``what`` names the folder kind in messages ("recipe", "pose-shard")."""
+    from .errors import UnreadableFile
+    from .schema import check_version
+
+    try:
+        manifest = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise UnreadableFile(
+            f"no manifest.json: not a {what} folder (or its write did not finish)", path=path
+        ) from None
+    except (OSError, ValueError) as exc:
+        raise UnreadableFile(f"manifest is unreadable ({exc})", path=path) from None
+    if not isinstance(manifest, dict):
+        raise UnreadableFile(f"manifest holds a JSON {type(manifest).__name__}, not an object", path=path)
+    if manifest.get("table") != table:
+        raise UnreadableFile(f"manifest is of table {manifest.get('table')!r}, not {table!r}", path=path)
+    check_version(manifest.get("schema_version"), readable, f"{what} manifest", str(path))
+    return manifest
+
+
 def write_part(out_dir: Path, shard_index: int, shards: int, manifest: dict) -> Path:
     """Write one shard's part of the manifest (``shard-I-of-K.manifest.json``)."""
     path = out_dir / f"{shard_name(shard_index, shards)}{PART_SUFFIX}"

@@ -22,6 +22,15 @@ from .app import (
     progress_sink,
 )
 
+# --shard-index of `sample-poses` and `sample`.
+ShardIndexOpt = Annotated[
+    int | None,
+    typer.Option(
+        help="Write shard I of --shards alone, with its part of the manifest (for a batch system's array "
+        "job); `assetkit merge-manifest OUT` then assembles manifest.json.",
+        show_default=False,
+    ),
+]
 # Pose-sampler options, shared by `sample-poses` and `sample` (render recipes).
 TposeWeightOpt = Annotated[
     float, typer.Option(help="Weight factor of a T-pose frame (c = 1 - tpose_prob * (1 - tpose_weight)).")
@@ -128,14 +137,7 @@ def sample_poses_cmd(
             show_default=False,
         ),
     ] = None,
-    shard_index: Annotated[
-        int | None,
-        typer.Option(
-            help="Write shard I of --shards alone, with its part of the manifest (for a batch system's array "
-            "job); `assetkit merge-manifest OUT` then assembles manifest.json.",
-            show_default=False,
-        ),
-    ] = None,
+    shard_index: ShardIndexOpt = None,
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
     json_out: JsonOpt = False,

@@ -19,6 +19,7 @@ from .poses import (
     HandSpliceProbOpt,
     InterestPowerOpt,
     MirrorProbOpt,
+    ShardIndexOpt,
     TposeThresholdOpt,
     TposeWeightOpt,
 )
@@ -44,14 +45,7 @@ def sample_cmd(
     outfit_per_frame: Annotated[bool, typer.Option(help="A new outfit for every row, not per identity.")] = False,
     body_sd: Annotated[float, typer.Option(help="Scale of the body-shape draws.")] = 1.0,
     usd: Annotated[bool, typer.Option("--usd", help="Also write a USD layer per shard.")] = False,
-    shard_index: Annotated[
-        int | None,
-        typer.Option(
-            help="Write shard I of --shards alone, with its part of the manifest (for a batch system's array "
-            "job); `assetkit merge-manifest OUT` then assembles manifest.json.",
-            show_default=False,
-        ),
-    ] = None,
+    shard_index: ShardIndexOpt = None,
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
     scene_config: Annotated[

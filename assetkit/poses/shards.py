@@ -27,7 +27,15 @@ from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
 from ..safe_io import check_output_dir
 from ..schema import TABLE_SCHEMA_VERSIONS
-from ..sharding import MANIFEST, ShardedTable, check_shard_index, commit_manifest, shard_name, write_part
+from ..sharding import (
+    MANIFEST,
+    ShardedTable,
+    check_shard_index,
+    commit_manifest,
+    read_manifest_json,
+    shard_name,
+    write_part,
+)
 from ..tables import TableWriter
 from ..version import __version__
 from .sample import PoseSampleParams, PoseSampler, counts_by_name, pose_table_metadata, write_rows
@@ -145,27 +153,9 @@ def write_pose_shards(
 
 
 def read_pose_manifest(path: str | Path) -> dict:
-    """A pose-table manifest (or one shard's part), its table kind and schema version checked."""
-    import json
-
-    from ..errors import UnreadableFile
-    from ..schema import check_version
-
-    path = Path(path)
-    try:
-        manifest = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise UnreadableFile(
-            "no manifest.json: not a pose-shard folder (or its write did not finish)", path=path
-        ) from None
-    except (OSError, ValueError) as exc:
-        raise UnreadableFile(f"manifest is unreadable ({exc})", path=path) from None
-    if not isinstance(manifest, dict) or manifest.get("table") != TABLE:
-        kind = manifest.get("table") if isinstance(manifest, dict) else type(manifest).__name__
-        raise UnreadableFile(f"manifest is of table {kind!r}, not {TABLE!r}", path=path)
-    # pose shards are as new as this writer: only its own version is merged
-    check_version(manifest.get("schema_version"), frozenset({TABLE_SCHEMA_VERSIONS[TABLE]}), "pose manifest", str(path))
-    return manifest
+    """A pose-table manifest (or one shard's part), its table kind and schema version checked
+    (pose shards are as new as this writer: only its own version is merged)."""
+    return read_manifest_json(Path(path), TABLE, frozenset({TABLE_SCHEMA_VERSIONS[TABLE]}), "pose-shard")
 
 
 def merge_pose_manifest(out_dir: str | Path) -> PoseShardsResult:

@@ -23,7 +23,6 @@ resolves as ``(manifest folder / asset_root / value)``; :func:`resolve_path` doe
 
 from __future__ import annotations
 
-import json
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +41,7 @@ from ..sharding import (
     check_shard_index,
     commit_manifest,
     merge_parts,
+    read_manifest_json,
     shard_name,
     write_part,
 )
@@ -285,21 +285,7 @@ def read_manifest(out_dir: str | Path) -> dict:
 
 def read_manifest_file(path: Path) -> dict:
     """A manifest (or a shard's part of one), its table kind and schema version checked."""
-    from ..errors import UnreadableFile
-    from ..schema import check_version
-
-    try:
-        manifest = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise UnreadableFile("no manifest.json: not a recipe folder (or its write did not finish)", path=path) from None
-    except (OSError, ValueError) as exc:
-        raise UnreadableFile(f"manifest is unreadable ({exc})", path=path) from None
-    if not isinstance(manifest, dict):
-        raise UnreadableFile(f"manifest holds a JSON {type(manifest).__name__}, not an object", path=path)
-    if manifest.get("table") != TABLE:
-        raise UnreadableFile(f"manifest is of table {manifest.get('table')!r}, not {TABLE!r}", path=path)
-    check_version(manifest.get("schema_version"), RECIPES_READABLE, "recipe manifest", str(path))
-    return manifest
+    return read_manifest_json(path, TABLE, RECIPES_READABLE, "recipe")
 
 
 def asset_root(out_dir: str | Path, manifest: dict) -> Path:
