@@ -90,8 +90,12 @@ def main() -> int:
     paths = make_maps(src, args.maps, args.width)
     size = sum(p.stat().st_size for p in paths) / 2**20
     lib_dir = args.out_dir / "lib"
-    import OpenImageIO  # noqa: F401  (imported before timing, as ingest's pxr is below)
+    # Modules are imported before timing (a one-time cost of the process, not of the maps):
+    # OpenImageIO for both, pxr and assetkit's environment ingest for ingest.
+    import OpenImageIO  # noqa: F401
     import pxr.UsdLux  # noqa: F401
+
+    import assetkit.environments.ingest  # noqa: F401
 
     (decode_before, cpu_before) = decode_all(paths)
     if lib_dir.exists():

@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from assetkit import usd
-from assetkit.environments import latlong
+from assetkit.environments import latlong, measure
 from assetkit.environments.catalog import read_catalog
 from assetkit.environments.sidecar import parse_sidecar
 from assetkit.errors import BadImage, BadSidecar
@@ -30,7 +30,7 @@ CONE_FRACTION = (1 - math.cos(math.radians(latlong.CONE_DEG))) / 2  # a cone's s
 # --- statistics ------------------------------------------------------------------------------
 def test_uniform_map_reference_values():
     # a uniform sphere of luminance L: mean L, up-facing illuminance pi L (Lambert), cone share = its solid angle / 4pi
-    s = latlong.compute_stats(np.full((128, 256, 3), 2.5, np.float32))
+    s = measure.compute_stats(np.full((128, 256, 3), 2.5, np.float32))
     assert s.mean_luminance == pytest.approx(2.5, rel=1e-6)
     assert s.illuminance_up == pytest.approx(math.pi * 2.5, rel=1e-6)
     assert s.upper_share == pytest.approx(0.5)
@@ -58,7 +58,7 @@ def test_direction_convention_matches_openexr_latlong():
 def test_sun_direction_and_share():
     sun = np.array([-0.5, 0.6, -0.4])
     rgb = sky(512, sun=tuple(sun))
-    s = latlong.compute_stats(rgb)
+    s = measure.compute_stats(rgb)
     got = np.array(s.dominant_direction)
     assert np.degrees(np.arccos(np.clip(got @ (sun / np.linalg.norm(sun)), -1, 1))) < 0.5
     # the share is the sun's energy over the total, computed here independently with exact texel solid angles
@@ -75,7 +75,7 @@ def test_sun_direction_and_share():
 def test_rotation_about_y_moves_only_the_direction(shift, seed):
     # rolling the columns turns the environment about +Y: energies stay, the direction turns with it
     rgb = sky(256, seed=seed, sun=(0.4, 0.5, 0.3))
-    a, b = latlong.compute_stats(rgb), latlong.compute_stats(np.roll(rgb, shift, axis=1))
+    a, b = measure.compute_stats(rgb), measure.compute_stats(np.roll(rgb, shift, axis=1))
     assert b.mean_luminance == pytest.approx(a.mean_luminance, rel=1e-5)
     assert b.illuminance_up == pytest.approx(a.illuminance_up, rel=1e-5)
     assert b.dominant_share == pytest.approx(a.dominant_share, rel=1e-3)
@@ -87,7 +87,7 @@ def test_rotation_about_y_moves_only_the_direction(shift, seed):
 
 
 def test_tone_map_is_srgb_preview():
-    thumb = latlong.tone_map(sky(256))
+    thumb = measure.tone_map(sky(256))
     assert thumb.shape == (64, 128, 3) and thumb.dtype == np.uint8
     assert thumb[:32].mean() > 0 and thumb.max() <= 255
 
@@ -102,6 +102,62 @@ def test_bad_texels_are_counted_and_located(value, word):
         latlong.check_texels(rgb)
 
 
+def _reference_stats(rgb: np.ndarray) -> dict:
+    """The statistics straight from their definitions, in float64 over every texel: each
+    texel's direction and exact solid angle, the grid cell of most Y dΩ (the last row and column
+    of cells holding the remainders), the cone about its centroid re-centred twice over the
+    whole sphere (no window)."""
+    h, w = rgb.shape[:2]
+    y = rgb.astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    v, u = np.mgrid[0:h, 0:w]
+    d = latlong.directions(v, u, h, w)
+    top = np.pi * (0.5 - np.arange(h) / h)
+    band = np.sin(top) - np.sin(top - np.pi / h)  # sin lat_top - sin lat_bottom
+    omega = np.repeat(band[:, None] * (2 * np.pi / w), w, axis=1)
+    energy = y * omega
+    up = 0.5 * (np.clip(np.sin(top), 0, None) ** 2 - np.clip(np.sin(top - np.pi / h), 0, None) ** 2)
+    bh, bw = max(1, h // 32), max(1, w // 64)
+    cell_row, cell_col = np.minimum(v // bh, h // bh - 1), np.minimum(u // bw, w // bw - 1)
+    cells = np.zeros((h // bh, w // bw))
+    np.add.at(cells, (cell_row, cell_col), energy)
+    i, j = np.unravel_index(np.argmax(cells), cells.shape)
+    in_cell = (cell_row == i) & (cell_col == j)
+    axis = (d * (energy * in_cell)[..., None]).sum(axis=(0, 1))
+    for _ in range(2):
+        axis = axis / np.linalg.norm(axis)
+        inside = d @ axis >= math.cos(math.radians(latlong.CONE_DEG)) - 1e-12  # texels on the edge are in
+        share = energy[inside].sum() / energy.sum()
+        axis = (d[inside] * energy[inside][:, None]).sum(axis=0)
+    return {
+        "mean_luminance": energy.sum() / (4 * math.pi),
+        "illuminance_up": (y * up[:, None]).sum() * 2 * math.pi / w,
+        "upper_share": energy[d[..., 1] > 0].sum() / energy.sum() if h % 2 == 0 else None,
+        "max_luminance": y.max(),
+        "dominant_share": share,
+        "dominant_direction": axis / np.linalg.norm(axis),
+    }
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    h=st.integers(16, 160),
+    sun=st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)).filter(lambda s: np.linalg.norm(s) > 0.1),
+    seed=st.integers(0, 1000),
+    half=st.booleans(),
+)
+def test_statistics_match_a_float64_reference(h, sun, seed, half):
+    # sun anywhere (poles included), any height (grid remainders), float16 or float32 texels
+    rgb = sky(2 * h, seed=seed, sun=sun)
+    if half:
+        rgb = rgb.astype(np.float16)
+    got, ref = measure.compute_stats(rgb), _reference_stats(rgb)
+    for key in ("mean_luminance", "illuminance_up", "max_luminance", "dominant_share"):
+        assert getattr(got, key) == pytest.approx(ref[key], rel=1e-6), key
+    if ref["upper_share"] is not None:
+        assert got.upper_share == pytest.approx(ref["upper_share"], rel=1e-6)
+    assert np.allclose(got.dominant_direction, ref["dominant_direction"], atol=1e-6)
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     h=st.integers(8, 300),
@@ -109,38 +165,70 @@ def test_bad_texels_are_counted_and_located(value, word):
     seed=st.integers(0, 2**32 - 1),
     block=st.sampled_from([1, 300, 1 << 17]),
 )
-def test_blocked_measure_is_bit_identical_to_the_reference(h, half, seed, block):
-    # ingest's one-pass measure_map must store exactly what luminance + compute_stats give on
-    # the whole float32 map, for any height (grid remainders), block size and pixel type
+def test_measure_is_the_same_for_any_block_size_and_pixel_type(h, half, seed, block):
+    # ingest's blocked pass gives the same bits whatever the block size, and a float16 map the
+    # same as its float32 widening (so catalogs do not depend on how a map is visited)
     rng = np.random.default_rng(seed)
     rgb = rng.gamma(0.5, 1.0, (h, 2 * h, 3)) * rng.choice([1.0, 3000.0], (h, 2 * h, 1), p=[0.995, 0.005])
     pixels = rgb.astype(np.float16 if half else np.float32)
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(latlong, "BLOCK_TEXELS", block)
-        lum, stats = latlong.measure_map(pixels)
-    ref = pixels.astype(np.float32)
-    assert lum.tobytes() == latlong.luminance(ref).tobytes()
-    assert stats == latlong.compute_stats(ref)
-    if 2 * h >= latlong.MIN_WIDTH:  # the thumbnail of maps ingest accepts
-        assert latlong.tone_map(pixels).tobytes() == latlong.tone_map(ref).tobytes()
+        mp.setattr(measure, "BLOCK_TEXELS", block)
+        stats, thumb = measure.measure_map(pixels)
+    ref_stats, ref_thumb = measure.measure_map(pixels.astype(np.float32))
+    assert stats == ref_stats
+    assert thumb.tobytes() == ref_thumb.tobytes() == measure.tone_map(pixels).tobytes()
+
+
+@pytest.mark.parametrize("h", [128, 600, 1024, 1152])
+def test_thumbnail_averages_a_4x4_sample_of_each_footprint(h):
+    # 600 and 1152 rows: footprints of 9 and 18 rows (not a multiple of 4) once broke the reshape
+    rgb = np.random.default_rng(h).gamma(2.0, 0.5, (h, 2 * h, 3)).astype(np.float32)
+    thumb = measure.tone_map(rgb)
+    assert thumb.shape == (64, 128, 3)
+    fy = h // 64
+    sy = max(1, fy // 4)
+    ky = fy // sy
+    offsets = np.arange(ky) * sy
+    i, j = 37, 101  # one pixel by hand: the mean of its sampled texels, exposed, Reinhard, sRGB
+    rows = (np.arange(64)[:, None] * fy + offsets).ravel()
+    cols = (np.arange(128)[:, None] * fy + offsets).ravel()  # footprints are square: w / 128 = h / 64
+    small = rgb[np.ix_(rows, cols)].astype(np.float64).reshape(64, ky, 128, ky, 3).mean(axis=(1, 3))
+    px = small[i, j]
+    x = px * 0.18 / (small @ np.array([0.2126, 0.7152, 0.0722])).mean()
+    x = x / (1 + x)
+    srgb = np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
+    assert np.abs(thumb[i, j].astype(int) - np.rint(srgb * 255)).max() <= 1
 
 
 def test_half_widening_is_numpys_cast_for_every_half():
     # all 65536 float16 bit patterns (subnormals, -0, Inf, NaN payloads), as blocks of either kind
     every = np.arange(1 << 16, dtype=np.uint16).view(np.float16).reshape(1 << 8, 1 << 7, 2)[..., [0, 1, 1]]
-    for block in (every[:124], every, every[::-1]):  # [:124]: only non-negative finite halves, the fast path
+    for block, clean in ((every[:124], True), (every, False), (every[::-1], False)):  # [:124]: the fast path
         out = np.empty(block.shape, np.float32)
-        latlong._widen(np.ascontiguousarray(block), out)
+        assert measure.widen(np.ascontiguousarray(block), out) is clean
         assert out.tobytes() == block.astype(np.float32).tobytes()
 
 
 @pytest.mark.parametrize("value, word", [(np.nan, "NaN"), (np.inf, "infinite"), (-0.5, "negative")])
-def test_blocked_measure_reports_bad_texels(monkeypatch, value, word):
-    monkeypatch.setattr(latlong, "BLOCK_TEXELS", 4 * 256)  # blocks of 4 rows
-    rgb = sky(256).astype(np.float16)
+@pytest.mark.parametrize("dtype", [np.float16, np.float32])
+def test_blocked_measure_reports_bad_texels(monkeypatch, value, word, dtype):
+    monkeypatch.setattr(measure, "BLOCK_TEXELS", 4 * 256)  # blocks of 4 rows
+    rgb = sky(256).astype(dtype)
     rgb[100, 7, 1] = value  # in the 26th block
     with pytest.raises(BadImage, match=rf"1 {word} texel\(s\) \(first at row 100, column 7\)"):
-        latlong.measure_map(rgb)
+        measure.measure_map(rgb)
+
+
+def test_negative_zero_is_not_negative():
+    rgb = sky(256).astype(np.float16)
+    rgb[3, 3, 0] = -0.0  # a sign bit on a zero: the half fast path's check sends the block to numpy's cast
+    assert measure.compute_stats(rgb) == measure.compute_stats(np.abs(rgb))
+
+
+def test_overflowing_sums_are_rejected():
+    rgb = np.full((128, 256, 3), 3e38, np.float32)  # finite texels whose luminance sums are not
+    with pytest.raises(BadImage, match="overflow"):
+        measure.measure_map(rgb)
 
 
 def test_sidecar_is_strict():
@@ -265,7 +353,7 @@ def test_catalog_domelights_resolve_and_validate(tmp_path):
     assert dome.GetExposureAttr().Get() == pytest.approx(0.5)
     assert dome.GetPrim().GetAttribute("xformOp:rotateY").Get() == pytest.approx(30.0)
     e = read_catalog(lib).entries["sky"]
-    assert e.stats == latlong.compute_stats(latlong.read_map(lib.root / e.map_file)[1])
+    assert e.stats == measure.compute_stats(latlong.read_map(lib.root / e.map_file)[1])
     findings = usd.validate_usd(lib.catalog("environments"))
     assert [f for f in findings if f.severity in ("error", "warning")] == []
 

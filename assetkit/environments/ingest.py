@@ -15,6 +15,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ..atomic import atomic_folder, fsync_tree, prune_versions
 from ..hashing import combine_hashes, sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
@@ -23,6 +25,7 @@ from ..progress import ProgressSink
 from ..safe_io import read_regular_bytes, rejection
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
+from .measure import measure_map
 from .paths import DATA, SIDECAR_SUFFIX, SOURCE_FOLDER, THUMBNAIL, is_map_file, version_dir
 from .sidecar import read_sidecar
 
@@ -86,12 +89,12 @@ def process_map(
     final = library.root / rel
     map_file, thumb_file = f"{rel}/{src.path.name}", f"{rel}/{THUMBNAIL}"
     if final.is_dir():  # stored before (version folders are never modified): measure the copy
-        header, rgb, stats = _measure(final / src.path.name)
+        header, stats, _ = _measure(final / src.path.name)
     else:
         with atomic_folder(final, sync=sync) as tmp:
             (tmp / src.path.name).write_bytes(data)
-            header, rgb, stats = _measure(tmp / src.path.name, src.path)
-            latlong.write_png(tmp / THUMBNAIL, latlong.tone_map(rgb))
+            header, stats, thumbnail = _measure(tmp / src.path.name, src.path)
+            latlong.write_png(tmp / THUMBNAIL, thumbnail)
     stored = {map_file: map_sha, thumb_file: sha256_file(library.root / thumb_file)}
     return EnvEntry(
         env_id=src.name,
@@ -108,15 +111,15 @@ def process_map(
     )
 
 
-def _measure(path: Path, named: Path | None = None):
+def _measure(path: Path, named: Path | None = None) -> tuple[latlong.MapHeader, latlong.EnvStats, np.ndarray]:
     """Decode, check and measure a map; errors name ``named`` (the source) when given.
 
-    Returns ``(header, pixels in the file's type (H, W, 3), stats)``: the checks and statistics
-    run in one blocked pass over the decoded pixels (:func:`latlong.measure_map`)."""
+    Returns ``(header, stats, thumbnail (64, 128, 3) uint8)``: the checks, statistics and
+    thumbnail come from one blocked pass over the decoded pixels (:func:`.measure.measure_map`)."""
     header, pixels = latlong.decode_map(path)
-    stats = latlong.measure_map(pixels, named or path)[1]
+    stats, thumbnail = measure_map(pixels, named or path)
     latlong.check_not_black(stats, named or path)
-    return header, pixels, stats
+    return header, stats, thumbnail
 
 
 def _ingested_message(e: EnvEntry) -> str:

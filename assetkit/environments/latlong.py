@@ -1,5 +1,6 @@
-"""Equirectangular (latlong) HDR maps: decoding through OpenImageIO, checks, and the
-solid-angle-weighted lighting statistics the catalog stores so sampling never decodes.
+"""Equirectangular (latlong) HDR maps: decoding through OpenImageIO, header and texel checks,
+the sphere's geometry and the :class:`EnvStats` the catalog stores so sampling never decodes
+(measured by :mod:`.measure`).
 
 Convention (OpenEXR's latlong environment maps, which ``UsdLux.DomeLight`` with
 ``inputs:texture:format = "latlong"`` follows): Y is up; the top row looks at +Y, the bottom
@@ -20,6 +21,8 @@ captures).
 from __future__ import annotations
 
 import math
+import struct
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -131,7 +134,7 @@ def decode_map(path: str | Path) -> tuple[MapHeader, np.ndarray]:
         header = MapHeader(int(spec.width), int(spec.height), int(spec.nchannels), str(spec.format))
         check_header(header, path)
         # Decode in the file's own type (half for most EXRs: no conversion inside OpenImageIO,
-        # about twice as fast); :func:`measure_map` widens it to float32 a block at a time.
+        # about twice as fast); :func:`.measure.measure_map` widens it a block at a time.
         data = inp.read_image(0, 0, 0, 3, "half" if header.pixel_format == "half" else "float")
         if data is None or not hasattr(data, "shape") or data.size != header.width * header.height * 3:
             msg = (inp.geterror() or oiio.geterror() or "decoding failed").strip().splitlines()
@@ -163,18 +166,11 @@ def check_header(h: MapHeader, path: Path | None = None) -> None:
         raise BadImage(f"map is {h.width}x{h.height}; at most {MAX_TEXELS:,} texels are supported", path=path)
 
 
-def check_texels(rgb: np.ndarray, path: Path | None = None, lum: np.ndarray | None = None) -> None:
-    """:class:`BadImage` for NaN, Inf or negative texels (counted, with the first one's position).
-
-    With ``lum`` (the map's :func:`luminance`) one pass is saved: a NaN or Inf in any channel
-    makes its texel's luminance, and so the sum, non-finite."""
-    finite = math.isfinite(float(lum.sum(dtype=np.float64))) if lum is not None else None
-    if finite is None:
-        lo, hi = float(rgb.min()), float(rgb.max())
-        finite, nonneg = math.isfinite(lo) and math.isfinite(hi), lo >= 0
-    else:
-        nonneg = bool(finite) and float(rgb.min()) >= 0
-    if finite and nonneg:
+def check_texels(rgb: np.ndarray, path: Path | None = None) -> None:
+    """:class:`BadImage` for NaN, Inf or negative texels of (H, W, 3) ``rgb`` (counted, with the
+    first one's position); -0 is not negative."""
+    lo, hi = float(rgb.min()), float(rgb.max())
+    if math.isfinite(lo) and math.isfinite(hi) and lo >= 0:
         return
     problems = []
     for what, bad in (("NaN", np.isnan(rgb)), ("infinite", np.isinf(rgb)), ("negative", rgb < 0)):
@@ -214,202 +210,41 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
     return rgb @ LUMA
 
 
-def compute_stats(rgb: np.ndarray, lum: np.ndarray | None = None) -> EnvStats:
-    """:class:`EnvStats` of a checked map (H, W, 3) float32 (``lum``: its luminance, if known).
-
-    The reference, on whole arrays; ingest uses :func:`measure_map`, which gives the same bits."""
-    h, w = rgb.shape[:2]
-    lum = luminance(rgb) if lum is None else lum
-    band32 = row_geometry(h)[1].astype(np.float32)
-    bh, bw, rows_b, cols_b = _block_grid(h, w)
-    blocks = _block_energy(lum[: rows_b * bh], band32[: rows_b * bh], bh, bw, cols_b)
-    return _stats(lum, lum.sum(axis=1, dtype=np.float64), blocks, float(lum.max()))
-
-
-BLOCK_TEXELS = 1 << 17  # texels per block of rows in :func:`measure_map`: 1.5 MiB of float32 RGB, cache-sized
-
-
-def measure_map(pixels: np.ndarray, path: Path | None = None) -> tuple[np.ndarray, EnvStats]:
-    """:func:`check_texels` and :func:`compute_stats` of (H, W, 3) float16 or float32 pixels in
-    one pass: ``(luminance (H, W) float32, stats)``, bit for bit what the two give on
-    ``pixels.astype(float32)``.
-
-    Blocks of rows (a multiple of the dominant-light grid's block height) are widened to float32
-    into one reused buffer, and each block's luminance, minimum, row sums and grid energies are
-    taken while it is in cache: no full-size float32 RGB copy, each texel read from memory once.
-    Every reduction is per row or per grid block, so doing it a block at a time changes no bit."""
-    h, w = pixels.shape[:2]
-    bh, bw, rows_b, cols_b = _block_grid(h, w)
-    band32 = row_geometry(h)[1].astype(np.float32)
-    lum = np.empty((h, w), np.float32)
-    row_sum = np.empty(h, np.float64)
-    blocks = np.empty((rows_b, cols_b), np.float32)
-    step = bh * max(1, BLOCK_TEXELS // (bh * w))
-    buf = np.empty((min(step, h), w, 3), np.float32)
-    lo, hi = math.inf, -math.inf  # meaningful only when every row sum is finite (else NaN/Inf is reported)
-    for r0 in range(0, h, step):
-        r1 = min(h, r0 + step)
-        block, lb = buf[: r1 - r0], lum[r0:r1]
-        _widen(pixels[r0:r1], block)
-        np.matmul(block, LUMA, out=lb)
-        lo, hi = min(lo, float(block.min())), max(hi, float(lb.max()))
-        np.sum(lb, axis=1, dtype=np.float64, out=row_sum[r0:r1])
-        g1 = min(r1, rows_b * bh)  # r0 and g1 are multiples of bh
-        if g1 > r0:
-            blocks[r0 // bh : g1 // bh] = _block_energy(lb[: g1 - r0], band32[r0:g1], bh, bw, cols_b)
-    # Same verdict as check_texels with lum: a NaN/Inf in a channel makes its row sum non-finite.
-    if not (bool(np.isfinite(row_sum).all()) and lo >= 0):
-        check_texels(pixels.astype(np.float32), path, lum)  # raises, naming every problem
-    return lum, _stats(lum, row_sum, blocks, hi)
-
-
-_HALF_TO_FLOAT = np.float32(2.0**112)  # 2^(127 - 15): float32 exponent bias over float16's
-_HALF_SPECIAL = 0x7C00  # float16 bits at or above this: sign set (negative, -0) or exponent all ones (Inf, NaN)
-
-
-def _widen(src: np.ndarray, out: np.ndarray) -> None:
-    """Copy float16 or float32 ``src`` into float32 ``out`` exactly.
-
-    numpy's float16 cast is scalar (about 1 ns a value, a third of a 2K map's measuring time);
-    for non-negative finite halves the float32 bits are the half's bits shifted left 13 and
-    scaled by 2^112 (exact, subnormals included), three vectorised passes. A block holding any
-    sign bit, Inf or NaN takes numpy's cast, so the checks see exactly those values."""
-    if src.dtype != np.float16:
-        np.copyto(out, src)
-        return
-    bits = src.view(np.uint16)
-    if int(bits.max()) >= _HALF_SPECIAL:
-        np.copyto(out, src)
-        return
-    ubits = out.view(np.uint32)
-    np.left_shift(bits, 13, out=ubits, dtype=np.uint32)
-    np.multiply(out, _HALF_TO_FLOAT, out=out)
-
-
-def _block_grid(h: int, w: int) -> tuple[int, int, int, int]:
-    """(block height, block width, block rows, block columns) of the ~32 x 64 grid
-    :func:`_dominant` starts from (the last ``h % bh`` rows and ``w % bw`` columns left out)."""
-    bh, bw = max(1, h // 32), max(1, w // 64)
-    return bh, bw, h // bh, w // bw
-
-
-def _block_energy(lum: np.ndarray, band32: np.ndarray, bh: int, bw: int, cols_b: int) -> np.ndarray:
-    """(n, cols_b) float32 ``sum Y * band`` per grid block of ``lum`` rows (n * bh, W)."""
-    n = lum.shape[0] // bh
-    weighted = lum[:, : cols_b * bw].reshape(n, bh, cols_b * bw) * band32.reshape(n, bh, 1)
-    return weighted.sum(axis=1).reshape(n, cols_b, bw).sum(axis=2)
-
-
-def _stats(lum: np.ndarray, row_sum: np.ndarray, blocks: np.ndarray, max_luminance: float) -> EnvStats:
-    """:class:`EnvStats` from the luminance (H, W), its float64 row sums and grid energies."""
-    h, w = lum.shape
-    _, band, cos_band = row_geometry(h)
-    dlon = 2 * np.pi / w
-    energy_total = float(row_sum @ band) * dlon
-    illuminance = float(row_sum @ cos_band) * dlon
-    upper = float(row_sum[: h // 2] @ band[: h // 2]) * dlon + (
-        0.5 * float(row_sum[h // 2] * band[h // 2]) * dlon if h % 2 else 0.0
-    )
-    direction, share = _dominant(lum, band, dlon, energy_total, blocks)
-    return EnvStats(
-        mean_luminance=energy_total / (4 * np.pi),
-        illuminance_up=illuminance,
-        dominant_direction=direction,
-        dominant_share=share,
-        max_luminance=max_luminance,
-        upper_share=upper / energy_total if energy_total > 0 else 0.0,
-    )
-
-
-def _dominant(
-    lum: np.ndarray, band: np.ndarray, dlon: float, total: float, blocks: np.ndarray
-) -> tuple[tuple[float, float, float], float]:
-    """Energy-weighted direction and energy share of the brightest :data:`CONE_DEG` cone.
-
-    The cone's axis starts at the centroid of the brightest block of the 32 x 64 grid
-    (``blocks``, from :func:`_block_energy`: energy = Y dΩ, so a hot polar texel does not win
-    by its tiny solid angle), then moves to the energy centroid inside the cone once. Only the
-    texels the cone can reach are visited.
-    """
-    h, w = lum.shape
-    if total <= 0:
-        return (0.0, 1.0, 0.0), 0.0
-    bh, bw = _block_grid(h, w)[:2]
-    bi, bj = (int(i) for i in np.unravel_index(int(np.argmax(blocks)), blocks.shape))
-    axis = _centroid(lum, band, bi * bh, (bi + 1) * bh, np.arange(bj * bw, (bj + 1) * bw), None)[0]
-    share = 0.0
-    for _ in range(2):  # the second pass re-centres the cone on its own energy centroid
-        axis = axis / (np.linalg.norm(axis) or 1.0)
-        lat = math.asin(float(np.clip(axis[1], -1, 1)))
-        lon = math.atan2(float(axis[0]), float(axis[2]))
-        reach = math.radians(CONE_DEG) + 2 * math.pi / h  # plus a texel's diagonal, so no edge texel is missed
-        v0 = max(0, int(math.floor((0.5 - (lat + reach) / math.pi) * h)))
-        v1 = min(h, int(math.ceil((0.5 - (lat - reach) / math.pi) * h)) + 1)
-        c = math.cos(lat)
-        if c > math.sin(reach) and v0 > 0 and v1 < h:  # the cone spans a longitude window (no pole inside)
-            half = math.asin(math.sin(reach) / c) + 2 * math.pi / w
-            u_mid = (0.5 - lon / (2 * math.pi)) * w - 0.5
-            cols = np.arange(int(math.floor(u_mid - half / dlon)), int(math.ceil(u_mid + half / dlon)) + 1) % w
-            cols = np.unique(cols)
-        else:
-            cols = np.arange(w)
-        centroid, e_in = _centroid(lum, band, v0, v1, cols, axis)
-        share = e_in * dlon / total
-        if not np.any(centroid):
-            break
-        axis = centroid
-    axis = axis / (np.linalg.norm(axis) or 1.0)
-    return (float(axis[0]), float(axis[1]), float(axis[2])), share
-
-
-def _centroid(lum, band, v0: int, v1: int, cols: np.ndarray, axis) -> tuple[np.ndarray, float]:
-    """Energy-weighted direction sum over rows ``[v0, v1)`` x ``cols`` (inside the cone around
-    ``axis`` if given) and that energy per unit longitude."""
-    h, w = lum.shape
-    d = directions(np.arange(v0, v1)[:, None], cols[None, :], h, w)
-    e = lum[v0:v1][:, cols].astype(np.float64) * band[v0:v1, None]
-    if axis is not None:
-        e = e * (d @ axis >= math.cos(math.radians(CONE_DEG)))
-    return (d * e[..., None]).sum(axis=(0, 1)), float(e.sum())
-
-
 def check_not_black(stats: EnvStats, path: Path | None = None) -> None:
     if not stats.mean_luminance > BLACK_LUMINANCE:
         raise BadImage(f"map is black (mean luminance {stats.mean_luminance:.3g}); it would light nothing", path=path)
 
 
-def tone_map(rgb: np.ndarray, size: tuple[int, int] = THUMB_SIZE) -> np.ndarray:
-    """A (h, w, 3) uint8 sRGB preview of (H, W, 3) float16/32 pixels: block-averaged to ``size``
-    (width, height), exposed so the mean luminance maps to 0.18, then Reinhard ``x / (1 + x)``
-    and the sRGB curve."""
-    h, w = rgb.shape[:2]
-    tw, th = size
-    fy, fx = max(1, h // th), max(1, w // tw)
-    # Average a 4 x 4 grid of texels per thumbnail pixel (not all fy x fx): a preview, and 16x
-    # cheaper on a 2K map; anything a texel or more across (a sun) still shows.
-    sy, sx = max(1, fy // 4), max(1, fx // 4)
-    sub = rgb[: th * fy : sy, : tw * fx : sx].astype(np.float32)  # float16 pixels widen exactly
-    ky, kx = fy // sy, fx // sx
-    rows = sub.reshape(th, ky, tw * kx, 3).sum(axis=1)  # contiguous sums: fast
-    small = rows.reshape(th, tw, kx, 3).sum(axis=2).astype(np.float64) / (ky * kx)
-    mean = float((small @ LUMA.astype(np.float64)).mean())
-    x = small * (0.18 / mean if mean > 0 else 1.0)
-    x = x / (1.0 + x)
-    srgb = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
-    return np.clip(np.rint(srgb * 255), 0, 255).astype(np.uint8)
+def png_bytes(pixels: np.ndarray) -> bytes:
+    """PNG bytes of (h, w, 3) uint8 sRGB pixels: one IDAT, no filter, deflate level 1, no
+    timestamp (same pixels, same bytes).
+
+    Written by hand: about 0.1 ms for a thumbnail, against 1.2 ms for OpenImageIO's or
+    Pillow's writer, whose adaptive filtering and level-6 deflate buy 1 KB."""
+    h, w, c = pixels.shape
+    rows = np.zeros((h, 1 + w * c), np.uint8)  # a 0 (no filter) byte before each row
+    rows[:, 1:] = pixels.reshape(h, w * c)
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
+
+    header = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)  # 8-bit RGB, deflate, no interlace
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(rows.tobytes(), 1))
+        + chunk(b"IEND", b"")
+    )
 
 
 def write_png(path: str | Path, pixels: np.ndarray) -> None:
-    """Write (h, w, 3) uint8 sRGB pixels as a PNG (the caller makes the write atomic)."""
-    oiio = _oiio()
-    h, w, c = pixels.shape
-    out = oiio.ImageOutput.create(str(path))
-    if out is None or not out.open(str(path), oiio.ImageSpec(w, h, c, "uint8")):
-        raise UnreadableFile(f"cannot write the thumbnail ({oiio.geterror().strip()})", path=path)
+    """Write (h, w, 3) uint8 sRGB pixels as a PNG (:func:`png_bytes`; the caller makes the
+    write atomic)."""
+    path = Path(path)
     try:
-        out.write_image(np.ascontiguousarray(pixels))
-    finally:
-        out.close()
+        path.write_bytes(png_bytes(pixels))
+    except OSError as exc:
+        raise UnreadableFile(f"cannot write the thumbnail ({exc.strerror or exc})", path=path) from None
 
 
 def write_map(path: str | Path, rgb: np.ndarray, pixel_format: str = "half") -> None:

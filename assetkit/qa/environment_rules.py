@@ -25,6 +25,7 @@ class EnvironmentMapsRule(Rule):
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
         from ..environments import latlong
+        from ..environments.measure import measure_map
         from ..errors import AssetkitError
 
         catalog = ctx.catalog("environments")
@@ -42,9 +43,7 @@ class EnvironmentMapsRule(Rule):
                     continue
                 path = ctx.library.root / e.map_file
                 try:
-                    _, rgb = latlong.read_map(path)
-                    latlong.check_texels(rgb, path)
-                    stats = latlong.compute_stats(rgb)
+                    stats = measure_map(latlong.decode_map(path)[1], path)[0]  # checks every texel
                     latlong.check_not_black(stats, path)
                 except AssetkitError as exc:
                     yield self.failed(exc.message, e.env_id, e.map_file)

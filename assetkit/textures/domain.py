@@ -12,9 +12,9 @@ from . import paths
 
 
 def _claims_directory(path: Path) -> bool:
-    from .ingest import claims_directory
+    from .layout import is_texture_root  # not .ingest: ingest asks every domain about every folder
 
-    return claims_directory(path)
+    return is_texture_root(Path(path))
 
 
 def _ingest(library, roots, options, progress):
