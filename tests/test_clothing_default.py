@@ -60,3 +60,24 @@ def test_sources_are_byte_stable(built, tmp_path):
     files = sorted(p.relative_to(root) for p in root.rglob("*") if p.is_file())
     assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
     assert all(sha256_file(root / f) == sha256_file(again / f) for f in files)
+
+
+def test_cap_is_worn_crown_up_visor_forward(built):
+    # in the head joint's frame (Y up, +Z forward) after the sidecar's attach transform: the
+    # crown rises from the brim to an apex over the head, nothing hangs below the brim, and the
+    # visor sticks out in front (an upside-down cap has its dome below the brim, in the head)
+    import json
+
+    _, root, _ = built
+    folder = root / "headwear" / "baseball_cap"
+    attach = np.array(json.loads((folder / "asset.json").read_text())["attach"])
+    lines = (folder / "mesh.obj").read_text().splitlines()
+    v = np.array([[float(x) for x in ln.split()[1:4]] for ln in lines if ln.startswith("v ")])
+    head = np.c_[v, np.ones(len(v))] @ attach  # row vectors; the translation is the last row
+    brim_y = attach[3, 1]
+    assert head[:, 1].min() >= brim_y - 1e-6
+    apex = head[np.argmax(head[:, 1])]
+    assert apex[1] - brim_y > 0.05 and np.hypot(apex[0], apex[2] - attach[3, 2]) < 0.01
+    at_brim = head[np.abs(head[:, 1] - brim_y) < 1e-6]
+    forward = at_brim[:, 2] - attach[3, 2]
+    assert forward.max() > 0.14 and forward.min() > -0.1  # a visor in front, no brim behind

@@ -14,6 +14,7 @@ sampler's conflict rule has something to do.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -287,14 +288,22 @@ def _transform(ms, t=(0.0, 0.0, 0.0), r=(0.0, 0.0, 0.0), s=(1.0, 1.0, 1.0)) -> N
 
 
 def cap_mesh():
-    """A baseball cap: a spherical crown (radius 0.1 m) and a flat brim to the front, metres."""
+    """A baseball cap in the head frame (Y up, +Z forward), metres: a spherical crown (radius
+    0.1 m, 140° across: 0.19 m wide, 0.066 m high) rising from y = 0 to its apex on +Y, and a
+    flat visor at y = 0 reaching 0.16 m forward of the crown's axis."""
     import pymeshlab
 
     ms = pymeshlab.MeshSet()
-    ms.create_sphere_cap(angle=80, subdiv=3)  # apex on +Z, unit sphere
-    _transform(ms, r=(-90.0, 0.0, 0.0), s=(0.1, 0.1, 0.1))  # apex to +Y
-    ms.create_annulus(internalradius=0.6, externalradius=1.0, sides=32)  # in the XY plane
-    _transform(ms, r=(90.0, 0.0, 0.0), s=(0.11, 0.11, 0.11), t=(0.0, 0.0, 0.05))
+    ms.create_sphere_cap(angle=140, subdiv=3)  # base circle at z = 0, apex on +Z
+    # pymeshlab turns by -angle about an axis (clockwise seen from +X): +90 about X takes +Z to +Y
+    _transform(ms, r=(90.0, 0.0, 0.0), s=(0.1, 0.1, 0.1))
+    crown_radius = 0.1 * math.sin(math.radians(70.0))
+    ms.create_annulus(internalradius=crown_radius / 0.16, externalradius=1.0, sides=48)  # in the XY plane
+    _transform(ms, r=(90.0, 0.0, 0.0), s=(0.16, 0.16, 0.16))  # flat at y = 0, about the crown's axis
+    ms.compute_selection_by_condition_per_face(condselect="(z0 < 0.03) || (z1 < 0.03) || (z2 < 0.03)")
+    ms.meshing_remove_selected_faces()  # keep the front: the visor
+    ms.meshing_remove_unreferenced_vertices()
+    _transform(ms, s=(0.75, 1.0, 1.0))  # narrower than long, as visors are
     ms.generate_by_merging_visible_meshes()
     return ms
 
