@@ -100,3 +100,31 @@ def test_cache_key_covers_every_module(tmp_path):
     assert build_key(package_root=copy) != base
     assert build_key(seed=1, package_root=PACKAGE_ROOT) != build_key(package_root=PACKAGE_ROOT)
     assert build_key(version="0.0.0") != build_key()
+
+
+def test_squats_hold_the_arms_down(tmp_path):
+    # squat sequences leave the T-pose for arms at the sides: ~1.1 rad at each shoulder (each
+    # sequence and side its own), the arm pointing down, not T-pose arms over bent knees
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from assetkit.default_library import poses
+    from assetkit.poses.layout import BODY_JOINTS
+
+    poses.make_sources(tmp_path, DEFAULT_SEED)
+    files = sorted((tmp_path / "amass").rglob("*_squat*_poses.npz"))
+    assert len(files) >= 4
+    downs = []
+    for f in files:
+        with np.load(f) as z:
+            p, fps = z["poses"], float(z["mocap_framerate"])
+        mid = p[int(1.6 * fps) : len(p) - int(1.6 * fps)]  # past the T-pose holds and their blends
+        assert len(mid) > fps / 2, f.name
+        for joint, arm in (("left_shoulder", [1.0, 0, 0]), ("right_shoulder", [-1.0, 0, 0])):
+            j = BODY_JOINTS.index(joint)
+            rot = Rotation.from_rotvec(mid[:, 3 * j : 3 * j + 3])
+            assert (rot.apply(arm)[:, 1] < -0.6).all(), (f.name, joint)  # the arm hangs down
+            down = np.abs(mid[:, 3 * j + 2]).mean()
+            assert 0.9 < down < 1.3, (f.name, joint, down)
+            downs.append(down)
+    assert np.ptp(downs) > 0.03  # not one constant

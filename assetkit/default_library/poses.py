@@ -72,8 +72,15 @@ def _motion(kind: str, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         _set(p, "right_knee", 2.0 * depth, 0)
         _set(p, "left_ankle", -0.4 * depth, 0)
         _set(p, "right_ankle", -0.4 * depth, 0)
-        _set(p, "left_shoulder", -0.8 * depth, 1)
-        _set(p, "right_shoulder", 0.8 * depth, 1)
+        # Arms down at the sides (about 1.1 rad from the T-pose at each shoulder, each side its
+        # own), swinging forward for balance as the hips go down, elbows a little bent.
+        down, swing, bend = rng.normal(1.1, 0.06, 2), rng.uniform(0.5, 0.9), rng.uniform(0.1, 0.4, 2)
+        _set(p, "left_shoulder", np.full(t.size, -down[0]), 2)
+        _set(p, "right_shoulder", np.full(t.size, down[1]), 2)
+        _set(p, "left_shoulder", -swing * depth, 1)
+        _set(p, "right_shoulder", swing * depth, 1)
+        _set(p, "left_elbow", np.full(t.size, -bend[0]), 1)
+        _set(p, "right_elbow", np.full(t.size, bend[1]), 1)
     else:  # reach
         _set(p, "spine1", 0.3 * np.sin(0.5 * w), 0)
         _set(p, "spine3", 0.4 * np.sin(0.5 * w), 1)
