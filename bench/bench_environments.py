@@ -6,19 +6,22 @@
 
 Writes ``--maps`` synthetic latlong maps (2048 x 1024 half-float OpenEXR, zip, a sky gradient
 with a sun and texel noise so they compress like captures) once, then in the same process and
-run: (a) plain decoding — ``ImageInput.open`` + ``read_image`` of the RGB channels in the
-file's own type (half), the least any ingest must do — and (b) ``assetkit.ingest`` of the
-folder into a fresh library (hashing, checks of every texel, statistics, thumbnail, copy into
-the library, catalog). Decoding runs before and after ingest and the mean is used, so a
-warming page cache favours neither.
-Target (issue 13): decode time / ingest time >= 0.7. Ingest runs with its default two
-workers; the stricter comparison, two threads decoding at once, is printed too, and so is the
-ratio of process CPU time (on a shared, loaded machine wall times swing by 2x between runs).
+run: (a) plain decoding — ``ImageInput.open`` + ``read_image`` of the RGB channels, as
+OpenImageIO's Python binding does by default (float32 pixels), and also in the file's own type
+(half: the least any ingest must decode, the stricter baseline) — and (b) ``assetkit.ingest``
+of the folder into a fresh library (hashing, checks of every texel, statistics, thumbnail,
+copy into the library, fsync, catalog). Decoding runs before and after ingest and the mean is
+used, so a warming page cache favours neither. Modules both need are imported before timing.
+Target (issue 13): decode time / ingest time >= 0.7. Ingest runs with its default two reader
+threads; a two-thread decode is printed too, and the ratios of process CPU time. The 1-minute
+load average is printed at the start and the end: on the shared 2-core machine wall times
+swing by 2x with it.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import sys
 import time
@@ -53,26 +56,27 @@ def make_maps(folder: Path, count: int, width: int) -> list[Path]:
     return paths
 
 
-def _decode(p: Path) -> None:
+def _decode(p: Path, pixel_type: str = "float") -> None:
     import OpenImageIO as oiio
 
     inp = oiio.ImageInput.open(str(p))
-    px = inp.read_image(0, 0, 0, 3)  # the file's own pixel type: OpenImageIO's fastest decode
+    # read_image's default type is float; "half" is the file's own (no conversion, faster)
+    px = inp.read_image(0, 0, 0, 3, pixel_type)
     inp.close()
     assert px is not None
 
 
-def decode_all(paths: list[Path], threads: int = 1) -> tuple[float, float]:
+def decode_all(paths: list[Path], pixel_type: str = "float", threads: int = 1) -> tuple[float, float]:
     """(wall, CPU) seconds to decode every map: a plain loop, or ``threads`` decoding at once."""
     from concurrent.futures import ThreadPoolExecutor
 
     t, c = time.perf_counter(), time.process_time()
     if threads == 1:
         for p in paths:
-            _decode(p)
+            _decode(p, pixel_type)
     else:
         with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(_decode, paths))
+            list(pool.map(_decode, paths, [pixel_type] * len(paths)))
     return time.perf_counter() - t, time.process_time() - c
 
 
@@ -97,25 +101,31 @@ def main() -> int:
 
     import assetkit.environments.ingest  # noqa: F401
 
-    (decode_before, cpu_before) = decode_all(paths)
+    load0 = os.getloadavg()[0]
+    before = {k: decode_all(paths, k) for k in ("float", "half")}
     if lib_dir.exists():
         shutil.rmtree(lib_dir)
     t, c = time.perf_counter(), time.process_time()
     report = ingest(Library(lib_dir), [src.parent], IngestOptions())
     ingest_s, ingest_cpu = time.perf_counter() - t, time.process_time() - c
     assert report.counts == {"ingested": args.maps}, report.counts
-    (decode_after, cpu_after) = decode_all(paths)
-    decode, decode_cpu = (decode_before + decode_after) / 2, (cpu_before + cpu_after) / 2
-    decode2, _ = decode_all(paths, threads=2)
-    print(f"{args.maps} maps {args.width}x{args.width // 2} half EXR, {size:.0f} MiB")
+    after = {k: decode_all(paths, k) for k in ("float", "half")}
+    decode2 = decode_all(paths, "float", threads=2)[0]
+    load1 = os.getloadavg()[0]
     print(
-        f"plain OpenImageIO decode: {decode:.2f} s (before {decode_before:.2f} s, after {decode_after:.2f} s), "
-        f"CPU {decode_cpu:.2f} s"
+        f"{args.maps} maps {args.width}x{args.width // 2} half EXR, {size:.0f} MiB; "
+        f"1-min load average {load0:.1f} at the start, {load1:.1f} at the end"
     )
-    print(f"assetkit ingest:          {ingest_s:.2f} s ({args.maps / ingest_s:.1f} maps/s), CPU {ingest_cpu:.2f} s")
-    print(f"ratio decode/ingest:      {decode / ingest_s:.2f} (target >= 0.7; ingest uses --threads 2)")
-    print(f"2-thread decode:          {decode2:.2f} s; ratio {decode2 / ingest_s:.2f} (same parallelism as ingest)")
-    print(f"CPU-time ratio:           {decode_cpu / ingest_cpu:.2f} (the work done, whatever else runs on the machine)")
+    print(f"assetkit ingest:            {ingest_s:.2f} s ({args.maps / ingest_s:.1f} maps/s), CPU {ingest_cpu:.2f} s")
+    for kind, label in (("float", "read_image() (float32)"), ("half", "read_image in half   ")):
+        wall = (before[kind][0] + after[kind][0]) / 2
+        cpu = (before[kind][1] + after[kind][1]) / 2
+        print(
+            f"plain decode, {label}: {wall:.2f} s (before {before[kind][0]:.2f}, after {after[kind][0]:.2f}), "
+            f"CPU {cpu:.2f} s -> ratio decode/ingest {wall / ingest_s:.2f} (target >= 0.7), "
+            f"CPU ratio {cpu / ingest_cpu:.2f}"
+        )
+    print(f"2-thread read_image() decode: {decode2:.2f} s; ratio {decode2 / ingest_s:.2f} (same parallelism as ingest)")
     return 0
 
 

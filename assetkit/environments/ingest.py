@@ -25,7 +25,7 @@ from ..progress import ProgressSink
 from ..safe_io import read_regular_bytes, rejection
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
-from .measure import measure_map
+from .measure import measure_file
 from .paths import DATA, SIDECAR_SUFFIX, SOURCE_FOLDER, THUMBNAIL, is_map_file, version_dir
 from .sidecar import read_sidecar
 
@@ -112,12 +112,8 @@ def process_map(
 
 
 def _measure(path: Path, named: Path | None = None) -> tuple[latlong.MapHeader, latlong.EnvStats, np.ndarray]:
-    """Decode, check and measure a map; errors name ``named`` (the source) when given.
-
-    Returns ``(header, stats, thumbnail (64, 128, 3) uint8)``: the checks, statistics and
-    thumbnail come from one blocked pass over the decoded pixels (:func:`.measure.measure_map`)."""
-    header, pixels = latlong.decode_map(path)
-    stats, thumbnail = measure_map(pixels, named or path)
+    """:func:`.measure.measure_file` and the not-black check: ``(header, stats, thumbnail)``."""
+    header, stats, thumbnail = measure_file(path, named)
     latlong.check_not_black(stats, named or path)
     return header, stats, thumbnail
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import struct
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -119,29 +120,66 @@ def decode_map(path: str | Path) -> tuple[MapHeader, np.ndarray]:
     """Decode the RGB channels of a latlong map in the file's own type: ``(header, pixels
     (H, W, 3) float16 for a half EXR, else float32)``; half widens to float32 exactly.
 
+    Raises as :class:`MapReader` does."""
+    with MapReader(path) as reader:
+        h = reader.header
+        return h, reader.read(0, h.height)
+
+
+class MapReader:
+    """An open latlong map whose header passed :func:`check_header`; :meth:`blocks` decodes its
+    RGB rows a block at a time in the file's own type (float16 for a half EXR, else float32):
+    the same CPU as one whole-image read, and each block can be measured while in cache.
+
     Raises :class:`BadImage` for an LDR (integer) map, too few channels, a wrong aspect or size
-    (checked from the header, before decoding), :class:`UnreadableFile` for a corrupt file.
-    """
-    path = Path(path)
-    _check_path(path)
-    oiio = _oiio()
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        msg = oiio.geterror().strip().splitlines()
-        raise UnreadableFile(f"not a readable image ({msg[-1] if msg else 'OpenImageIO could not open it'})", path=path)
-    try:
-        spec = inp.spec()
-        header = MapHeader(int(spec.width), int(spec.height), int(spec.nchannels), str(spec.format))
-        check_header(header, path)
-        # Decode in the file's own type (half for most EXRs: no conversion inside OpenImageIO,
-        # about twice as fast); :func:`.measure.measure_map` widens it a block at a time.
-        data = inp.read_image(0, 0, 0, 3, "half" if header.pixel_format == "half" else "float")
-        if data is None or not hasattr(data, "shape") or data.size != header.width * header.height * 3:
-            msg = (inp.geterror() or oiio.geterror() or "decoding failed").strip().splitlines()
-            raise UnreadableFile(f"map data cannot be decoded, corrupt or truncated ({msg[-1]})", path=path)
-    finally:
-        inp.close()
-    return header, np.asarray(data).reshape(header.height, header.width, 3)
+    (from the header, before decoding), :class:`UnreadableFile` for a corrupt file. Use as a
+    context manager (closes the file)."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        _check_path(self.path)
+        self._oiio = _oiio()
+        inp = self._oiio.ImageInput.open(str(self.path))
+        if inp is None:
+            msg = self._oiio.geterror().strip().splitlines()
+            raise UnreadableFile(
+                f"not a readable image ({msg[-1] if msg else 'OpenImageIO could not open it'})", path=self.path
+            )
+        self._inp = inp
+        try:
+            spec = inp.spec()
+            self.header = MapHeader(int(spec.width), int(spec.height), int(spec.nchannels), str(spec.format))
+            check_header(self.header, self.path)
+        except BaseException:
+            inp.close()
+            raise
+        # The file's own type (half for most EXRs): no conversion inside OpenImageIO, about
+        # twice as fast; :mod:`.measure` widens it a block at a time.
+        self._type = "half" if self.header.pixel_format == "half" else "float"
+
+    def read(self, r0: int, r1: int) -> np.ndarray:
+        """Rows ``[r0, r1)``: (r1 - r0, W, 3)."""
+        w = self.header.width
+        data = self._inp.read_scanlines(0, 0, r0, r1, 0, 0, 3, self._type)
+        if data is None or not hasattr(data, "shape") or data.size != (r1 - r0) * w * 3:
+            msg = (self._inp.geterror() or self._oiio.geterror() or "decoding failed").strip().splitlines()
+            raise UnreadableFile(f"map data cannot be decoded, corrupt or truncated ({msg[-1]})", path=self.path)
+        return np.asarray(data).reshape(r1 - r0, w, 3)
+
+    def blocks(self, rows: int) -> Iterator[np.ndarray]:
+        """The map top to bottom in blocks of ``rows`` rows (the last may be shorter)."""
+        h = self.header.height
+        for r0 in range(0, h, rows):
+            yield self.read(r0, min(h, r0 + rows))
+
+    def close(self) -> None:
+        self._inp.close()
+
+    def __enter__(self) -> MapReader:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def check_header(h: MapHeader, path: Path | None = None) -> None:
@@ -172,13 +210,40 @@ def check_texels(rgb: np.ndarray, path: Path | None = None) -> None:
     lo, hi = float(rgb.min()), float(rgb.max())
     if math.isfinite(lo) and math.isfinite(hi) and lo >= 0:
         return
-    problems = []
-    for what, bad in (("NaN", np.isnan(rgb)), ("infinite", np.isinf(rgb)), ("negative", rgb < 0)):
-        count = int(np.count_nonzero(bad.any(axis=2)))
-        if count:
-            v, u = np.argwhere(bad.any(axis=2))[0]
-            problems.append(f"{count:,} {what} texel(s) (first at row {v}, column {u})")
-    raise BadImage("map holds " + ", ".join(problems) + "; radiance must be finite and >= 0", path=path)
+    bad = BadTexels()
+    bad.add(rgb, 0)
+    bad.raise_any(path)
+
+
+class BadTexels:
+    """NaN, infinite and negative texels counted block by block, with the first of each kind."""
+
+    KINDS = ("NaN", "infinite", "negative")
+
+    def __init__(self) -> None:
+        self.counts = dict.fromkeys(self.KINDS, 0)
+        self.first: dict[str, tuple[int, int]] = {}
+
+    def add(self, rgb: np.ndarray, r0: int) -> None:
+        """Count the bad texels of (n, W, 3) ``rgb``, the map's rows ``r0 ..``."""
+        for what, bad in zip(self.KINDS, (np.isnan(rgb), np.isinf(rgb), rgb < 0), strict=True):
+            texel = bad.any(axis=2)
+            count = int(np.count_nonzero(texel))
+            if count:
+                self.counts[what] += count
+                if what not in self.first:
+                    v, u = np.argwhere(texel)[0]
+                    self.first[what] = (r0 + int(v), int(u))
+
+    def raise_any(self, path: Path | None = None) -> None:
+        """:class:`BadImage` naming every kind found (nothing if none)."""
+        problems = [
+            f"{self.counts[k]:,} {k} texel(s) (first at row {self.first[k][0]}, column {self.first[k][1]})"
+            for k in self.KINDS
+            if self.counts[k]
+        ]
+        if problems:
+            raise BadImage("map holds " + ", ".join(problems) + "; radiance must be finite and >= 0", path=path)
 
 
 def row_geometry(height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

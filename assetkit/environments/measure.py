@@ -18,13 +18,14 @@ cone can reach.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import BadImage
-from .latlong import CONE_DEG, LUMA, THUMB_SIZE, EnvStats, check_texels, row_geometry
+from .latlong import CONE_DEG, LUMA, THUMB_SIZE, BadTexels, EnvStats, MapHeader, MapReader, row_geometry
 
 BLOCK_TEXELS = 1 << 17  # texels per block of rows: 1.5 MiB of float32 RGB, cache-sized
 GRID = (32, 64)  # rows, columns of the grid the dominant-light search starts from
@@ -119,34 +120,67 @@ class _Thumb:
 
 
 def measure_map(pixels: np.ndarray, path: Path | None = None) -> tuple[EnvStats, np.ndarray]:
-    """Check and measure (H, W, 3) float16 or float32 linear RGB in one blocked pass:
-    ``(stats, thumbnail (64, 128, 3) uint8 sRGB)``.
-
-    Raises :class:`BadImage` for NaN, Inf or negative texels (as :func:`~.latlong.check_texels`
-    words it). The result is bit for bit the same for any :data:`BLOCK_TEXELS` and for a float16
-    map and its float32 widening (see the module docstring)."""
+    """Check and measure (H, W, 3) float16 or float32 linear RGB: ``(stats, thumbnail (64, 128,
+    3) uint8 sRGB)``, as :func:`measure_blocks` of its blocks of :func:`block_rows` rows."""
     h, w = pixels.shape[:2]
+    step = block_rows(w)
+    return measure_blocks((pixels[r0 : r0 + step] for r0 in range(0, h, step)), h, w, path)
+
+
+def measure_file(path: Path, named: Path | None = None) -> tuple[MapHeader, EnvStats, np.ndarray]:
+    """Decode, check and measure a map file: ``(header, stats, thumbnail)``; errors name
+    ``named`` (e.g. the source of a stored copy) when given.
+
+    Each block of rows is measured as soon as it is decoded, while in cache: the same CPU for
+    decoding as one whole-image read, and the map is never whole in memory."""
+    with MapReader(path) as reader:
+        h = reader.header
+        stats, thumbnail = measure_blocks(reader.blocks(block_rows(h.width)), h.height, h.width, named or path)
+    return h, stats, thumbnail
+
+
+def block_rows(width: int) -> int:
+    """Rows per block for a map ``width`` texels wide (:data:`BLOCK_TEXELS`)."""
+    return max(1, BLOCK_TEXELS // width)
+
+
+def measure_blocks(
+    blocks: Iterable[np.ndarray], h: int, w: int, path: Path | None = None
+) -> tuple[EnvStats, np.ndarray]:
+    """Check and measure an H x W map given top to bottom as blocks of rows ((n, W, 3) float16
+    or float32 linear RGB, any n; :meth:`.latlong.MapReader.blocks` decodes them): ``(stats,
+    thumbnail (64, 128, 3) uint8 sRGB)``.
+
+    Raises :class:`BadImage` for NaN, Inf or negative texels (counted and located, as
+    :func:`~.latlong.check_texels` words it). The result is bit for bit the same for any block
+    sizes and for a float16 map and its float32 widening (see the module docstring)."""
     grid, thumb = _Grid.of(h, w), _Thumb.of(h, w)
     lum = np.empty((h, w), np.float32)
     partial = np.empty((h, grid.col_starts.size), np.float32)  # sum of Y per row and grid column
     sample = np.empty((thumb.rows.size, thumb.cols.size, 3), np.float32)
-    step = max(1, BLOCK_TEXELS // w)
-    buf = np.empty((min(step, h), w, 3), np.float32)
-    lo, hi = math.inf, -math.inf  # lo: the least value of blocks not known clean
+    buf = np.empty((0, w, 3), np.float32)
+    bad = BadTexels()
+    hi, r0 = -math.inf, 0
     with np.errstate(over="ignore", invalid="ignore"):  # a bad map is reported below, texel by texel
-        for r0 in range(0, h, step):
-            r1 = min(h, r0 + step)
+        for pixels in blocks:
+            r1 = r0 + pixels.shape[0]
+            if buf.shape[0] < pixels.shape[0]:
+                buf = np.empty((pixels.shape[0], w, 3), np.float32)
             block, lb = buf[: r1 - r0], lum[r0:r1]
-            if not widen(pixels[r0:r1], block):
-                lo = min(lo, float(block.min()))
+            clean = widen(pixels, block)
             np.matmul(block, LUMA, out=lb)
             hi = max(hi, float(lb.max()))
             np.add.reduceat(lb, grid.col_starts, axis=1, out=partial[r0:r1])
+            # A NaN or Inf in any channel makes its texel's luminance, and so the sums, non-finite.
+            if not clean and not (float(block.min()) >= 0 and bool(np.isfinite(partial[r0:r1]).all())):
+                bad.add(block, r0)
             thumb.take(block, r0, sample)
+            r0 = r1
+    if r0 != h:
+        raise BadImage(f"map gave {r0} rows, its header {h}", path=path)
+    bad.raise_any(path)
     row_sum = partial.sum(axis=1, dtype=np.float64)
-    # A NaN or Inf in any channel makes its texel's luminance, and so its row's sum, non-finite.
-    if not (lo >= 0 and bool(np.isfinite(row_sum).all())):
-        check_texels(pixels, path)  # raises, counting and locating every bad texel
+    if not bool(np.isfinite(row_sum).all()):
         raise BadImage("texel values so large that their sums overflow float32; radiance must be finite", path=path)
     return _stats(lum, row_sum, partial, grid, hi), thumb.tone_map(sample)
 

@@ -25,7 +25,7 @@ class EnvironmentMapsRule(Rule):
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
         from ..environments import latlong
-        from ..environments.measure import measure_map
+        from ..environments.measure import measure_file
         from ..errors import AssetkitError
 
         catalog = ctx.catalog("environments")
@@ -43,7 +43,7 @@ class EnvironmentMapsRule(Rule):
                     continue
                 path = ctx.library.root / e.map_file
                 try:
-                    stats = measure_map(latlong.decode_map(path)[1], path)[0]  # checks every texel
+                    stats = measure_file(path)[1]  # checks every texel
                     latlong.check_not_black(stats, path)
                 except AssetkitError as exc:
                     yield self.failed(exc.message, e.env_id, e.map_file)
