@@ -20,6 +20,7 @@ from assetkit.environments.catalog import read_catalog
 from assetkit.environments.sidecar import parse_sidecar
 from assetkit.errors import BadImage, BadSidecar
 from assetkit.ingest import ingest
+from assetkit.ingest_types import IngestOptions
 from assetkit.library import Library
 
 from .env_fixtures import sky, write_env, write_ldr
@@ -219,6 +220,20 @@ def test_blocked_measure_reports_bad_texels(monkeypatch, value, word, dtype):
         measure.measure_map(rgb)
 
 
+def test_bad_texels_of_every_kind_are_counted_over_blocks(monkeypatch):
+    monkeypatch.setattr(measure, "BLOCK_TEXELS", 4 * 256)  # blocks of 4 rows
+    rgb = sky(256).astype(np.float16)
+    rgb[9, 3, 0] = rgb[120, 200, 2] = -1.0  # two blocks
+    rgb[50, 1] = np.inf  # all three channels of one texel: one texel
+    rgb[2, 250, 1] = rgb[2, 251, 1] = np.nan
+    pattern = (
+        r"2 NaN texel\(s\) \(first at row 2, column 250\), 1 infinite texel\(s\) \(first at row 50, column 1\), "
+        r"2 negative texel\(s\) \(first at row 9, column 3\)"
+    )
+    with pytest.raises(BadImage, match=pattern):
+        measure.measure_map(rgb)
+
+
 def test_negative_zero_is_not_negative():
     rgb = sky(256).astype(np.float16)
     rgb[3, 3, 0] = -0.0  # a sign bit on a zero: the half fast path's check sends the block to numpy's cast
@@ -310,6 +325,56 @@ def test_ingest_good_and_bad_maps_per_file(tmp_path):
     clear = cat.entries["clear"]
     assert clear.sidecar.exposure_ev == -1.0 and clear.setting == "outdoor" and clear.resolution == (256, 128)
     assert (lib.root / clear.map_file).is_file() and (lib.root / clear.thumbnail).is_file()
+
+
+@pytest.mark.parametrize("suffix, pixel_format", [(".exr", "half"), (".exr", "float"), (".hdr", "float")])
+def test_file_measured_block_by_block_as_decoded_whole(tmp_path, monkeypatch, suffix, pixel_format):
+    path = tmp_path / f"m{suffix}"
+    latlong.write_map(path, sky(512, seed=4), pixel_format)
+    monkeypatch.setattr(measure, "BLOCK_TEXELS", 5 * 512)  # blocks of 5 rows: not a multiple of EXR's 16-row chunks
+    header, stats, thumb = measure.measure_file(path)
+    whole = latlong.decode_map(path)[1]
+    assert header.pixel_format == pixel_format and whole.dtype == (np.float16 if pixel_format == "half" else np.float32)
+    ref_stats, ref_thumb = measure.measure_map(whole)
+    assert stats == ref_stats and thumb.tobytes() == ref_thumb.tobytes()
+
+
+def test_truncated_map_data_is_rejected_by_name(tmp_path):
+    env = tmp_path / "src" / "environments"
+    write_env(env, "sky", sky(512, seed=2))
+    data = (env / "sky.exr").read_bytes()
+    (env / "sky.exr").write_bytes(data[: len(data) // 2])  # the header and half of the chunks
+    lib = Library(tmp_path / "lib")
+    report = ingest(lib, [tmp_path / "src"])
+    [o] = report.outcomes
+    assert o.status == "rejected" and o.path.endswith("sky.exr")
+    assert "corrupt or truncated" in o.message or "not a readable image" in o.message
+
+
+def test_catalog_bytes_do_not_depend_on_threads(tmp_path):
+    env = tmp_path / "src" / "environments"
+    for k in range(5):
+        write_env(env, f"sky{k}", sky(256, seed=k, sun=(0.2 * k - 0.4, 0.7, 0.3)), ".exr", {"setting": "outdoor"})
+    layers = []
+    for workers in (1, 3):
+        lib = Library(tmp_path / f"lib{workers}")
+        assert ingest(lib, [tmp_path / "src"], IngestOptions(workers=workers)).counts == {"ingested": 5}
+        layers.append((lib.catalog("environments").read_bytes(), sorted((lib.root / "data").rglob("*.png"))))
+    assert layers[0][0] == layers[1][0]
+    assert [p.read_bytes() for p in layers[0][1]] == [p.read_bytes() for p in layers[1][1]]
+
+
+def test_png_thumbnail_round_trips():
+    # written by hand: a second decoder (Pillow) must read back exactly the pixels
+    import io
+
+    from PIL import Image
+
+    px = np.random.default_rng(0).integers(0, 256, (64, 128, 3), dtype=np.uint8)
+    data = latlong.png_bytes(px)
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data == latlong.png_bytes(px.copy())
+    back = np.asarray(Image.open(io.BytesIO(data)))
+    assert back.dtype == np.uint8 and np.array_equal(back, px)
 
 
 def test_rejected_change_keeps_the_catalogued_version(tmp_path):
