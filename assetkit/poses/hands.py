@@ -42,14 +42,17 @@ def load_hand_banks(library: Library, catalog: PoseCatalog | None = None) -> tup
     return left, right
 
 
-def splice_hands(hand: np.ndarray, replace: np.ndarray, bank: HandBank, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def splice_hands(
+    hand: np.ndarray, replace: np.ndarray, bank: HandBank, u: np.ndarray, *, in_place: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """Replace rows of ``hand`` (n,45) where ``replace`` (n,) with the bank rows that the
     uniforms ``u`` (n,) in [0, 1) pick (row ``floor(u * N)``, uniform over the bank).
 
-    Returns (new hands (n,45), bank row per sample (n,) int64, -1 where the hand was kept).
+    Returns (new hands (n,45), bank row per sample (n,) int64, -1 where the hand was kept);
+    ``in_place`` writes into ``hand`` itself (e.g. a view of a sampler's own pose rows).
     """
     size = bank.poses.shape[0]
     draw = np.minimum((np.asarray(u) * size).astype(np.int64), size - 1)
-    out = hand.copy()
+    out = hand if in_place else hand.copy()
     out[replace] = bank.poses[draw[replace]]
     return out, np.where(replace, draw, -1)

@@ -268,11 +268,12 @@ class PoseSampler:
         force = u[:, U_SPLICE] < params.hand_splice_prob
         rows_l = rows_r = np.full(c, -1, dtype=np.int64)
         if self.left_bank is not None and self.right_bank is not None:  # loaded as a pair
-            pose[:, L.LEFT_HAND], rows_l = splice_hands(
-                pose[:, L.LEFT_HAND], ~self.cap_l[seq] | force, self.left_bank, u[:, U_LEFT]
+            # in place, into views of the gathered rows (ours): no copies of the hand columns
+            _, rows_l = splice_hands(
+                pose[:, L.LEFT_HAND], ~self.cap_l[seq] | force, self.left_bank, u[:, U_LEFT], in_place=True
             )
-            pose[:, L.RIGHT_HAND], rows_r = splice_hands(
-                pose[:, L.RIGHT_HAND], ~self.cap_r[seq] | force, self.right_bank, u[:, U_RIGHT]
+            _, rows_r = splice_hands(
+                pose[:, L.RIGHT_HAND], ~self.cap_r[seq] | force, self.right_bank, u[:, U_RIGHT], in_place=True
             )
         mirrored = u[:, U_MIRROR] < params.mirror_prob
         pose, jaw, trans = mirror_rows(pose, jaw, trans, mirrored, in_place=True)  # gathered copies, ours
