@@ -37,6 +37,10 @@ IDENTITY_FIT_READABLE = frozenset({1})
 # Cache: JSON index of poses.usda (data/poses/catalog-index.json "version"), keyed by its sha256.
 POSE_CATALOG_INDEX_VERSION = 1
 
+# Cache: stat of each ingested pose source (data/poses/source-stats.json "version"), so a no-op
+# re-ingest skips unchanged files without reading them (assetkit.poses.source_stats).
+POSE_SOURCE_STATS_VERSION = 1
+
 # Texture statistics: part of each texture set's content key, so a bump re-measures every set.
 TEXTURE_STATS_VERSION = 1
 

@@ -96,6 +96,14 @@ def migrate_catalog_layer(path: str | Path, prim: str | None) -> bool:
     """
     Sdf, *_ = _pxr()
     path = Path(path)
+    # The header alone first (0.2 ms, against ~1 s to parse a 4,000-sequence poses.usda twice):
+    # a current layer needs nothing, and its readers parse (and check) it when they need it.
+    head = Sdf.Layer.OpenAsAnonymous(str(path), True)
+    if (
+        head is not None
+        and dict(dict(head.customLayerData).get(NAMESPACE, {})).get("schemaVersion") in CATALOG_READABLE
+    ):
+        return False
     old = Sdf.Layer.OpenAsAnonymous(str(path))
     if old is None:
         raise LibraryError("catalog layer does not open as USD", path=path)

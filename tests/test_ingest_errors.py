@@ -404,16 +404,16 @@ def test_inputs_that_crashed_are_rejected(tmp_path, lib, name, data, cls, fragme
 
 
 def test_unexpected_reader_exception_is_a_rejection_not_a_crash(tmp_path, lib, monkeypatch):
-    from assetkit.poses import ingest as pose_ingest
+    from assetkit.poses import prepare as pose_prepare
 
-    real = pose_ingest.read_source
+    real = pose_prepare.read_source
 
     def flaky(path, data, **kw):
         if path.name == "boom_poses.npz":
             raise ZeroDivisionError("simulated reader bug")
         return real(path, data, **kw)
 
-    monkeypatch.setattr(pose_ingest, "read_source", flaky)
+    monkeypatch.setattr(pose_prepare, "read_source", flaky)
     src = make_tree(tmp_path / "src", {"DS/S1/boom_poses.npz": good(), "DS/S1/ok_poses.npz": good(1)})
     report = ingest(lib, [src])
     assert report.counts == {"ingested": 1, "rejected": 1}

@@ -22,7 +22,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -228,6 +228,13 @@ def _unique_name(parent_children: set[str], text: str, key: str) -> str:
 
 def write_catalog(library: Library, catalog: PoseCatalog) -> None:
     """Rebuild ``poses.usda`` from ``catalog`` and replace the file atomically (the commit point)."""
+    save_catalog_layer(library, catalog, build_catalog_layer(library, catalog))
+
+
+def build_catalog_layer(library: Library, catalog: PoseCatalog):
+    """The ``poses.usda`` layer of ``catalog``, in memory (an ``Sdf.Layer``); sets each entry's
+    ``prim_path`` and writes long beta vectors (content-named, unreferenced until the layer is
+    saved). Ingest builds it while the frame store's columns are being hashed."""
     layer, root = usd.new_domain_layer(paths.NAME, paths.PRIM)
     groups: dict[tuple[str, ...], tuple[object, set[str]]] = {(): (root, set())}
 
@@ -261,6 +268,12 @@ def write_catalog(library: Library, catalog: PoseCatalog) -> None:
             for key, value in values.items():
                 usd.set_attr(spec, key, _LIB_TYPES[key], value)
             entry.prim_path = str(spec.path)
+    return layer
+
+
+def save_catalog_layer(library: Library, catalog: PoseCatalog, layer) -> None:
+    """Replace ``poses.usda`` with ``layer`` (from :func:`build_catalog_layer` of ``catalog``)
+    atomically: the commit point. Then refresh the JSON index."""
     usd.save_layer(layer, library.catalog("poses"))
     _write_cache(library, hashlib.sha256(library.catalog("poses").read_bytes()).hexdigest(), catalog)
 
@@ -278,8 +291,8 @@ def _write_cache(library: Library, digest: str, catalog: PoseCatalog) -> None:
     obj = {
         "version": POSE_CATALOG_INDEX_VERSION,
         "catalog_sha256": digest,
-        "sequences": [asdict(e) for e in catalog.sorted_sequences()],
-        "libraries": [asdict(e) for e in catalog.sorted_libraries()],
+        "sequences": [{**_shallow(e), "store": _shallow(e.store)} for e in catalog.sorted_sequences()],
+        "libraries": [_shallow(e) for e in catalog.sorted_libraries()],
     }
     try:
         atomic_write_text(_cache_path(library), json.dumps(obj, sort_keys=True, separators=(",", ":")))

@@ -1,49 +1,63 @@
-"""Ingest of pose files into the frame store and ``catalogs/poses.usda``.
+"""Ingest of pose files into the frame store and ``catalogs/poses.usda``: the committer.
 
-Per file: read the bytes once, hash them, skip if the catalog already holds that hash
-(unchanged), else recognise and validate (:mod:`.readers`), resample to the target rate
-(:mod:`.resample`) and append to a new store segment. After all files the segment is
-committed and the catalog rewritten atomically; a file that fails keeps its previous entry.
-Files are read and parsed on ``options.workers`` threads (numpy, zlib and hashlib release
-the GIL); the writer consumes them in input order, so results are deterministic.
+Per file: a file whose stat matches the one recorded when its catalogued bytes were read is
+unchanged, unread (:mod:`.source_stats`); every other file is read, hashed, recognised,
+checked and resampled into float32 by :func:`.prepare.prepare_pose_file` — on
+``options.workers`` reader threads (numpy, zlib and hashlib release the GIL), or as Dask tasks
+when ``options.client`` is given, the workers writing the stored frames into a staging folder
+inside the library. This process alone takes the results in input order (so output does not
+depend on timing or on how many readers there are), appends them to a new store segment, and
+commits: the segment's columns are hashed while the catalog layer is built, the segment is
+renamed into place, then the layer replaces the catalog atomically. A file that fails keeps
+its previous entry; a crash anywhere leaves the previous catalog (temp folders and staged
+files are swept by the next ingest).
 """
 
 from __future__ import annotations
 
 import io
 import os
-from collections import deque
+import secrets
+import shutil
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path, PurePosixPath
+from typing import Any
 
 import numpy as np
 
 from ..atomic import atomic_path, remove_stale_temps
-from ..budgets import MAX_SOURCE_BYTES, check_frames_budget
-from ..errors import AssetkitError, BadArgument, BadFrameRate, LibraryError, UnreadableFile
-from ..hashing import sha256_bytes, sha256_file
+from ..errors import AssetkitError, BadArgument, LibraryError
+from ..hashing import sha256_file
 from ..ingest_types import IngestOptions, Outcome, SourceFile
 from ..library import Library
+from ..ordered import in_order
 from ..progress import ProgressSink
-from ..safe_io import library_write_error, read_regular_bytes
-from . import layout as L
+from ..safe_io import library_write_error
 from . import paths
 from .catalog import (
     PoseCatalog,
     PoseLibraryEntry,
     SequenceEntry,
+    build_catalog_layer,
     collect_betas_garbage,
     read_catalog,
-    write_catalog,
+    save_catalog_layer,
 )
 from .paths import store_dir
+from .prepare import (
+    Known,
+    Prepared,
+    PreparedMotion,
+    ReadParams,
+    Rejection,
+    is_unchanged,
+    prepare_pose_file,
+    read_pose_bytes,
+)
 from .readers import read_source
-from .records import ExpressionLibrary, HandLibrary, Motion, SubjectShape
-from .resample import resample_indices, resampled_frames
+from .records import ExpressionLibrary, HandLibrary, SubjectShape
+from .source_stats import SourceStat, read_source_stats, stat_source, unchanged_by_stat, write_source_stats
 from .store import FrameStore, SegmentWriter
-
-HAND_CONSTANT_TOL = 1e-6  # radians; float64 peak-to-peak below this = hand pose constant over time
-MAX_FILE_BYTES = MAX_SOURCE_BYTES
 
 
 def source_key(sf: SourceFile, dataset_flag: str | None) -> tuple[str, str, str, str]:
@@ -62,55 +76,51 @@ def source_key(sf: SourceFile, dataset_flag: str | None) -> tuple[str, str, str,
     return "/".join([dataset, *inner[:-1], stem]), dataset, subject, stem
 
 
-def _read_bytes(path: Path) -> bytes:
-    # The read guard every domain uses: regular files only (a FIFO or /dev/zero named like a
-    # mocap file is refused, not read), at most MAX_FILE_BYTES.
-    return read_regular_bytes(path, MAX_FILE_BYTES, "file", allow_empty=True)
+class _Done:
+    """An already-known result, for files that need no reading (same ``.result()`` as a future)."""
+
+    def __init__(self, value: Prepared):
+        self.value = value
+
+    def result(self) -> Prepared:
+        return self.value
 
 
-def _work(sf: SourceFile, key: str, known: dict[str, tuple[str, float | None, float | None]], options: IngestOptions):
-    """Thread worker: (sha256, record | None if unchanged) or an AssetkitError."""
-    try:
-        data = _read_bytes(sf.path)
-        sha = sha256_bytes(data)
-        prev = known.get(key)
-        # unchanged: same bytes, same stored rate, and no new --source-fps for a rate that came from the flag
-        if (
-            prev is not None
-            and prev[0] == sha
-            and prev[1] in (None, options.fps)
-            and (prev[2] is None or options.source_fps in (None, prev[2]))
-        ):
-            return sha, None
-        rec = read_source(sf.path, data, source_fps=options.source_fps)
-        if isinstance(rec, Motion) and rec.fps:  # the resample's size, before anything is allocated for it
-            frames = resampled_frames(rec.frames, rec.fps, options.fps)
-            check_frames_budget(frames, options.max_frames, f"{rec.frames:,} frames at {rec.fps:g} fps", str(sf.path))
-        return sha, rec
-    except AssetkitError as exc:
-        return None, exc
-    except MemoryError:
-        return None, UnreadableFile("not enough memory to read the file", path=sf.path)
-    except Exception as exc:  # last resort: bad input must never end the run with a traceback
-        return None, UnreadableFile(f"could not be read ({type(exc).__name__}: {exc})", path=sf.path)
+def _prepared_in_order(
+    files: list[SourceFile],
+    keys: list[str],
+    known: dict[str, Known],
+    skip: list[str | None],
+    params: ReadParams,
+    options: IngestOptions,
+    staging: Path | None,
+):
+    """``(index, Prepared)`` per file in input order: ``skip[i]`` (the catalogued sha256 of a
+    file unchanged by its stat) needs no reading; the others run :func:`prepare_pose_file` on
+    reader threads, or on the Dask workers of ``options.client`` (staging their frames)."""
+    client = options.client
+    if client is None:
+        workers = max(1, int(options.workers))
+        with ThreadPoolExecutor(max_workers=workers) as pool:
 
+            def submit(i: int) -> Any:
+                if skip[i] is not None:
+                    return _Done(Prepared(skip[i], None))
+                return pool.submit(prepare_pose_file, files[i].path, known.get(keys[i]), params)
 
-def _ordered_results(files, keys, known, options):
-    """Results in input order with at most ``2 * workers`` files in flight (bounded memory)."""
-    workers = max(1, int(options.workers))
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        pending: deque = deque()
-        it = iter(zip(files, keys, strict=True))
-        for sf, key in it:
-            pending.append((sf, key, pool.submit(_work, sf, key, known, options)))
-            if len(pending) >= 2 * workers:
-                break
-        while pending:
-            sf, key, fut = pending.popleft()
-            nxt = next(it, None)
-            if nxt is not None:
-                pending.append((nxt[0], nxt[1], pool.submit(_work, nxt[0], nxt[1], known, options)))
-            yield sf, key, fut.result()
+            yield from in_order(submit, range(len(files)), 2 * workers)
+        return
+    assert staging is not None
+    slots = max(1, sum(client.nthreads().values()))
+
+    def submit_task(i: int) -> Any:
+        if skip[i] is not None:
+            return _Done(Prepared(skip[i], None))
+        return client.submit(
+            prepare_pose_file, files[i].path, known.get(keys[i]), params, staging / f"{i:06d}.frames", pure=False
+        )
+
+    yield from in_order(submit_task, range(len(files)), 4 * slots)
 
 
 class _ShapeLookup:
@@ -126,7 +136,7 @@ class _ShapeLookup:
             for cand in candidates:
                 if cand.is_file():
                     try:
-                        rec = read_source(cand, _read_bytes(cand))
+                        rec = read_source(cand, read_pose_bytes(cand))
                     except (AssetkitError, OSError):
                         continue
                     if isinstance(rec, SubjectShape):
@@ -136,10 +146,16 @@ class _ShapeLookup:
         return self.cache[folder]
 
 
-def _hand_captured(hand: np.ndarray) -> bool:
-    # Subsets without finger capture store a constant pose (often the MANO mean), not zeros:
-    # captured means "varies over time". float64 ptp, since float32 noise is ~1e-6.
-    return hand.shape[0] > 1 and float(np.ptp(hand, axis=0).max()) > HAND_CONSTANT_TOL
+def _new_staging(library: Library, client: Any) -> Path | None:
+    """A fresh staging folder for this run's workers (None without Dask). Folders of earlier
+    runs are removed first: the caller holds the lock, so no other ingest is using them."""
+    root = library.path(paths.STAGING)
+    shutil.rmtree(root, ignore_errors=True)
+    if client is None:
+        return None
+    folder = root / f"run-{secrets.token_hex(6)}"
+    folder.mkdir(parents=True)
+    return folder
 
 
 def ingest_pose_files(
@@ -155,27 +171,41 @@ def ingest_pose_files(
     store.garbage_collect({e.store.segment for e in catalog.sequences.values()})
     remove_stale_temps(library.path(paths.DATA))  # e.g. a catalog index a killed writer left
     keyed = [source_key(sf, options.dataset) for sf in files]
-    known: dict[str, tuple[str, float | None, float | None]] = {
+    keys = [k[0] for k in keyed]
+    known: dict[str, Known] = {
         k: (e.source_sha256, e.target_fps or e.stored_fps, e.source_fps if e.fps_origin == "flag" else None)
         for k, e in catalog.sequences.items()
     }
     known.update({k: (e.source_sha256, None, None) for k, e in catalog.libraries.items()})
+    params = ReadParams(float(options.fps), options.source_fps, int(options.max_frames))
+    recorded = read_source_stats(library)
+    stats = [stat_source(sf.path) for sf in files]
+    skip: list[str | None] = []
+    for key, st in zip(keys, stats, strict=True):
+        prev = known.get(key)
+        sha = prev[0] if prev is not None else None
+        fresh = unchanged_by_stat(recorded.get(key), st, sha) and sha is not None and is_unchanged(sha, prev, params)
+        skip.append(sha if fresh else None)
     outcomes: list[Outcome] = []
     writer: SegmentWriter | None = None
     shapes = _ShapeLookup()
     seen: dict[str, str] = {}
+    verified: dict[str, tuple[SourceStat, str]] = {}  # key -> (stat, sha) read or skipped this run
     changed = False
+    staging = _new_staging(library, options.client)
     try:
         with (
             progress.task("files", total=len(files), unit="files") as ftask,
             progress.task("source frames", unit="frames") as frtask,
         ):
-            results = _ordered_results(files, [k[0] for k in keyed], known, options)
-            for (sf, key, (sha, rec)), (_, dataset, subject, name) in zip(results, keyed, strict=True):
+            results = _prepared_in_order(files, keys, known, skip, params, options, staging)
+            for i, prepared in results:
+                sf, key, (_, dataset, subject, name) = files[i], keys[i], keyed[i]
+                sha, rec = prepared.sha256, prepared.record
                 ftask.advance()
                 path = str(sf.path)
-                if isinstance(rec, AssetkitError):
-                    outcomes.append(Outcome(path, "rejected", error=type(rec).__name__, message=rec.message))
+                if isinstance(rec, Rejection):
+                    outcomes.append(Outcome(path, "rejected", error=rec.error, message=rec.message))
                     continue
                 if key in seen:
                     outcomes.append(
@@ -189,6 +219,9 @@ def ingest_pose_files(
                     )
                     continue
                 seen[key] = path
+                assert sha is not None
+                if stats[i] is not None and not isinstance(rec, SubjectShape):
+                    verified[key] = (stats[i], sha)
                 if rec is None:
                     outcomes.append(Outcome(path, "unchanged", asset_id=key, message="same content as catalogued"))
                     continue
@@ -205,15 +238,16 @@ def ingest_pose_files(
                         )
                     )
                     continue
-                if isinstance(rec, Motion):
+                if isinstance(rec, PreparedMotion):
                     if writer is None:
                         writer = SegmentWriter(store_dir(library), _catalog_segments(catalog))
                     entry = _store_motion(writer, rec, sf, key, dataset, subject, name, sha, options, shapes)
                     catalog.sequences[key] = entry
-                    frtask.advance(rec.frames)
+                    frtask.advance(rec.source_frame_count)
                     msg = (
-                        f"{rec.kind}: {rec.frames} frames at {rec.fps:g} fps -> {entry.frame_count} at "
-                        f"{entry.stored_fps:g} fps; hands {'captured' if entry.hands_captured else 'constant'}"
+                        f"{rec.kind}: {rec.source_frame_count} frames at {rec.source_fps:g} fps -> "
+                        f"{entry.frame_count} at {entry.stored_fps:g} fps; "
+                        f"hands {'captured' if entry.hands_captured else 'constant'}"
                     )
                     if entry.stored_fps < options.fps:
                         msg += f" (slower than --fps {options.fps:g}: stored at its own rate, each frame once)"
@@ -233,12 +267,18 @@ def ingest_pose_files(
                         )
                     )
                 changed = True
+        layer = None
+        if writer is not None:
+            writer.close_columns()  # fsync and sha256 of the columns on a thread ...
+        if changed:
+            layer = build_catalog_layer(library, catalog)  # ... while the layer is built here
         if writer is not None:
             writer.commit()
         writer = None
         if changed:
-            _compact_if_needed(library, catalog, store)
-            write_catalog(library, catalog)
+            if _compact_if_needed(library, catalog, store):
+                layer = build_catalog_layer(library, catalog)  # the entries moved to the new segment
+            save_catalog_layer(library, catalog, layer)
     except OSError as exc:  # writing the store or a catalog failed: the library's problem, named as such
         if writer is not None:
             writer.abort()
@@ -247,10 +287,30 @@ def ingest_pose_files(
         if writer is not None:
             writer.abort()
         raise
+    finally:
+        if staging is not None:
+            shutil.rmtree(staging.parent, ignore_errors=True)
+    _record_stats(library, catalog, recorded, verified)
     _gc_libraries(library, catalog)
     collect_betas_garbage(library, catalog)
     store.garbage_collect({e.store.segment for e in catalog.sequences.values()})
     return outcomes
+
+
+def _record_stats(
+    library: Library,
+    catalog: PoseCatalog,
+    recorded: dict[str, tuple[SourceStat, str]],
+    verified: dict[str, tuple[SourceStat, str]],
+) -> None:
+    """Keep a stat for every catalogued key whose recorded bytes are the catalog's: this run's
+    (read or skipped) first, earlier runs' for keys not ingested now."""
+    shas = {k: e.source_sha256 for k, e in catalog.sequences.items()}
+    shas.update({k: e.source_sha256 for k, e in catalog.libraries.items()})
+    merged = {**recorded, **verified}
+    keep = {k: v for k, v in merged.items() if shas.get(k) == v[1]}
+    if keep != recorded:
+        write_source_stats(library, keep)
 
 
 def _catalog_segments(catalog: PoseCatalog) -> set[str]:
@@ -289,7 +349,7 @@ def _compact_if_needed(library: Library, catalog: PoseCatalog, store: FrameStore
 
 def _store_motion(
     writer: SegmentWriter,
-    m: Motion,
+    m: PreparedMotion,
     sf: SourceFile,
     key: str,
     dataset: str,
@@ -299,15 +359,10 @@ def _store_motion(
     options: IngestOptions,
     shapes: _ShapeLookup,
 ) -> SequenceEntry:
-    # A source slower than --fps keeps its own rate: resampling up would store frames twice
-    # (24 -> 30 fps repeats every fourth), giving the sequence extra sampling share.
-    if m.fps is None:  # readers give every motion a rate (the file's or --source-fps) or reject it
-        raise BadFrameRate("motion has no frame rate", path=sf.path)
-    fps = float(m.fps)
-    stored_fps = min(fps, float(options.fps))
-    idx, times = resample_indices(m.frames, fps, stored_fps)
-    pose = m.pose[idx]
-    rng = writer.add(key, pose, m.jaw[idx], m.trans[idx], idx.astype(np.int32), times)
+    frames = m.stored_frames()
+    rng = writer.add(key, frames.pose, frames.jaw, frames.trans, frames.source_frame, frames.time)
+    if m.staged is not None:
+        os.remove(m.staged)  # appended: the staging folder holds at most a window of files
     gender, gender_origin = m.gender, "file"
     betas = m.betas
     if gender is None or betas.size == 0:
@@ -318,8 +373,7 @@ def _store_motion(
             betas = shape.betas
     if gender is None:
         gender, gender_origin = "neutral", "default"
-    left = _hand_captured(m.pose[:, L.LEFT_HAND])
-    right = _hand_captured(m.pose[:, L.RIGHT_HAND])
+    left, right = m.left_hand_captured, m.right_hand_captured
     return SequenceEntry(
         sequence_id=key,
         dataset=dataset,
@@ -329,12 +383,12 @@ def _store_motion(
         source_sha256=sha,
         source_kind=m.kind,
         surface_model=m.surface_model,
-        source_fps=fps,
-        fps_origin=m.fps_source,
-        stored_fps=stored_fps,
-        frame_count=int(idx.size),
-        source_frame_count=m.frames,
-        duration=float((m.frames - 1) / fps),
+        source_fps=m.source_fps,
+        fps_origin=m.fps_origin,
+        stored_fps=m.stored_fps,
+        frame_count=m.frame_count,
+        source_frame_count=m.source_frame_count,
+        duration=float((m.source_frame_count - 1) / m.source_fps),
         gender=gender,
         gender_origin=gender_origin,
         # float32, as the catalog's float[] stores them: the JSON index and the layer agree.

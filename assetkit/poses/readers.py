@@ -281,13 +281,11 @@ def _smplh_from(m: _Members, source_fps: float | None) -> Motion:
     n = poses.shape[0]
     trans = _frames(m.raw("trans"), "trans", 3, n, p)
     fps, fps_src = _frame_rate(m, ("mocap_framerate", "mocap_frame_rate"), source_fps, p)
-    pose = np.zeros((n, L.POSE_WIDTH))
-    pose[:, :156] = poses
     motion = Motion(
         "amass-smplh",
         "smplh",
         fps,
-        pose,
+        ((0, poses),),  # SMPL+H order is the layout's first 156 columns; the eyes stay zero
         np.zeros((n, 3)),
         trans,
         _vector(m.get("betas"), "betas", p),
@@ -335,13 +333,11 @@ def _smplx_from(m: _Members, source_fps: float | None) -> Motion:
         raise BadShape(f"pose_body has {parts['pose_body'].shape[0]} frames, root_orient {n}", path=p)
     trans = _frames(m.raw("trans"), "trans", 3, n, p)
     fps, fps_src = _frame_rate(m, ("mocap_frame_rate", "mocap_framerate"), source_fps, p)
-    pose = np.zeros((n, L.POSE_WIDTH))
-    pose[:, L.ROOT] = parts["root_orient"]
-    pose[:, L.BODY] = parts["pose_body"]
+    blocks = [(L.ROOT.start, parts["root_orient"]), (L.BODY.start, parts["pose_body"])]
     if "pose_hand" in parts:
-        pose[:, 66:156] = parts["pose_hand"]
+        blocks.append((L.LEFT_HAND.start, parts["pose_hand"]))  # left then right, as the layout
     if "pose_eye" in parts:
-        pose[:, L.EYES] = parts["pose_eye"]
+        blocks.append((L.EYES.start, parts["pose_eye"]))
     jaw = parts.get("pose_jaw", np.zeros((n, 3)))
     model = "smplx"
     if "surface_model_type" in m:
@@ -354,7 +350,7 @@ def _smplx_from(m: _Members, source_fps: float | None) -> Motion:
         kind,
         model,
         fps,
-        pose,
+        tuple(blocks),
         np.asarray(jaw, dtype=np.float64),
         trans,
         _vector(m.get("betas"), "betas", p),
@@ -455,17 +451,15 @@ def _read_pickle(path: Path, data: bytes, source_fps: float | None) -> Motion:
         )
     poses = _matrix(m.raw(pose_key), pose_key, p)
     n, width = poses.shape
-    pose = np.zeros((n, L.POSE_WIDTH))
     jaw = np.zeros((n, 3))
+    blocks: tuple[tuple[int, np.ndarray], ...]
     if width == L.SMPLH_WIDTH:
         model = "smplh"
-        pose[:, :156] = poses
+        blocks = ((0, poses),)
     elif width == L.SMPLX_WIDTH:
         model = "smplx"
-        pose[:, 0:66] = poses[:, 0:66]
+        blocks = ((0, poses[:, 0:66]), (L.LEFT_HAND.start, poses[:, 75:165]), (L.EYES.start, poses[:, 69:75]))
         jaw = poses[:, 66:69].copy()
-        pose[:, L.EYES] = poses[:, 69:75]
-        pose[:, 66:156] = poses[:, 75:165]
     else:
         raise BadShape(f"{pose_key} has width {width}; {_width_hint(width)} expected 156 or 165", path=p)
     trans = _frames(m.raw(trans_key), trans_key, 3, n, p)
@@ -480,7 +474,7 @@ def _read_pickle(path: Path, data: bytes, source_fps: float | None) -> Motion:
         kind,
         model,
         fps,
-        pose,
+        blocks,
         jaw,
         trans,
         betas,
@@ -660,16 +654,38 @@ def _check_rotations(arr: np.ndarray, key: str, path: str) -> None:
 
 
 def _check_motion(motion: Motion, path: str) -> Motion:
-    for key in ("pose", "jaw", "trans"):
-        _check_finite(getattr(motion, key), key, path)
     if motion.frames == 0:
         raise EmptySequence("sequence has zero frames", path=path)
-    # Values the float32 store turns into Inf (1e300), and finite values no capture holds
-    # (2**63 from a uint64 array): refused here, not found later by QA or sampling.
-    _check_rotations(motion.pose, "pose", path)
-    _check_rotations(motion.jaw, "jaw", path)
-    check_stored_finite(motion.trans, "trans", path)
-    check_bound(motion.trans, MAX_TRANSLATION_M, "trans", "m", path)
+    if not _plainly_valid(motion):  # the exact checks, in their order, name the first problem
+        for key in ("pose", "jaw", "trans"):
+            _check_finite(getattr(motion, key), key, path)
+        # Values the float32 store turns into Inf (1e300), and finite values no capture holds
+        # (2**63 from a uint64 array): refused here, not found later by QA or sampling.
+        _check_rotations(motion.pose, "pose", path)
+        _check_rotations(motion.jaw, "jaw", path)
+        check_stored_finite(motion.trans, "trans", path)
+        check_bound(motion.trans, MAX_TRANSLATION_M, "trans", "m", path)
     check_stored_finite(motion.betas, "betas", path)
     check_bound(motion.betas, MAX_BETA, "betas", "sd", path)
     return motion
+
+
+def _plainly_valid(motion: Motion) -> bool:
+    """True when per-column minima and maxima alone prove that the pose, jaw and translation
+    pass every check of :func:`_check_motion`: all finite, and every axis-angle's norm within
+    ``MAX_AXIS_ANGLE_RAD`` even with each component at its column's largest magnitude (so also
+    finite in float32). Two reductions over the source arrays instead of a norm per joint and
+    frame and a float32 copy: most of the reading time at the paper library's scale. False
+    says nothing (the exact checks then run)."""
+    bound = MAX_AXIS_ANGLE_RAD * (1 - 1e-9)  # margin for rounding in the exact norm
+    with np.errstate(invalid="ignore", over="ignore"):
+        for lo, hi in (motion.column_ranges, (motion.jaw.min(axis=0), motion.jaw.max(axis=0))):
+            if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+                return False
+            big = np.maximum(np.abs(lo), np.abs(hi))
+            if float((big.reshape(-1, 3) ** 2).sum(axis=1).max()) > bound * bound:
+                return False
+        lo, hi = motion.trans.min(axis=0), motion.trans.max(axis=0)
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+            return False
+        return float(np.maximum(np.abs(lo), np.abs(hi)).max()) <= MAX_TRANSLATION_M

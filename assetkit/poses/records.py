@@ -8,22 +8,28 @@ fits) share the types without importing each other.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
+
+POSE_WIDTH = 162  # 54 joints x 3 (layout.py); repeated here so this module stays a leaf
 
 
 @dataclass
 class Motion:
     """A validated mocap sequence in the 54-joint layout, at its source frame rate.
 
-    ``pose`` (F,162) float64 axis-angle radians (layout.py order); ``jaw`` (F,3);
+    ``blocks``: the pose as ``(first layout column, (F, w) float64 array)`` pieces, usually views
+    of the source file's arrays; layout columns no block covers are zero (SMPL+H has no eyes).
+    :attr:`pose` assembles them into (F,162) float64 axis-angle radians (layout.py order);
+    ingest never does: it takes the stored rows only (:meth:`pose_rows`). ``jaw`` (F,3);
     ``trans`` (F,3) metres; ``betas`` (B,); ``gender`` None when the file has none.
     """
 
     kind: str
-    surface_model: str  # "smplh" | "smplx"
+    surface_model: str
     fps: float | None
-    pose: np.ndarray
+    blocks: tuple[tuple[int, np.ndarray], ...]
     jaw: np.ndarray
     trans: np.ndarray
     betas: np.ndarray
@@ -32,7 +38,34 @@ class Motion:
 
     @property
     def frames(self) -> int:
-        return int(self.pose.shape[0])
+        return int(self.trans.shape[0])
+
+    @cached_property
+    def pose(self) -> np.ndarray:
+        """(F,162) float64: every source frame in the layout (built on first use)."""
+        return self.pose_rows(slice(None), np.float64)
+
+    def pose_rows(self, rows: np.ndarray | slice, dtype: type = np.float32) -> np.ndarray:
+        """(M,162) ``dtype``: the layout rows of source frames ``rows``, taken from the blocks
+        without building the whole float64 pose (cast once, on assignment: the same values as
+        ``pose[rows].astype(dtype)``)."""
+        n = len(range(self.frames)[rows]) if isinstance(rows, slice) else int(np.asarray(rows).shape[0])
+        out: np.ndarray = np.zeros((n, POSE_WIDTH), dtype=dtype)
+        for first, block in self.blocks:
+            out[:, first : first + block.shape[1]] = block[rows]
+        return out
+
+    @cached_property
+    def column_ranges(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(min, max)`` (162,) float64 of every layout column over all frames (0 for columns
+        no block covers); NaN where a column holds NaN. One pass over the source arrays serves
+        the value checks and the hands-captured test."""
+        lo = np.zeros(POSE_WIDTH)
+        hi = np.zeros(POSE_WIDTH)
+        for first, block in self.blocks:
+            lo[first : first + block.shape[1]] = block.min(axis=0)
+            hi[first : first + block.shape[1]] = block.max(axis=0)
+        return lo, hi
 
 
 @dataclass

@@ -28,6 +28,7 @@ import mmap
 import os
 import re
 import shutil
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -106,6 +107,9 @@ class SegmentWriter:
         self.cols = {name: _ColumnAppender(self.tmp / f"{name}.npy", dt, shp) for name, (dt, shp) in COLUMNS.items()}
         self.sequences: list[dict] = []
         self.rows = 0
+        self._closing: threading.Thread | None = None
+        self._hashes: dict[str, str] = {}
+        self._error: BaseException | None = None
 
     def add(self, sequence_id: str, pose, jaw, trans, source_frame, time) -> StoredRange:
         """Append one sequence. Shapes: pose (F,162), jaw (F,3), trans (F,3), source_frame (F,), time (F,)."""
@@ -123,15 +127,39 @@ class SegmentWriter:
         self.rows += n
         return rng
 
+    def close_columns(self) -> None:
+        """Stop adding rows: close (fsync) and hash the column files on a background thread,
+        so the caller can build its catalog meanwhile (file reads, fsync and sha256 release
+        the GIL). :meth:`commit` waits for it. Calling it again does nothing."""
+        if self._closing is not None:
+            return
+        self._closing = threading.Thread(target=self._close_and_hash, name="segment-hash", daemon=True)
+        self._closing.start()
+
+    def _close_and_hash(self) -> None:
+        try:
+            for col in self.cols.values():
+                col.close()
+            if self.rows:
+                # Column hashes let QA verify the store without trusting sizes alone.
+                self._hashes = {name: sha256_file(col.path) for name, col in self.cols.items()}
+        except BaseException as exc:  # raised by commit() in the caller's thread
+            self._error = exc
+
+    def _join(self) -> None:
+        if self._closing is not None:
+            self._closing.join()
+
     def commit(self) -> str | None:
         """Close the columns and rename the segment into place; None if it holds no rows."""
-        for col in self.cols.values():
-            col.close()
+        self.close_columns()
+        self._join()
+        if self._error is not None:
+            raise self._error
         if self.rows == 0:
             shutil.rmtree(self.tmp, ignore_errors=True)
             return None
-        # Column hashes let QA verify the store without trusting sizes alone.
-        hashes = {name: sha256_file(col.path) for name, col in self.cols.items()}
+        hashes = self._hashes
         meta = {
             "schema_version": STORE_SCHEMA_VERSION,
             "rows": self.rows,
@@ -144,6 +172,7 @@ class SegmentWriter:
         return self.name
 
     def abort(self) -> None:
+        self._join()  # never remove the folder under a thread still writing or hashing it
         for col in self.cols.values():
             if not col.fh.closed:
                 col.fh.close()

@@ -19,7 +19,13 @@ from .rule import Rule, register
 
 STORE = poses_paths.STORE
 # Derived data that no catalog names but that is legitimately there (caches and fits).
-KNOWN_DERIVED = (poses_paths.CATALOG_INDEX, poses_paths.CLASSES + "/", qa_paths.DATA + "/", identity_paths.DATA + "/")
+KNOWN_DERIVED = (
+    poses_paths.CATALOG_INDEX,
+    poses_paths.SOURCE_STATS,
+    poses_paths.CLASSES + "/",
+    qa_paths.DATA + "/",
+    identity_paths.DATA + "/",
+)
 
 
 def referenced_files(ctx: QAContext) -> tuple[list[FileRef], list[CannotCheck]]:
