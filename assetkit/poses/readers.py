@@ -64,6 +64,11 @@ from .arkit import read_arkit_csv
 from .paths import SOURCE_SUFFIXES
 from .records import ExpressionLibrary, HandLibrary, Motion, Record, SubjectShape
 
+try:  # ISA-L's CRC-32 (the zip one), ~5x zlib's; the same value, with the GIL released
+    from isal.isal_zlib import crc32 as _crc32
+except ImportError:  # pragma: no cover - isal is a dependency; zlib is the fallback
+    from zlib import crc32 as _crc32
+
 _MAGICS = (b"PK\x03\x04", b"\x93NUMPY", b"\x80")  # zip (npz), npy, pickle protocol >= 2
 
 
@@ -180,7 +185,7 @@ class _Members:
         if end > len(self.data):
             raise UnreadableFile(f"member {key!r} is truncated or corrupt (file ends early)", path=self.path)
         member = memoryview(self.data)[start:end]
-        if zlib.crc32(member) != info.CRC:
+        if _crc32(member) != info.CRC:
             raise UnreadableFile(f"member {key!r} is truncated or corrupt (Bad CRC-32)", path=self.path)
         fp = io.BytesIO(member[: 16 + 65536])
         version = np.lib.format.read_magic(fp)
