@@ -40,7 +40,8 @@ def ingest_cmd(
         int | None,
         typer.Option(
             "--workers",
-            help="Decode and measure texture sets on a local Dask cluster of N worker processes (assetkit[dask]).",
+            help="Read, check and resample pose files and decode texture sets on a local Dask cluster of N "
+            "worker processes (assetkit[dask]).",
             show_default=False,
         ),
     ] = None,
