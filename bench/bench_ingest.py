@@ -71,10 +71,19 @@ def baseline(sources: Path, out: Path, threads: int) -> int:
         return sum(pool.map(one, enumerate(files)))
 
 
-def _child(args: list[str]) -> tuple[float, str]:
-    t0 = time.perf_counter()
+CPU: dict[str, float] = {}  # CPU seconds (user + system) of the last child, by what it ran
+
+
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _child(args: list[str], what: str) -> tuple[float, str]:
+    t0, c0 = time.perf_counter(), _cpu()
     proc = subprocess.run([sys.executable, *args], capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    CPU[what] = _cpu() - c0
     if proc.returncode not in (0, 1):
         raise SystemExit(f"{args[:3]} failed (exit {proc.returncode}):\n{proc.stderr[-3000:]}")
     return wall, proc.stdout
@@ -82,22 +91,33 @@ def _child(args: list[str]) -> tuple[float, str]:
 
 def _baseline_run(sources: Path, scratch: Path, threads: int) -> float:
     l0 = _load()
-    wall, out = _child([__file__, "--baseline-only", str(sources), str(scratch), str(threads)])
+    wall, out = _child([__file__, "--baseline-only", str(sources), str(scratch), str(threads)], "baseline")
     shutil.rmtree(scratch, ignore_errors=True)
     print(
         f"baseline          {wall:6.2f} s   np.load + float32 + np.save, {threads} thread(s), "
-        f"{int(out):,} frames   (load {l0:.1f} -> {_load():.1f})"
+        f"{int(out):,} frames; CPU {CPU['baseline']:.1f} s   (load {l0:.1f} -> {_load():.1f})"
     )
     return wall
 
 
 def _ingest(sources: Path, lib: Path, threads: int) -> tuple[float, dict]:
-    wall, out = _child(["-c", CLI, "ingest", str(sources), "--library", str(lib), "--json", "--threads", str(threads)])
+    args = ["-c", CLI, "ingest", str(sources), "--library", str(lib), "--json", "--threads", str(threads)]
+    wall, out = _child(args, "ingest")
     return wall, json.loads(out)
 
 
 def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+def _warm(folder: Path) -> float:
+    """Read every source once (into the page cache), so neither side pays the disk alone."""
+    t0 = time.perf_counter()
+    for path in sorted(folder.rglob("*.npz")):
+        with open(path, "rb") as fh:
+            while fh.read(1 << 24):
+                pass
+    return time.perf_counter() - t0
 
 
 def _evict(folder: Path) -> None:
@@ -138,7 +158,9 @@ def main(argv: list[str] | None = None) -> int:
         if lib.exists():
             shutil.rmtree(lib)
         if args.cold:
-            _evict(sources)
+            _evict(sources)  # both sides read from disk (the baseline first, so it gets the cold pass)
+        else:
+            print(f"page cache        sources read once in {_warm(sources):.1f} s (warm runs)")
         before = _baseline_run(sources, scratch, args.baseline_threads)
         l0 = _load()
         wall, report = _ingest(sources, lib, args.threads)
@@ -146,14 +168,16 @@ def main(argv: list[str] | None = None) -> int:
         stored = sum(o["frames"] for o in report["outcomes"] if o["status"] == "ingested")
         print(
             f"assetkit ingest   {wall:6.2f} s   {report['counts']}  threads={args.threads}, {stored:,} frames stored; "
-            f"{src_frames / wall:,.0f} source frames/s   (load {l0:.1f} -> {_load():.1f})"
+            f"{src_frames / wall:,.0f} source frames/s; CPU {CPU['ingest']:.1f} s   (load {l0:.1f} -> {_load():.1f})"
         )
+        cpu_ingest, cpu_before = CPU["ingest"], CPU["baseline"]
         after = _baseline_run(sources, scratch, args.baseline_threads)
         ratio = (before + after) / 2 / wall
         ratios.append(ratio)
         print(
             f"ratio             {ratio:.2f}  (baseline mean {(before + after) / 2:.2f} s / ingest {wall:.2f} s; "
-            f"target >= {TARGET_RATIO})   run {k + 1}"
+            f"target >= {TARGET_RATIO}); CPU-time ratio {(cpu_before + CPU['baseline']) / 2 / cpu_ingest:.2f}"
+            f"   run {k + 1}"
         )
     segments = sorted((lib / "data/poses/store").glob("seg-*/segment.json"))
     print(

@@ -10,10 +10,8 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -25,6 +23,7 @@ from assetkit.cluster import dask_client, map_ordered
 from assetkit.errors import BadArgument, BadManifest
 from assetkit.recipes.params import RecipeParams
 from assetkit.recipes.shards import merge_manifest, write_recipes
+from tests.dask_fixtures import kill_a_busy_worker
 
 distributed = pytest.importorskip("distributed", reason="dask[distributed] is not installed (assetkit[dask])")
 
@@ -110,24 +109,8 @@ def test_a_killed_worker_is_replaced_and_the_bytes_do_not_change(default_lib, re
     out = tmp_path / "rec"
     params = RecipeParams(n=240, seed=11, shards=4, frames_per_identity=2)
     with dask_client(workers=2) as c:
-        pids = c.run(os.getpid)  # {worker address: pid}
-        killed: list[int] = []
-
-        def kill_when_busy():
-            deadline = time.monotonic() + 120
-            while time.monotonic() < deadline and not killed:
-                processing = c.processing()  # {worker address: [task keys]}
-                for addr, keys in processing.items():
-                    if keys and addr in pids:
-                        os.kill(pids[addr], signal.SIGKILL)
-                        killed.append(pids[addr])
-                        return
-                time.sleep(0.02)
-
-        killer = threading.Thread(target=kill_when_busy, daemon=True)
-        killer.start()
-        write_recipes(default_lib, params, out, client=c)
-        killer.join(10)
+        with kill_a_busy_worker(c, poll=0.02) as killed:
+            write_recipes(default_lib, params, out, client=c)
         assert killed, "no worker was seen busy, so none was killed"
         assert killed[0] not in c.run(os.getpid).values()  # the nanny started a new process
     assert _files(out) == reference

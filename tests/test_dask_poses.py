@@ -11,7 +11,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from assetkit.ingest import IngestOptions, ingest
 from assetkit.library import Library
 from assetkit.poses import paths
 from tests.conftest import make_tree, smplh_npz
+from tests.dask_fixtures import kill_a_busy_worker
 from tests.ingest_fixtures import mixed_pose_tree
 
 distributed = pytest.importorskip("distributed", reason="dask[distributed] is not installed (assetkit[dask])")
@@ -89,24 +89,10 @@ def test_a_killed_worker_is_replaced_and_the_bytes_do_not_change(tree, reference
     and the staged file it may have half-written is rewritten whole."""
     lib = Library(tmp_path / "lib")
     with dask_client(workers=2) as c:
-        pids = c.run(os.getpid)  # {worker address: pid}
-        killed: list[int] = []
-
-        def kill_when_busy():
-            deadline = time.monotonic() + 120
-            while time.monotonic() < deadline and not killed:
-                for addr, keys in c.processing().items():
-                    if keys and addr in pids:
-                        os.kill(pids[addr], signal.SIGKILL)
-                        killed.append(pids[addr])
-                        return
-                time.sleep(0.005)
-
-        killer = threading.Thread(target=kill_when_busy, daemon=True)
-        killer.start()
-        report = ingest(lib, [tree], IngestOptions(client=c))
-        killer.join(10)
+        with kill_a_busy_worker(c) as killed:
+            report = ingest(lib, [tree], IngestOptions(client=c))
         assert killed, "no worker was seen busy, so none was killed"
+        assert killed[0] not in c.run(os.getpid).values()  # the nanny started a new process
     assert (_library_bytes(lib), _outcomes(report)) == reference
 
 
