@@ -19,6 +19,7 @@ Prim names are made safe for USD; original names stay in attributes. Attributes 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
@@ -153,6 +154,7 @@ _LIB_TYPES = {
 }
 
 
+@functools.cache  # the same few dozen field names for every entry
 def _camel(name: str) -> str:
     head, *rest = name.split("_")
     return head + "".join(w.capitalize() for w in rest)
@@ -235,6 +237,11 @@ def build_catalog_layer(library: Library, catalog: PoseCatalog):
     """The ``poses.usda`` layer of ``catalog``, in memory (an ``Sdf.Layer``); sets each entry's
     ``prim_path`` and writes long beta vectors (content-named, unreferenced until the layer is
     saved). Ingest builds it while the frame store's columns are being hashed."""
+    with usd.change_block():  # one change notification for the whole layer, not one per spec
+        return _build_layer(library, catalog)
+
+
+def _build_layer(library: Library, catalog: PoseCatalog):
     layer, root = usd.new_domain_layer(paths.NAME, paths.PRIM)
     groups: dict[tuple[str, ...], tuple[object, set[str]]] = {(): (root, set())}
 
