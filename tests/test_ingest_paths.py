@@ -295,3 +295,27 @@ def test_stats_do_not_outlive_the_entry_they_vouch_for(tmp_path, counted):
         report = ingest(lib, [src])
         assert report.counts == {"rejected": 1, "unchanged": 3} and counted == ["t3_poses.npz"]
     assert "DS/S1/t3_poses" in read_catalog(lib).sequences
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    shape=st.lists(st.integers(0, 70000), max_size=3).map(tuple),
+    dtype=st.sampled_from(["<f8", "<f4", ">f8", "<i8", "<i4", "|u1", "|b1", "<c16", "<U3", "|S2"]),
+    fortran=st.booleans(),
+)
+def test_the_plain_header_parser_reads_what_numpy_reads(shape, dtype, fortran):
+    import io
+
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buf, {"descr": np.dtype(dtype).str, "fortran_order": fortran and len(shape) > 1, "shape": shape}
+    )
+    head = buf.getvalue()
+    fp = io.BytesIO(head)
+    version = np.lib.format.read_magic(fp)
+    ref = np.lib.format.read_array_header_1_0(fp)
+    got = readers._plain_npy_header(memoryview(head), version)
+    if got is None:  # strings and other dtypes go to numpy's own parser
+        assert np.dtype(dtype).kind in "US"
+    else:
+        assert got[:3] == ref and got[3] == fp.tell() == len(head)

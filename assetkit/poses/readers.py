@@ -25,6 +25,7 @@ Recognised inputs:
 from __future__ import annotations
 
 import io
+import re
 import zipfile
 import zlib
 from pathlib import Path
@@ -189,7 +190,11 @@ class _Members:
             raise UnreadableFile(f"member {key!r} is truncated or corrupt (Bad CRC-32)", path=self.path)
         fp = io.BytesIO(member[: 16 + 65536])
         version = np.lib.format.read_magic(fp)
-        if version == (1, 0):
+        plain = _plain_npy_header(member, version)
+        if plain is not None:
+            shape, fortran, dtype, offset = plain
+            fp.seek(offset)
+        elif version == (1, 0):
             shape, fortran, dtype = np.lib.format.read_array_header_1_0(fp)
         elif version == (2, 0):
             shape, fortran, dtype = np.lib.format.read_array_header_2_0(fp)
@@ -205,6 +210,26 @@ class _Members:
             )
         arr = np.frombuffer(member, dtype=dtype, count=count, offset=fp.tell())
         return arr.reshape(shape[::-1]).T if fortran else arr.reshape(shape)
+
+
+# The header np.save writes: {'descr': '<f8', 'fortran_order': False, 'shape': (1234, 156), }
+_PLAIN_HEADER = re.compile(
+    rb"\{'descr': '([<>|=]?[biufc](?:16|[1248]))', 'fortran_order': (True|False), 'shape': \(((?:\d+, ?)*\d*)\), \} *\n"
+)
+
+
+def _plain_npy_header(member, version) -> tuple[tuple[int, ...], bool, np.dtype, int] | None:
+    """``(shape, fortran, dtype, data offset)`` of a v1 npy header in np.save's exact form and
+    a plain numeric dtype, or None (numpy's parser then reads it). numpy parses every header
+    with ``ast.literal_eval``: ~40 µs, a few per file, about 1 CPU-s over the paper library."""
+    if version != (1, 0):
+        return None
+    size = int.from_bytes(member[8:10], "little")
+    m = _PLAIN_HEADER.fullmatch(bytes(member[10 : 10 + size]))
+    if m is None:
+        return None
+    shape = tuple(int(d) for d in m.group(3).replace(b" ", b"").split(b",") if d)
+    return shape, m.group(2) == b"True", np.dtype(m.group(1).decode()), 10 + size
 
 
 _HEADER_TOO_LARGE = f"npy header is longer than the {MAX_NPY_HEADER_BYTES:,} bytes numpy parses safely; refused"
