@@ -339,6 +339,27 @@ def test_file_measured_block_by_block_as_decoded_whole(tmp_path, monkeypatch, su
     assert stats == ref_stats and thumb.tobytes() == ref_thumb.tobytes()
 
 
+@pytest.mark.parametrize("tile", [64, 48])
+def test_tiled_and_mipmapped_exrs_are_measured(tmp_path, tile):
+    # texture tools write tiled, MIP-mapped latlong EXRs: level 0 is read in bands of whole tiles
+    import OpenImageIO as oiio
+
+    rgb = sky(512, seed=1)
+    path = tmp_path / "tiled.exr"
+    spec = oiio.ImageSpec(512, 256, 3, "half")
+    spec.tile_width = spec.tile_height = tile
+    out = oiio.ImageOutput.create(str(path))
+    assert out.open(str(path), spec) and out.write_image(rgb)
+    out.close()
+    header, stats, thumb = measure.measure_file(path)
+    assert (header.width, header.height) == (512, 256)
+    assert stats == measure.compute_stats(rgb.astype(np.float16))
+    assert np.array_equal(latlong.decode_map(path)[1], rgb.astype(np.float16))
+    mip = tmp_path / "mip.exr"
+    assert oiio.ImageBufAlgo.make_texture(oiio.MakeTxEnvLatl, oiio.ImageBuf(str(path)), str(mip), oiio.ImageSpec())
+    assert measure.measure_file(mip)[1] == measure.compute_stats(latlong.decode_map(mip)[1])
+
+
 def test_truncated_map_data_is_rejected_by_name(tmp_path):
     env = tmp_path / "src" / "environments"
     write_env(env, "sky", sky(512, seed=2))

@@ -156,19 +156,27 @@ class MapReader:
         # The file's own type (half for most EXRs): no conversion inside OpenImageIO, about
         # twice as fast; :mod:`.measure` widens it a block at a time.
         self._type = "half" if self.header.pixel_format == "half" else "float"
+        self._tile_rows = int(spec.tile_height) if spec.tile_width > 0 else 0  # tiled files: bands of whole tiles
 
     def read(self, r0: int, r1: int) -> np.ndarray:
-        """Rows ``[r0, r1)``: (r1 - r0, W, 3)."""
+        """Rows ``[r0, r1)``: (r1 - r0, W, 3); for a tiled file ``r0`` and ``r1`` are multiples
+        of the tile height or the image's edge."""
         w = self.header.width
-        data = self._inp.read_scanlines(0, 0, r0, r1, 0, 0, 3, self._type)
+        if self._tile_rows:
+            data = self._inp.read_tiles(0, 0, 0, w, r0, r1, 0, 1, 0, 3, self._type)
+        else:
+            data = self._inp.read_scanlines(0, 0, r0, r1, 0, 0, 3, self._type)
         if data is None or not hasattr(data, "shape") or data.size != (r1 - r0) * w * 3:
             msg = (self._inp.geterror() or self._oiio.geterror() or "decoding failed").strip().splitlines()
             raise UnreadableFile(f"map data cannot be decoded, corrupt or truncated ({msg[-1]})", path=self.path)
         return np.asarray(data).reshape(r1 - r0, w, 3)
 
     def blocks(self, rows: int) -> Iterator[np.ndarray]:
-        """The map top to bottom in blocks of ``rows`` rows (the last may be shorter)."""
+        """The map top to bottom in blocks of ``rows`` rows (rounded up to whole tiles for a
+        tiled file; the last block may be shorter)."""
         h = self.header.height
+        if self._tile_rows:
+            rows = -(-rows // self._tile_rows) * self._tile_rows
         for r0 in range(0, h, rows):
             yield self.read(r0, min(h, r0 + rows))
 
