@@ -360,6 +360,23 @@ def test_tiled_and_mipmapped_exrs_are_measured(tmp_path, tile):
     assert measure.measure_file(mip)[1] == measure.compute_stats(latlong.decode_map(mip)[1])
 
 
+@pytest.mark.parametrize("tile", [0, 32])
+def test_data_window_away_from_the_origin_is_read(tmp_path, tile):
+    # an EXR's pixels may sit at a data window offset from (0, 0) (cropped renders): rows are
+    # addressed in its coordinates
+    import OpenImageIO as oiio
+
+    rgb = sky(256, seed=5)
+    path = tmp_path / "offset.exr"
+    spec = oiio.ImageSpec(256, 128, 3, "half")
+    spec.x, spec.y = 7, 33
+    spec.tile_width = spec.tile_height = tile
+    out = oiio.ImageOutput.create(str(path))
+    assert out.open(str(path), spec) and out.write_image(rgb)
+    out.close()
+    assert measure.measure_file(path)[1] == measure.compute_stats(rgb.astype(np.float16))
+
+
 def test_truncated_map_data_is_rejected_by_name(tmp_path):
     env = tmp_path / "src" / "environments"
     write_env(env, "sky", sky(512, seed=2))

@@ -157,15 +157,17 @@ class MapReader:
         # twice as fast; :mod:`.measure` widens it a block at a time.
         self._type = "half" if self.header.pixel_format == "half" else "float"
         self._tile_rows = int(spec.tile_height) if spec.tile_width > 0 else 0  # tiled files: bands of whole tiles
+        self._x0, self._y0 = int(spec.x), int(spec.y)  # the data window's origin (rows are read in its coordinates)
 
     def read(self, r0: int, r1: int) -> np.ndarray:
-        """Rows ``[r0, r1)``: (r1 - r0, W, 3); for a tiled file ``r0`` and ``r1`` are multiples
-        of the tile height or the image's edge."""
+        """Rows ``[r0, r1)`` of the data window: (r1 - r0, W, 3); for a tiled file ``r0`` and
+        ``r1`` are multiples of the tile height or the image's edge."""
         w = self.header.width
+        x0, y0 = self._x0, self._y0
         if self._tile_rows:
-            data = self._inp.read_tiles(0, 0, 0, w, r0, r1, 0, 1, 0, 3, self._type)
+            data = self._inp.read_tiles(0, 0, x0, x0 + w, y0 + r0, y0 + r1, 0, 1, 0, 3, self._type)
         else:
-            data = self._inp.read_scanlines(0, 0, r0, r1, 0, 0, 3, self._type)
+            data = self._inp.read_scanlines(0, 0, y0 + r0, y0 + r1, 0, 0, 3, self._type)
         if data is None or not hasattr(data, "shape") or data.size != (r1 - r0) * w * 3:
             msg = (self._inp.geterror() or self._oiio.geterror() or "decoding failed").strip().splitlines()
             raise UnreadableFile(f"map data cannot be decoded, corrupt or truncated ({msg[-1]})", path=self.path)
