@@ -19,11 +19,18 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
 from .errors import BadArgument
 from .progress import NULL_PROGRESS, ProgressSink
+
+# One core per worker process (threads_per_worker=1): libraries' own thread pools get one
+# thread too, or N workers on N cores start N x cores threads. Dask already sets the BLAS and
+# OpenMP ones (distributed.nanny.pre-spawn-environ); OpenImageIO's pool is assetkit's to set.
+# Workers started by hand (``dask worker``) should get the same environment (docs/distributed.md).
+WORKER_ENV = {"OPENIMAGEIO_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -62,13 +69,17 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
         finally:
             client.close()
         return
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
+    with warnings.catch_warnings():
+        # no dashboard; the scheduler's HTTP health endpoint takes any free port, not 8787
+        warnings.filterwarnings("ignore", message="Port 8787 is already in use")
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+            env=WORKER_ENV,
+        )
     try:
         client = Client(cluster)
         try:
@@ -77,6 +88,14 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
             client.close()
     finally:
         cluster.close()
+
+
+def import_on_workers(client: Any, modules: tuple[str, ...]) -> None:
+    """Import ``modules`` in the main thread of every worker of ``client``'s cluster, present
+    and future (:class:`assetkit.cluster_plugins.MainThreadImports`); registered once."""
+    from .cluster_plugins import MainThreadImports
+
+    client.register_plugin(MainThreadImports(modules))
 
 
 def map_ordered(

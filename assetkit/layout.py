@@ -8,6 +8,7 @@ from __future__ import annotations
 from . import domains
 from .atomic import remove_stale_temps
 from .library import Library
+from .staging import sweep_staging
 
 
 def ensure_layout(library: Library) -> None:
@@ -23,6 +24,7 @@ def ensure_layout(library: Library) -> None:
     library.catalogs_dir.mkdir(parents=True, exist_ok=True)
     library.data_dir.mkdir(parents=True, exist_ok=True)
     remove_stale_temps(library.catalogs_dir)
+    sweep_staging(library)  # what the workers of a killed cluster ingest staged
     for domain in domains.with_catalog():
         assert domain.prim is not None
         path = library.catalog(domain.name)

@@ -7,6 +7,8 @@ cluster start and every wait is bounded in time.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import json
 import os
 import shutil
@@ -105,41 +107,55 @@ def test_merge_refuses_what_is_not_one_run(default_lib, tmp_path):
         write_recipes(default_lib, PARAMS, out, shard_index=4)
 
 
+@contextlib.contextmanager
+def _kills_a_busy_worker(c, timeout: float = 120.0):
+    """SIGKILL the process of the first worker seen running a task, while the block runs;
+    afterwards check that one was killed and that its nanny started a new process."""
+    pids = c.run(os.getpid)  # {worker address: pid}
+    killed: list[int] = []
+    done = threading.Event()
+
+    def kill_when_busy():
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not done.is_set():
+            for addr, keys in c.processing().items():  # {worker address: [task keys]}
+                if keys and addr in pids:
+                    os.kill(pids[addr], signal.SIGKILL)
+                    killed.append(pids[addr])
+                    return
+            time.sleep(0.01)
+
+    killer = threading.Thread(target=kill_when_busy, daemon=True)
+    killer.start()
+    try:
+        yield
+    finally:
+        done.set()
+        killer.join(10)
+    assert killed, "no worker was seen busy, so none was killed"
+    c.wait_for_workers(len(pids), timeout=60)
+    assert killed[0] not in c.run(os.getpid).values()  # the nanny started a new process
+
+
 def test_a_killed_worker_is_replaced_and_the_bytes_do_not_change(default_lib, reference, tmp_path):
     """SIGKILL one worker process while it writes a shard: Dask reruns its tasks elsewhere."""
     out = tmp_path / "rec"
     params = RecipeParams(n=240, seed=11, shards=4, frames_per_identity=2)
-    with dask_client(workers=2) as c:
-        pids = c.run(os.getpid)  # {worker address: pid}
-        killed: list[int] = []
-
-        def kill_when_busy():
-            deadline = time.monotonic() + 120
-            while time.monotonic() < deadline and not killed:
-                processing = c.processing()  # {worker address: [task keys]}
-                for addr, keys in processing.items():
-                    if keys and addr in pids:
-                        os.kill(pids[addr], signal.SIGKILL)
-                        killed.append(pids[addr])
-                        return
-                time.sleep(0.02)
-
-        killer = threading.Thread(target=kill_when_busy, daemon=True)
-        killer.start()
+    with dask_client(workers=2) as c, _kills_a_busy_worker(c):
         write_recipes(default_lib, params, out, client=c)
-        killer.join(10)
-        assert killed, "no worker was seen busy, so none was killed"
-        assert killed[0] not in c.run(os.getpid).values()  # the nanny started a new process
     assert _files(out) == reference
 
 
-def test_scheduler_and_worker_subprocesses(default_lib, reference, tmp_path):
+def test_scheduler_and_worker_subprocesses(default_lib, reference, asset_sources, asset_reference, tmp_path):
     """`dask scheduler` and `dask worker` as separate processes on 127.0.0.1; `assetkit sample
-    --scheduler` sends them the shards."""
+    --scheduler` sends them the shards, `assetkit ingest --scheduler` the clothing, hair and
+    environment assets, `assetkit qa --scheduler` the hashing: the bytes of runs without Dask."""
     dask = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
     if not Path(dask).exists():
         pytest.skip("the dask command-line tool is not installed")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    from assetkit.cluster import WORKER_ENV
+
+    env = {**os.environ, **WORKER_ENV, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
     sched_file = tmp_path / "scheduler.json"
     procs = [
         subprocess.Popen(
@@ -193,6 +209,25 @@ def test_scheduler_and_worker_subprocesses(default_lib, reference, tmp_path):
         r = CliRunner().invoke(app, args)
         assert r.exit_code == 0, r.output
         assert _files(out) == reference
+
+        from assetkit.library import Library
+
+        lib = Library(tmp_path / "lib")
+        args = ["ingest", *map(str, asset_sources), "-L", str(lib.root), "--scheduler", address, "--json"]
+        r = CliRunner().invoke(app, args)
+        assert r.exit_code == 1, r.output  # the three bad inputs
+        got = _ingest_result(lib, _report_from_json(r.stdout))
+        assert (got["catalogs"], got["stored"]) == (asset_reference["catalogs"], asset_reference["stored"])
+
+        reports = {}
+        for name, extra in (("alone", []), ("spread", ["--scheduler", address])):
+            js = tmp_path / f"qa-{name}.json"
+            r = CliRunner().invoke(
+                app, ["qa", "-L", str(lib.root), "--rules", "integrity", "--json-out", str(js), *extra]
+            )
+            assert r.exit_code in (0, 1), r.output
+            reports[name] = json.loads(js.read_text())
+        assert reports["spread"] == reports["alone"]
     finally:
         for p in procs:
             p.terminate()
@@ -286,3 +321,122 @@ def test_pose_table_chunks_on_the_cluster_give_the_same_bytes(default_lib, clien
         [f"alone.{fmt}", f"spread.{fmt}"]
         + ([f"alone.{fmt}.meta.json", f"spread.{fmt}.meta.json"] if fmt == "jsonl" else [])
     )  # no staging folder left
+
+
+# --- clothing, hair and environment ingest on the workers -----------------------------------
+ASSET_DOMAINS = ("clothing", "hair", "environments")
+
+
+@pytest.fixture(scope="module")
+def asset_sources(default_lib, tmp_path_factory) -> list[Path]:
+    """The default library's clothing, hair and environment sources, plus one bad input each
+    (a garment whose asset.json is not JSON, a hair asset whose curves file is cut short, an
+    .exr that is not an image)."""
+    root = tmp_path_factory.mktemp("asset-src")
+    for d in ASSET_DOMAINS:
+        shutil.copytree(default_lib.root / "sources" / d, root / d)
+    bad_garment = root / "clothing" / "top" / "zz_broken"
+    shutil.copytree(root / "clothing" / "top" / "blouse", bad_garment)
+    (bad_garment / "asset.json").write_text('{"name": "zz_broken", ')
+    bad_hair = root / "hair" / "scalp" / "zz_cut"
+    shutil.copytree(root / "hair" / "scalp" / "short_crop", bad_hair)
+    sidecar = json.loads((bad_hair / "asset.json").read_text())
+    (bad_hair / "asset.json").write_text(json.dumps({**sidecar, "name": "zz_cut"}))
+    data = (bad_hair / "hair.usdc").read_bytes()
+    (bad_hair / "hair.usdc").write_bytes(data[: len(data) // 3])
+    (root / "environments" / "zz_noise.exr").write_bytes(b"v/1\x01" + bytes(range(256)) * 8)
+    return [root / d for d in ASSET_DOMAINS]
+
+
+def _report_from_json(text: str):
+    from assetkit.ingest_types import IngestReport, Outcome
+
+    return IngestReport([Outcome(**o) for o in json.loads(text)["outcomes"]])
+
+
+def _ingest_result(lib, report) -> dict:
+    """Catalog bytes, stored files (path -> sha256), outcomes: everything an ingest leaves."""
+    stored = {
+        p.relative_to(lib.root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted((lib.root / "data").rglob("*"))
+        if p.is_file()
+    }
+    return {
+        "catalogs": {d: lib.catalog(d).read_bytes() for d in ASSET_DOMAINS},
+        "stored": stored,
+        "outcomes": [(o.path, o.status, o.kind, o.asset_id, o.error, o.message) for o in report.outcomes],
+    }
+
+
+@pytest.fixture(scope="module")
+def asset_reference(asset_sources, tmp_path_factory) -> dict:
+    """What an ingest without Dask leaves."""
+    from assetkit.ingest import IngestOptions, ingest
+    from assetkit.library import Library
+
+    lib = Library(tmp_path_factory.mktemp("asset-ref") / "lib")
+    return _ingest_result(lib, ingest(lib, asset_sources, IngestOptions(workers=1)))
+
+
+def test_asset_ingest_on_the_cluster_writes_the_same_catalogs(asset_sources, asset_reference, client, tmp_path):
+    """Clothing, hair and environments checked and stored on the workers (staged, then
+    committed by this process): the same catalog bytes, stored files and outcomes as without
+    Dask — the bad input of each domain rejected with the same message — and no staging area
+    left. A second run finds every asset unchanged, on the workers too."""
+    from assetkit.ingest import IngestOptions, ingest
+    from assetkit.library import Library
+
+    lib = Library(tmp_path / "lib")
+    report = ingest(lib, asset_sources, IngestOptions(workers=1, client=client))
+    assert _ingest_result(lib, report) == asset_reference
+    rejected = {o.asset_id: o.error for o in report.rejected}
+    assert rejected == {"top/zz_broken": "BadSidecar", "scalp/zz_cut": "UnreadableFile", "zz_noise": "UnreadableFile"}
+    assert report.counts["ingested"] == 28
+    assert not [p for p in (lib.root / "data").iterdir() if p.name.startswith(".tmp-")]
+    again = ingest(lib, asset_sources, IngestOptions(workers=1, client=client))
+    assert again.counts == {"rejected": 3, "unchanged": 28}
+    assert {d: lib.catalog(d).read_bytes() for d in ASSET_DOMAINS} == asset_reference["catalogs"]
+
+
+def test_a_staging_area_left_by_a_killed_ingest_is_swept(asset_sources, tmp_path):
+    """A committer killed before it renamed a staged folder leaves data/.tmp-staging-*; the
+    next ingest (under the lock) removes it, and nothing in it was ever in a catalog."""
+    from assetkit.ingest import IngestOptions, ingest
+    from assetkit.library import Library
+    from assetkit.staging import STAGING_PREFIX
+
+    lib = Library(tmp_path / "lib")
+    left = lib.root / "data" / f"{STAGING_PREFIX}killed" / "data" / "hair" / "scalp" / "x" / "0123456789ab"
+    left.mkdir(parents=True)
+    (left / "payload.usdc").write_bytes(b"half")
+    ingest(lib, [asset_sources[1]], IngestOptions(workers=1))
+    assert not (lib.root / "data" / f"{STAGING_PREFIX}killed").exists()
+
+
+def test_a_killed_worker_during_ingest_changes_no_byte(asset_sources, asset_reference, tmp_path):
+    """SIGKILL a worker while it checks and stages assets: Dask reruns its tasks on the
+    other (or on the nanny's new process), and the catalogs are the bytes of a run without Dask."""
+    from assetkit.ingest import IngestOptions, ingest
+    from assetkit.library import Library
+
+    lib = Library(tmp_path / "lib")
+    with dask_client(workers=2) as c, _kills_a_busy_worker(c):
+        report = ingest(lib, asset_sources, IngestOptions(workers=1, client=c))
+    assert _ingest_result(lib, report) == asset_reference
+
+
+def test_a_killed_worker_during_qa_hashing_changes_no_finding(default_lib, tmp_path, monkeypatch):
+    """QA's hashing with a worker killed mid-run: the same report as without Dask."""
+    import assetkit.qa.hashcache as hc
+    from assetkit.library import Library
+    from assetkit.qa import run_qa
+    from assetkit.qa.report_json import report_to_json
+
+    monkeypatch.setattr(hc, "BATCH_FILES", 3)  # many small tasks, so one is running when the killer looks
+    lib = Library(tmp_path / "lib")
+    shutil.copytree(default_lib.root, lib.root, ignore=shutil.ignore_patterns("sources"))
+    alone = run_qa(lib, ["integrity"], use_hash_cache=False)
+    with dask_client(workers=2) as c, _kills_a_busy_worker(c):
+        spread = run_qa(lib, ["integrity"], use_hash_cache=False, client=c)
+    assert report_to_json(spread) == report_to_json(alone)
+    assert spread.hashed_files == alone.hashed_files > 50

@@ -27,6 +27,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import is_disk_full, library_write_error, rejection
+from ..staging import map_assets
 from . import paths
 from .catalog import ClothingEntry, read_catalog, write_catalog
 from .categories import GARMENT, category_names
@@ -248,6 +249,46 @@ def _discover(root: Path, outcomes: list[Outcome]) -> list[tuple[Path, str, str]
     return found
 
 
+def ingest_asset(
+    store: Library, item: tuple[Path, str, str, tuple[str, str] | None]
+) -> tuple[Outcome, ClothingEntry | None]:
+    """One asset folder, start to end: hash, compare with the catalogued version (``item``:
+    folder, category, name, and the catalogued ``(source hash, kind)`` or None), validate,
+    check, store its version folder under ``store`` (the library, or a cluster run's staging
+    area: :mod:`assetkit.staging`). Returns its outcome and, if ingested, its entry. Never
+    raises for a bad asset; raises :class:`~assetkit.errors.LibraryError` when the library's
+    disk is full (stop, commit nothing)."""
+    folder, cat, name, prev = item
+    asset_id, path = f"{cat}/{name}", str(folder)
+
+    def rejected(error: str, message: str) -> tuple[Outcome, None]:
+        return Outcome(path, "rejected", asset_id=asset_id, error=error, message=message), None
+
+    try:
+        files = _asset_files(folder)
+        if SIDECAR_NAME not in files:
+            raise BadSidecar(f"no {SIDECAR_NAME} in the asset folder", path=folder)
+        sha, shas = source_hash(folder, files)
+    except OSError as exc:
+        return rejected("UnreadableFile", f"asset files cannot be read ({exc.strerror or exc})")
+    except Exception as exc:  # any failure reading one asset is that asset's rejection
+        return rejected(*rejection(exc))
+    if prev is not None and prev[0] == sha:
+        return Outcome(path, "unchanged", kind=prev[1], asset_id=asset_id, message="same content as catalogued"), None
+    try:
+        entry, _ = process_asset(store, folder, cat, name, files, shas, sha)
+    except AssetkitError as exc:
+        kept = "; the catalogued version is kept" if prev is not None else ""
+        return rejected(type(exc).__name__, exc.message + kept)
+    except OSError as exc:
+        if is_disk_full(exc):  # the library's disk, not this asset: stop, commit nothing
+            raise library_write_error(exc, store.root) from None
+        return rejected("UnreadableFile", f"cannot be read or stored ({exc.strerror or exc})")
+    except Exception as exc:  # RecursionError, an odd USD type, a pxr error: this asset only
+        return rejected(*rejection(exc))
+    return Outcome(path, "ingested", kind=entry.kind, asset_id=asset_id, message=_ingested_message(entry)), entry
+
+
 def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, progress: ProgressSink) -> list[Outcome]:
     """Ingest clothing roots; the caller holds the library lock. One outcome per asset."""
     catalog = read_catalog(library)
@@ -265,81 +306,50 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                     message=f"folder cannot be listed ({exc.strerror or exc})",
                 )
             )
+    # duplicates are found here; every other asset is one task (in this process, or on the
+    # cluster's workers), its outcome kept at its place in the input order
     seen: dict[str, str] = {}
-    changed = False
-    with progress.task("clothing assets", total=len(assets), unit="assets") as task:
-        for folder, cat, name in assets:
-            task.advance()
-            asset_id = f"{cat}/{name}"
-            path = str(folder)
-            if asset_id in seen:
-                outcomes.append(
-                    Outcome(
-                        path,
-                        "rejected",
-                        asset_id=asset_id,
-                        error="DuplicateAsset",
-                        message=f"same asset id {asset_id!r} as {seen[asset_id]}",
-                    )
+    slots: list[Outcome | None] = []
+    items: list[tuple[Path, str, str, tuple[str, str] | None]] = []
+    for folder, cat, name in assets:
+        asset_id = f"{cat}/{name}"
+        if asset_id in seen:
+            slots.append(
+                Outcome(
+                    str(folder),
+                    "rejected",
+                    asset_id=asset_id,
+                    error="DuplicateAsset",
+                    message=f"same asset id {asset_id!r} as {seen[asset_id]}",
                 )
-                continue
-            seen[asset_id] = path
-            try:
-                files = _asset_files(folder)
-                if SIDECAR_NAME not in files:
-                    raise BadSidecar(f"no {SIDECAR_NAME} in the asset folder", path=folder)
-                sha, shas = source_hash(folder, files)
-            except OSError as exc:
-                outcomes.append(
-                    Outcome(
-                        path,
-                        "rejected",
-                        asset_id=asset_id,
-                        error="UnreadableFile",
-                        message=f"asset files cannot be read ({exc.strerror or exc})",
-                    )
-                )
-                continue
-            except Exception as exc:  # any failure reading one asset is that asset's rejection
-                error, message = rejection(exc)
-                outcomes.append(Outcome(path, "rejected", asset_id=asset_id, error=error, message=message))
-                continue
-            prev = catalog.entries.get(asset_id)
-            if prev is not None and prev.source_sha256 == sha:
-                outcomes.append(
-                    Outcome(path, "unchanged", kind=prev.kind, asset_id=asset_id, message="same content as catalogued")
-                )
-                continue
-            try:
-                entry, findings = process_asset(library, folder, cat, name, files, shas, sha)
-            except AssetkitError as exc:
-                kept = "; the catalogued version is kept" if prev is not None else ""
-                outcomes.append(
-                    Outcome(path, "rejected", asset_id=asset_id, error=type(exc).__name__, message=exc.message + kept)
-                )
-                continue
-            except OSError as exc:
-                if is_disk_full(exc):  # the library's disk, not this asset: stop, commit nothing
-                    raise library_write_error(exc, library.root) from None
-                outcomes.append(
-                    Outcome(
-                        path,
-                        "rejected",
-                        asset_id=asset_id,
-                        error="UnreadableFile",
-                        message=f"cannot be read or stored ({exc.strerror or exc})",
-                    )
-                )
-                continue
-            except Exception as exc:  # RecursionError, an odd USD type, a pxr error: this asset only
-                error, message = rejection(exc)
-                outcomes.append(Outcome(path, "rejected", asset_id=asset_id, error=error, message=message))
-                continue
-            catalog.entries[asset_id] = entry
-            changed = True
-            outcomes.append(
-                Outcome(path, "ingested", kind=entry.kind, asset_id=asset_id, message=_ingested_message(entry))
             )
+            continue
+        seen[asset_id] = str(folder)
+        prev = catalog.entries.get(asset_id)
+        slots.append(None)
+        items.append((folder, cat, name, None if prev is None else (prev.source_sha256, prev.kind)))
+    results = iter(
+        map_assets(
+            library,
+            options.client,
+            ingest_asset,
+            items,
+            progress=progress,
+            what="clothing assets",
+            unit="assets",
+            main_thread_imports=("pymeshlab",),  # see MainThreadImports
+        )
+    )
+    changed = False
+    for slot in slots:
+        if slot is not None:
+            outcomes.append(slot)
+            continue
+        outcome, entry = next(results)
+        outcomes.append(outcome)
+        if entry is not None:
+            catalog.entries[entry.asset_id] = entry
+            changed = True
     if changed:
         write_catalog(library, catalog)
     garbage_collect(library, {e.data_dir for e in catalog.entries.values()})

@@ -5,7 +5,8 @@ unchanged. Otherwise validate the sidecar, decode the map once (header checks fi
 data, RGB, 2:1, size), check every texel (no NaN/Inf/negative), compute the statistics and a
 tone-mapped thumbnail, and store the map in a new never-modified version folder (see
 :mod:`.paths`). A map with any problem is rejected with its reason and keeps its previously
-catalogued version. Maps are processed on ``options.workers`` threads; the catalog is
+catalogued version. Maps are processed on ``options.workers`` threads, or on a Dask
+cluster's workers (``options.client``, through :mod:`assetkit.staging`); the catalog is
 rewritten once at the end (the commit point) and version folders no entry points to are removed.
 """
 
@@ -16,11 +17,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..atomic import atomic_folder, fsync_tree, prune_versions
+from ..errors import AssetkitError
 from ..hashing import combine_hashes, sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import read_regular_bytes, rejection
+from ..staging import map_assets
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
 from .paths import DATA, SIDECAR_SUFFIX, SOURCE_FOLDER, THUMBNAIL, is_map_file, version_dir
@@ -113,7 +116,15 @@ def _measure(path: Path, named: Path | None = None):
 
     Returns ``(header, pixels in the file's type (H, W, 3), stats)``: the checks and statistics
     run in one blocked pass over the decoded pixels (:func:`latlong.measure_map`)."""
-    header, pixels = latlong.decode_map(path)
+    try:
+        header, pixels = latlong.decode_map(path)
+    except AssetkitError as exc:
+        if named is None:
+            raise
+        # the decoder names the copy it read, a temp name inside the library (a staging area on
+        # a cluster): the message names the source, the same every run and every worker count
+        exc.message, exc.path = exc.message.replace(str(path), str(named)), str(named)
+        raise
     stats = latlong.measure_map(pixels, named or path)[1]
     latlong.check_not_black(stats, named or path)
     return header, pixels, stats
@@ -127,6 +138,64 @@ def _ingested_message(e: EnvEntry) -> str:
         f"illuminance {s.illuminance_up:.4g}, {s.lighting} "
         f"({s.dominant_share:.0%} of the light in {latlong.CONE_DEG:g}°)"
     )
+
+
+def ingest_map(store: Library, item: tuple[_Source, str | None], sync: bool = True) -> tuple[Outcome, EnvEntry | None]:
+    """One map, start to end (read once, hash, compare with the catalogued source hash given
+    in ``item``, store, decode, measure) into a version folder under ``store`` (the library,
+    or a cluster run's staging area: :mod:`assetkit.staging`). The same function on the
+    ingest's threads (``sync=False``: they flush new folders on a flusher thread) and on
+    cluster workers. Returns the map's outcome and, if ingested, its entry; never raises."""
+    src, prev_sha = item
+    path = str(src.path)
+    try:
+        sha, map_sha, data = _source_hash(src)
+        if prev_sha == sha:
+            return Outcome(
+                path, "unchanged", kind="environment", asset_id=src.name, message="same content as catalogued"
+            ), None
+        entry = process_map(store, src, f"{SOURCE_FOLDER}/{src.path.name}", sha, data, map_sha, sync=sync)
+        del data
+    except Exception as exc:  # any failure reading one map is that map's rejection
+        error, message = rejection(exc)
+        kept = "; the catalogued version is kept" if prev_sha is not None else ""
+        return Outcome(path, "rejected", asset_id=src.name, error=error, message=message + kept), None
+    return Outcome(path, "ingested", kind="environment", asset_id=src.name, message=_ingested_message(entry)), entry
+
+
+def _prev_sha(entry: EnvEntry | None) -> str | None:
+    return None if entry is None else entry.source_sha256
+
+
+def _ingest_on_threads(
+    library: Library, items: list[tuple[_Source, str | None]], workers: int, progress: ProgressSink
+) -> list[tuple[Outcome, EnvEntry | None]]:
+    """:func:`ingest_map` over ``items`` on ``workers`` threads, results in input order.
+
+    OpenImageIO decodes an EXR on one core and releases the GIL, as do hashing and most numpy
+    work, so two maps in flight use both cores. Only the per-map arrays of the maps in flight
+    are in memory. New version folders are flushed to disk on a background thread, all of them
+    before this returns (and so before the catalog that names them is written)."""
+    flushes: list = []
+    results: list[tuple[Outcome, EnvEntry | None]] = []
+
+    def handle(item: tuple[_Source, str | None]) -> tuple[Outcome, EnvEntry | None]:
+        outcome, entry = ingest_map(library, item, sync=False)
+        if entry is not None:  # a folder stored before is flushed again: a cheap no-op
+            flushes.append(flusher.submit(fsync_tree, library.root / entry.data_dir))
+        return outcome, entry
+
+    with (
+        progress.task("environment maps", total=len(items), unit="maps") as task,
+        ThreadPoolExecutor(1) as flusher,
+        ThreadPoolExecutor(max(1, workers)) as pool,
+    ):
+        for result in pool.map(handle, items):
+            task.advance()
+            results.append(result)
+        for f in flushes:
+            f.result()
+    return results
 
 
 def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, progress: ProgressSink) -> list[Outcome]:
@@ -163,45 +232,21 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
             seen[src.name] = str(src.path)
             todo.append(src)
 
-    def handle(src: _Source) -> tuple[Outcome, EnvEntry | None]:
-        """One map, start to end (read once, hash, compare, store, decode, measure)."""
-        path, prev = str(src.path), catalog.entries.get(src.name)
-        try:
-            sha, map_sha, data = _source_hash(src)
-            if prev is not None and prev.source_sha256 == sha:
-                return Outcome(
-                    path, "unchanged", kind="environment", asset_id=src.name, message="same content as catalogued"
-                ), None
-            fresh = not (library.root / version_dir(src.name, sha)).is_dir()
-            entry = process_map(library, src, f"{SOURCE_FOLDER}/{src.path.name}", sha, data, map_sha, sync=False)
-            del data
-            if fresh:  # flushed on the flusher thread; all flushes finish before the catalog is written
-                flushes.append(flusher.submit(fsync_tree, library.root / entry.data_dir))
-        except Exception as exc:  # any failure reading one map is that map's rejection
-            error, message = rejection(exc)
-            kept = "; the catalogued version is kept" if prev is not None else ""
-            return Outcome(path, "rejected", asset_id=src.name, error=error, message=message + kept), None
-        return Outcome(path, "ingested", kind="environment", asset_id=src.name, message=_ingested_message(entry)), entry
-
-    # Maps on ``options.workers`` threads: OpenImageIO decodes an EXR on one core and releases
-    # the GIL, as do hashing and most numpy work, so two maps in flight use both cores. Only
-    # the per-map arrays of the maps in flight are in memory. New version folders are flushed
-    # to disk on a background thread, all of them before the catalog that names them is written.
+    items = [(src, _prev_sha(catalog.entries.get(src.name))) for src in todo]
+    if options.client is not None:
+        # on the cluster's workers, each new version folder staged (flushed there) and renamed
+        # into place by this process in input order (assetkit.staging)
+        results = map_assets(
+            library, options.client, ingest_map, items, progress=progress, what="environment maps", unit="maps"
+        )
+    else:
+        results = _ingest_on_threads(library, items, options.workers, progress)
     changed = False
-    flushes: list = []
-    with (
-        progress.task("environment maps", total=len(todo), unit="maps") as task,
-        ThreadPoolExecutor(1) as flusher,
-        ThreadPoolExecutor(max(1, options.workers)) as pool,
-    ):
-        for outcome, entry in pool.map(handle, todo):
-            task.advance()
-            outcomes.append(outcome)
-            if entry is not None:
-                catalog.entries[entry.env_id] = entry
-                changed = True
-        for f in flushes:
-            f.result()
+    for outcome, entry in results:
+        outcomes.append(outcome)
+        if entry is not None:
+            catalog.entries[entry.env_id] = entry
+            changed = True
     if changed:
         write_catalog(library, catalog)
     prune_versions(library.root, DATA, {e.data_dir for e in catalog.entries.values()}, depth=1)

@@ -21,6 +21,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import rejection
+from ..staging import map_assets
 from .catalog import HairEntry, read_catalog, write_catalog
 from .curves import read_curves, write_payload
 from .paths import CURVES_NAMES, DATA, KINDS, PAYLOAD, SIDECAR_NAME, SOURCE_FOLDER, version_dir
@@ -109,6 +110,34 @@ def process_asset(library: Library, folder: Path, kind: str, name: str, files: l
     )
 
 
+def _prev_sha(entry: HairEntry | None) -> str | None:
+    return None if entry is None else entry.source_sha256
+
+
+def ingest_asset(store: Library, item: tuple[Path, str, str, str | None]) -> tuple[Outcome, HairEntry | None]:
+    """One asset folder, start to end: hash, compare with the catalogued source hash
+    (``item``: folder, kind, name, that hash or None), check, store its version folder under
+    ``store`` (the library, or a cluster run's staging area: :mod:`assetkit.staging`).
+    Returns its outcome and, if ingested, its entry; never raises for a bad asset."""
+    folder, kind, name, prev_sha = item
+    asset_id, path = f"{kind}/{name}", str(folder)
+    try:
+        files = _asset_files(folder)
+        if SIDECAR_NAME not in files:
+            raise BadSidecar(f"no {SIDECAR_NAME} in the asset folder", path=folder)
+        sha = combine_hashes((f, sha256_file(folder / f)) for f in files)
+        if prev_sha == sha:
+            return Outcome(path, "unchanged", kind=kind, asset_id=asset_id, message="same content as catalogued"), None
+        entry = process_asset(store, folder, kind, name, files, sha)
+    except Exception as exc:  # any failure reading one asset is that asset's rejection
+        error, message = rejection(exc)
+        kept = "; the catalogued version is kept" if prev_sha is not None else ""
+        return Outcome(path, "rejected", asset_id=asset_id, error=error, message=message + kept), None
+    s = entry.stats
+    message = f"{kind} hair, {s['curves']} curves, {s['points']} points, mean strand {s['mean_length_m'] * 100:.1f} cm"
+    return Outcome(path, "ingested", kind=kind, asset_id=asset_id, message=message), entry
+
+
 def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, progress: ProgressSink) -> list[Outcome]:
     """Ingest hair roots; the caller holds the library lock. One outcome per asset."""
     catalog = read_catalog(library)
@@ -126,41 +155,15 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                     message=f"folder cannot be listed ({exc.strerror or exc})",
                 )
             )
+    items = [(folder, kind, name, _prev_sha(catalog.entries.get(f"{kind}/{name}"))) for folder, kind, name in assets]
     changed = False
-    with progress.task("hair assets", total=len(assets), unit="assets") as task:
-        for folder, kind, name in assets:
-            task.advance()
-            asset_id, path = f"{kind}/{name}", str(folder)
-            prev = catalog.entries.get(asset_id)
-            try:
-                files = _asset_files(folder)
-                if SIDECAR_NAME not in files:
-                    raise BadSidecar(f"no {SIDECAR_NAME} in the asset folder", path=folder)
-                sha = combine_hashes((f, sha256_file(folder / f)) for f in files)
-                if prev is not None and prev.source_sha256 == sha:
-                    outcomes.append(
-                        Outcome(path, "unchanged", kind=kind, asset_id=asset_id, message="same content as catalogued")
-                    )
-                    continue
-                entry = process_asset(library, folder, kind, name, files, sha)
-            except Exception as exc:  # any failure reading one asset is that asset's rejection
-                error, message = rejection(exc)
-                kept = "; the catalogued version is kept" if prev is not None else ""
-                outcomes.append(Outcome(path, "rejected", asset_id=asset_id, error=error, message=message + kept))
-                continue
-            catalog.entries[asset_id] = entry
+    for outcome, entry in map_assets(
+        library, options.client, ingest_asset, items, progress=progress, what="hair assets", unit="assets"
+    ):
+        outcomes.append(outcome)
+        if entry is not None:
+            catalog.entries[entry.asset_id] = entry
             changed = True
-            s = entry.stats
-            outcomes.append(
-                Outcome(
-                    path,
-                    "ingested",
-                    kind=kind,
-                    asset_id=asset_id,
-                    message=f"{kind} hair, {s['curves']} curves, {s['points']} points, "
-                    f"mean strand {s['mean_length_m'] * 100:.1f} cm",
-                )
-            )
     if changed:
         write_catalog(library, catalog)
     prune_versions(library.root, DATA, {e.data_dir for e in catalog.entries.values()}, depth=2)

@@ -1,0 +1,122 @@
+"""Per-asset ingest work on cluster workers, with one committer: the staging area.
+
+Clothing, hair and environment ingest store each accepted asset in a content-named version
+folder (``data/<domain>/<id>/<hash12>/``, never modified once written). Without Dask the
+ingesting process writes those folders straight into place. On a cluster (``--workers`` /
+``--scheduler``) the workers do the per-asset work — hashing, decoding, checks, statistics,
+derived files — but write the version folders into a **staging area inside the library**,
+``data/.tmp-staging-XXXX/<same relative path>``, and return only the small catalog entry. The
+committer (the process holding the library lock) takes the results in input order, renames
+each accepted asset's staged folder into place (one rename on the same filesystem), writes the
+catalog, and removes the staging area. So:
+
+- the catalog bytes do not depend on the worker count or completion order (same entries, same
+  relative paths, same hashes — the staged files are the files that get committed);
+- a crash anywhere leaves no partial commit: a staged folder is either renamed whole or swept
+  with the staging area (by the next ingest, under the lock: :func:`sweep_staging`);
+- large data never travels through the scheduler, only paths and entries.
+
+A domain hands :func:`map_assets` one module-level function, ``task(store, item) ->
+(Outcome, entry | None)``, and calls it with ``store`` the library itself on its own threads
+— the same function both ways.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any, Protocol, TypeVar
+
+from .atomic import TEMP_PREFIX, commit_folder
+from .ingest_types import Outcome
+from .library import Library
+from .progress import NULL_PROGRESS, ProgressSink
+
+STAGING_PREFIX = TEMP_PREFIX + "staging-"  # data/.tmp-staging-XXXX: swept like any temp
+
+
+class StoredEntry(Protocol):
+    """A catalog entry whose stored files sit in one version folder ``data_dir`` (relative to
+    the library root)."""
+
+    data_dir: str
+
+
+T = TypeVar("T")
+E = TypeVar("E", bound=StoredEntry)
+
+
+@contextlib.contextmanager
+def staging_area(library: Library) -> Iterator[Path]:
+    """A new empty folder ``data/.tmp-staging-XXXX`` of ``library`` (inside the library, so
+    committing a folder from it is a rename); removed with whatever it still holds on exit."""
+    library.data_dir.mkdir(parents=True, exist_ok=True)
+    folder = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=library.data_dir))
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def sweep_staging(library: Library) -> list[Path]:
+    """Remove staging areas a killed ingest left in ``data/``. Call under the write lock."""
+    removed = []
+    with contextlib.suppress(FileNotFoundError):
+        for entry in sorted(library.data_dir.iterdir()):
+            if entry.name.startswith(STAGING_PREFIX) and entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+                removed.append(entry)
+    return removed
+
+
+def commit_staged(staging: Path, library: Library, rel: str) -> None:
+    """Move the staged version folder ``staging/rel`` to ``library.root/rel``: flushed (the
+    worker's writes may still be in the page cache), then one rename, then the parent folder
+    flushed. A folder already in place holds the same content (version folders are named by
+    content and never modified), so the staged copy is then dropped."""
+    src, dst = staging / rel, library.root / rel
+    if dst.is_dir():
+        shutil.rmtree(src, ignore_errors=True)
+        return
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    commit_folder(src, dst)
+
+
+def map_assets(
+    library: Library,
+    client: Any,
+    task: Callable[[Library, T], tuple[Outcome, E | None]],
+    items: Sequence[T],
+    *,
+    progress: ProgressSink = NULL_PROGRESS,
+    what: str = "assets",
+    unit: str = "asset",
+    main_thread_imports: tuple[str, ...] = (),
+) -> list[tuple[Outcome, E | None]]:
+    """``[task(library, item) for item in items]`` in this process when ``client`` is None;
+    otherwise one cluster task per item with ``store`` a staging area of ``library``, then every
+    accepted entry's staged version folder committed into the library, in input order.
+
+    ``main_thread_imports``: modules each worker imports in its main thread first (see
+    :class:`assetkit.cluster_plugins.MainThreadImports`). Call under the library lock; write the catalog after this returns (the commit point). An
+    exception a task raises (a full disk) propagates after the staging area is removed: nothing
+    of the run is committed to the catalog.
+    """
+    from .cluster import import_on_workers, map_ordered
+
+    if client is None:
+        return map_ordered(None, functools.partial(task, library), items, progress=progress, what=what, unit=unit)
+    if main_thread_imports:
+        import_on_workers(client, main_thread_imports)
+    with staging_area(library) as staging:
+        results = map_ordered(
+            client, functools.partial(task, Library(staging)), items, progress=progress, what=what, unit=unit
+        )
+        for _, entry in results:
+            if entry is not None:
+                commit_staged(staging, library, entry.data_dir)
+    return results
