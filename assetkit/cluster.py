@@ -67,7 +67,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
         try:
             yield client
         finally:
-            client.close()
+            with _quiet_logs():
+                client.close()
         return
     with warnings.catch_warnings():
         # no dashboard; the scheduler's HTTP health endpoint takes any free port, not 8787
@@ -82,12 +83,33 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
         )
     try:
         client = Client(cluster)
+        from .cluster_plugins import QuietWorkerLogs
+
+        client.register_plugin(QuietWorkerLogs())
         try:
             yield client
         finally:
-            client.close()
+            with _quiet_logs():
+                client.close()
     finally:
-        cluster.close()
+        with _quiet_logs():
+            cluster.close()
+
+
+@contextlib.contextmanager
+def _quiet_logs() -> Iterator[None]:
+    """``distributed`` and ``tornado`` log only CRITICAL meanwhile: closing a cluster whose
+    workers are still busy (the command failed or was interrupted) logs closed comms
+    (CommClosedError tracebacks) that say nothing to the user."""
+    loggers = [logging.getLogger(n) for n in ("distributed", "tornado")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
 
 
 def import_on_workers(client: Any, modules: tuple[str, ...]) -> None:

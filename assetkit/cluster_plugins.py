@@ -28,3 +28,20 @@ class MainThreadImports(WorkerPlugin):
         for module in self.modules:
             with contextlib.suppress(ImportError):  # a missing optional part fails in its task, with its reason
                 importlib.import_module(module)
+
+
+class QuietWorkerLogs(WorkerPlugin):
+    """On the worker processes of a ``LocalCluster`` one command owns: only CRITICAL from
+    ``distributed``'s loggers. When the command stops early (an error, Ctrl-C) the scheduler
+    closes while a worker still runs a task, and the worker logs the lost heartbeat with a
+    CommClosedError traceback on the user's terminal; the command reports its own errors, and
+    task errors come back to it as results or exceptions. Not used on ``--scheduler`` clusters
+    (their workers' logs are their operator's)."""
+
+    idempotent = True
+    name = "assetkit-quiet-worker-logs"
+
+    def setup(self, worker) -> None:
+        import logging
+
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
