@@ -38,6 +38,12 @@ def _fsync_dir(folder: Path) -> None:
             os.close(fd)
 
 
+def fsync_dir(folder: str | Path) -> None:
+    """Flush ``folder``'s entries to disk (after a rename into it); a filesystem that cannot is
+    not an error."""
+    _fsync_dir(Path(folder))
+
+
 @contextlib.contextmanager
 def atomic_path(target: str | Path, suffix: str | None = None) -> Iterator[Path]:
     """Yield a temp path beside ``target``; on clean exit it replaces ``target`` atomically.

@@ -32,6 +32,18 @@ from .progress import NULL_PROGRESS, ProgressSink
 # Workers started by hand (``dask worker``) should get the same environment (docs/distributed.md).
 WORKER_ENV = {"OPENIMAGEIO_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
+# What a LocalCluster's nannies give their worker processes (read when they are created):
+# - pre-spawn environment without Dask's MALLOC_TRIM_THRESHOLD_=65536, which turns off glibc's
+#   dynamic mmap threshold, so every allocation over 128 KiB (a 1 MiB read buffer while
+#   hashing, a numpy temporary of a 2K map) becomes mmap + page faults + munmap: measured +80-100 %
+#   system time on hashing and texture statistics, the bulk of the 1-worker overhead;
+# - no statistical profiler (a thread sampling every task's stack every 10 ms), which serves
+#   the dashboard assetkit does not start.
+WORKER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
+    "distributed.worker.profile.enabled": False,
+}
+
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -70,7 +82,9 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
             with _quiet_logs():
                 client.close()
         return
-    with warnings.catch_warnings():
+    import dask
+
+    with warnings.catch_warnings(), dask.config.set(WORKER_CONFIG):
         # no dashboard; the scheduler's HTTP health endpoint takes any free port, not 8787
         warnings.filterwarnings("ignore", message="Port 8787 is already in use")
         cluster = LocalCluster(

@@ -25,13 +25,14 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
 import shutil
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
-from .atomic import TEMP_PREFIX, commit_folder
+from .atomic import TEMP_PREFIX, commit_folder, fsync_dir
 from .ingest_types import Outcome
 from .library import Library
 from .progress import NULL_PROGRESS, ProgressSink
@@ -74,16 +75,20 @@ def sweep_staging(library: Library) -> list[Path]:
 
 
 def commit_staged(staging: Path, library: Library, rel: str) -> None:
-    """Move the staged version folder ``staging/rel`` to ``library.root/rel``: flushed (the
-    worker's writes may still be in the page cache), then one rename, then the parent folder
-    flushed. A folder already in place holds the same content (version folders are named by
-    content and never modified), so the staged copy is then dropped."""
+    """Move the staged version folder (or content-named file) ``staging/rel`` to
+    ``library.root/rel``: flushed (a no-op when the worker flushed it), one rename, the parent
+    folder flushed. One already in place holds the same content (version folders and stored
+    files are named by content and never modified), so the staged copy is then dropped."""
     src, dst = staging / rel, library.root / rel
-    if dst.is_dir():
-        shutil.rmtree(src, ignore_errors=True)
+    if dst.exists():
+        shutil.rmtree(src, ignore_errors=True) if src.is_dir() else src.unlink(missing_ok=True)
         return
     dst.parent.mkdir(parents=True, exist_ok=True)
-    commit_folder(src, dst)
+    if src.is_dir():
+        commit_folder(src, dst)
+    else:  # written through atomic_path on the worker: already flushed
+        os.replace(src, dst)
+        fsync_dir(dst.parent)
 
 
 def map_assets(
@@ -102,9 +107,9 @@ def map_assets(
     accepted entry's staged version folder committed into the library, in input order.
 
     ``main_thread_imports``: modules each worker imports in its main thread first (see
-    :class:`assetkit.cluster_plugins.MainThreadImports`). Call under the library lock; write the catalog after this returns (the commit point). An
-    exception a task raises (a full disk) propagates after the staging area is removed: nothing
-    of the run is committed to the catalog.
+    :class:`assetkit.cluster_plugins.MainThreadImports`). Call under the library lock; write
+    the catalog after this returns (the commit point). An exception a task raises (a full disk)
+    propagates after the staging area is removed: nothing of the run is committed to the catalog.
     """
     from .cluster import import_on_workers, map_ordered
 

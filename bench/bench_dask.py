@@ -114,18 +114,38 @@ def qa_once(lib_root: Path, rels: list[str], client) -> float:
 @dataclass
 class Run:
     wall: float  # seconds, the whole call
-    tasks: int  # cluster tasks it ran
-    compute: float  # seconds of task compute summed over the workers
+    cpu: float  # CPU seconds of this process and (on a cluster) of every worker process
+    tasks: int = 0  # cluster tasks it ran
+    compute: float = 0.0  # seconds of task compute summed over the workers (wall, on the worker)
+
+
+def _cpu_seconds(client=None) -> float:
+    """User + system CPU seconds of this process, plus every worker process of ``client``."""
+    t = os.times()
+    own = t.user + t.system
+    if client is None:
+        return own
+    return own + sum(w.user + w.system for w in client.run(os.times).values())
+
+
+def timed(fn, *args) -> Run:
+    """``fn(*args, None)`` in this process: wall and CPU seconds."""
+    cpu = _cpu_seconds()
+    wall = fn(*args, None)
+    return Run(wall, _cpu_seconds() - cpu)
 
 
 def timed_on_cluster(client, fn, *args) -> Run:
-    """``fn(*args, client)`` with Dask's task stream recording each task's compute time."""
+    """``fn(*args, client)`` with Dask's task stream recording each task's compute time, and
+    the CPU seconds of this process and the workers (a figure the machine's load barely moves)."""
     from distributed import get_task_stream
 
+    cpu = _cpu_seconds(client)
     with get_task_stream(client) as ts:
         wall = fn(*args, client)
+    cpu = _cpu_seconds(client) - cpu
     compute = [sum(s["stop"] - s["start"] for s in rec["startstops"] if s["action"] == "compute") for rec in ts.data]
-    return Run(wall, len(compute), float(sum(compute)))
+    return Run(wall, cpu, len(compute), float(sum(compute)))
 
 
 def scheduler_costs(client, n: int = 500) -> tuple[float, float]:
@@ -170,8 +190,8 @@ def main(argv=None) -> int:
     ingest_once(warm_root, args.dir / "lib-warm", None)  # this process's imports, like the workers' warm-up
     qa_once(lib_root, rels[:1], None)
     print(f"[no Dask] {load()}", flush=True)
-    none_ing = ingest_once(root, args.dir / "lib", None)
-    none_qa = qa_once(lib_root, rels, None)
+    none_ing = timed(ingest_once, root, args.dir / "lib")
+    none_qa = timed(qa_once, lib_root, rels)
     runs: dict[int, tuple[Run, Run, float, float, float]] = {}
     for w in (1, 2):
         print(f"[{w} worker{'s' if w > 1 else ''}] {load()}", flush=True)
@@ -188,12 +208,14 @@ def main(argv=None) -> int:
     (i1, q1, o1, r1, s1), (i2, q2, o2, r2, s2) = runs[1], runs[2]
     print(f"end of runs: {load()}")
 
-    def report(what: str, none: float, one: Run, two: Run, target: bool) -> tuple[float, float, int]:
+    def report(what: str, none: Run, one: Run, two: Run, target: bool) -> tuple[float, float, int]:
         print(f"\n{what}")
-        print(f"  no Dask {none:8.2f} s | 1 worker {one.wall:8.2f} s | 2 workers {two.wall:8.2f} s")
-        print(f"  overhead at 1 worker vs no Dask: {one.wall / none - 1:+.1%} (target <= +10 %)")
+        print(f"  wall: no Dask {none.wall:8.2f} s | 1 worker {one.wall:8.2f} s | 2 workers {two.wall:8.2f} s")
+        print(f"  CPU:  no Dask {none.cpu:8.2f} s | 1 worker {one.cpu:8.2f} s | 2 workers {two.cpu:8.2f} s (all)")
+        over_wall, over_cpu = one.wall / none.wall - 1, one.cpu / none.cpu - 1
+        print(f"  overhead at 1 worker vs no Dask: wall {over_wall:+.1%}, CPU {over_cpu:+.1%} (target <= +10 %)")
         t = " (target >= 1.6)" if target else ""
-        print(f"  speed-up 2 workers vs 1: {one.wall / two.wall:.2f}x{t}; 2 workers vs no Dask: {none / two.wall:.2f}x")
+        print(f"  speed-up 2 workers vs 1: {one.wall / two.wall:.2f}x{t}; vs no Dask: {none.wall / two.wall:.2f}x")
         per = one.compute / max(one.tasks, 1)
         print(
             f"  tasks {one.tasks}; compute per task {per * 1000:.1f} ms (1 worker), "

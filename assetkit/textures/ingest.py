@@ -13,6 +13,7 @@ hard-linked library copy behind its recorded sha256.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -30,6 +31,7 @@ from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import library_write_error, rejection, require_regular
 from ..schema import TEXTURE_STATS_VERSION
+from ..staging import commit_staged, staging_area
 from . import imageio, paths
 from .catalog import MapRecord, TextureCatalog, TextureEntry, read_catalog, write_catalog
 from .checks import SetMeasurement, check_headers, check_map_pixels, measure_set
@@ -140,6 +142,8 @@ class _Prepared:
     error: AssetkitError | None = None
     error_class: str = ""  # when the failure was not an AssetkitError: its class name
     unchanged: bool = False
+    staged: set[str] = field(default_factory=set)  # stored paths copied into a staging area
+    stage_error: OSError | None = None  # copying into the staging area failed (the library's disk)
 
 
 def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str, str]) -> _Prepared:
@@ -189,13 +193,36 @@ def _prepare(s: TextureSetSource, masks: dict[str, RegionMask], known: dict[str,
     return prep
 
 
-def _prepare_shared(s: TextureSetSource, shared: tuple[dict[str, RegionMask], dict[str, str]]) -> _Prepared:
-    """Cluster task: :func:`_prepare` with the region masks and known hashes scattered once."""
-    return _prepare(s, *shared)
+def _stored_rel(s: TextureSetSource, role: str, sha: str) -> str:
+    """Where a map is stored, relative to the library root (content-named)."""
+    return paths.stored_map(s.region, s.name, role, sha, s.maps[role].suffix.lower())
 
 
-def _entry(library: Library, prep: _Prepared) -> TextureEntry:
+def _prepare_shared(s: TextureSetSource, shared: tuple[dict[str, RegionMask], dict[str, str], Path, Path]) -> _Prepared:
+    """Cluster task: :func:`_prepare` with the region masks and known hashes scattered once,
+    then the set's maps copied (and flushed) into the staging area ``shared[3]`` under their
+    library paths, unless the library ``shared[2]`` holds them already; the committer renames
+    them into place (:mod:`assetkit.staging`), so copying is not its serial work."""
+    masks, known, library_root, staging = shared
+    prep = _prepare(s, masks, known)
+    if prep.error is None and not prep.unchanged:
+        try:
+            for role in sorted(s.maps):
+                rel = _stored_rel(s, role, prep.hashes[role])
+                if not (library_root / rel).is_file():
+                    _store_file(Library(staging), s.maps[role], rel)
+                    prep.staged.add(rel)
+        except OSError as exc:
+            prep.stage_error = exc
+    return prep
+
+
+def _entry(library: Library, prep: _Prepared, staging: Path | None = None) -> TextureEntry:
+    """The set's catalog entry, its maps stored: copied now, or (``staging``: a cluster run)
+    renamed from the staging area where the worker copied them."""
     s, m = prep.source, prep.measurement
+    if prep.stage_error is not None:
+        raise prep.stage_error
     if m is None:  # only measured sets reach the catalog
         raise ValueError(f"texture set {s.name} was not measured")
     maps: dict[str, MapRecord] = {}
@@ -204,8 +231,11 @@ def _entry(library: Library, prep: _Prepared) -> TextureEntry:
             continue
         src = s.maps[role]
         sha = prep.hashes[role]
-        rel = paths.stored_map(s.region, s.name, role, sha, src.suffix.lower())
-        _store_file(library, src, rel)
+        rel = _stored_rel(s, role, sha)
+        if staging is not None and rel in prep.staged:
+            commit_staged(staging, library, rel)
+        else:
+            _store_file(library, src, rel)
         info = m.infos[role]
         maps[role] = MapRecord(
             rel, sha, s.rel(src), info.width, info.height, info.channels, info.pixel_format, info.colour_space
@@ -262,11 +292,15 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
     with (
         progress.task("texture sets", total=len(sets), unit="sets") as task,
         ThreadPoolExecutor(max_workers=max(1, int(options.workers))) as pool,
+        contextlib.ExitStack() as stack,
     ):
+        staging: Path | None = None
         if options.client is not None:
-            # decoding and statistics on the cluster's workers; the region masks travel once per
-            # worker (scattered), each set's result (hashes, headers, statistics) comes back small
-            [shared] = options.client.scatter([(masks, known)], broadcast=True)
+            # decoding, statistics and copying on the cluster's workers; the region masks travel
+            # once per worker (scattered), each set's result (hashes, headers, statistics) comes
+            # back small, its maps wait in the staging area
+            staging = stack.enter_context(staging_area(library))
+            [shared] = options.client.scatter([(masks, known, library.root, staging)], broadcast=True)
             futures = options.client.map(_prepare_shared, sets, shared=shared, pure=False)
             prepared: Iterator[_Prepared] = (
                 f.result() for f in futures
@@ -307,7 +341,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
                 continue
             previous = catalog.entries.get(s.texture_id)
             try:
-                entry = _entry(library, prep)
+                entry = _entry(library, prep, staging)
             except OSError as exc:  # copying into the library failed: the library's problem, not the set's
                 raise library_write_error(exc, library.root) from None
             catalog.entries[s.texture_id] = entry
