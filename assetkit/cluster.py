@@ -32,16 +32,24 @@ from .progress import NULL_PROGRESS, ProgressSink
 # Workers started by hand (``dask worker``) should get the same environment (docs/distributed.md).
 WORKER_ENV = {"OPENIMAGEIO_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
-# What a LocalCluster's nannies give their worker processes (read when they are created):
+# What a LocalCluster's scheduler, nannies and worker processes read when they are created:
 # - pre-spawn environment without Dask's MALLOC_TRIM_THRESHOLD_=65536, which turns off glibc's
 #   dynamic mmap threshold, so every allocation over 128 KiB (a 1 MiB read buffer while
 #   hashing, a numpy temporary of a 2K map) becomes mmap + page faults + munmap: measured +80-100 %
 #   system time on hashing and texture statistics, the bulk of the 1-worker overhead;
 # - no statistical profiler (a thread sampling every task's stack every 10 ms), which serves
-#   the dashboard assetkit does not start.
+#   the dashboard assetkit does not start;
+# - slower housekeeping timers (event-loop tick 20 ms -> 1 s, system monitor 0.5 -> 2 s, memory
+#   monitor 0.1 -> 1 s): with Dask's defaults an idle 2-worker cluster burns 66 ms of CPU per
+#   second (scheduler and nannies 34, workers 32), 12 ms with these; over a long ingest that
+#   was most of the remaining 1-worker overhead. A worker over its memory limit is stopped up
+#   to a second later.
 WORKER_CONFIG = {
     "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
     "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
 }
 
 T = TypeVar("T")

@@ -9,8 +9,9 @@
    scheduler's cost per task (throughput of empty tasks) and one round trip (latency), the
    cluster's start-up (reported apart: a command pays it once), and the committer's serial part
    S = T(1 worker) - sum of task compute - tasks x scheduler cost.
-4. The model T(n) = S + C / n + N x o (C: summed task compute, N tasks, o: scheduler cost per
-   task), checked against the measured 2-worker time, and its prediction at 8, 32 and 128
+4. The model T(n) = max(S + C / n + N x o, S + N x p) (C: summed task compute, N tasks, o:
+   scheduler cost per task, p: the committing process's CPU per task), checked against the
+   measured 2-worker time, and its prediction at 8, 32 and 128
    workers for this run and for a large library (see docs/distributed.md for its assumptions).
 
 Each timed run follows a small warm-up on the same cluster (worker imports, OIIO plugins),
@@ -117,15 +118,19 @@ class Run:
     cpu: float  # CPU seconds of this process and (on a cluster) of every worker process
     tasks: int = 0  # cluster tasks it ran
     compute: float = 0.0  # seconds of task compute summed over the workers (wall, on the worker)
+    own_cpu: float = 0.0  # CPU seconds of this process alone: committer, client, scheduler, nannies
+
+
+def _own_cpu() -> float:
+    t = os.times()
+    return t.user + t.system
 
 
 def _cpu_seconds(client=None) -> float:
     """User + system CPU seconds of this process, plus every worker process of ``client``."""
-    t = os.times()
-    own = t.user + t.system
     if client is None:
-        return own
-    return own + sum(w.user + w.system for w in client.run(os.times).values())
+        return _own_cpu()
+    return _own_cpu() + sum(w.user + w.system for w in client.run(os.times).values())
 
 
 def timed(fn, *args) -> Run:
@@ -140,12 +145,13 @@ def timed_on_cluster(client, fn, *args) -> Run:
     the CPU seconds of this process and the workers (a figure the machine's load barely moves)."""
     from distributed import get_task_stream
 
-    cpu = _cpu_seconds(client)
+    cpu, own = _cpu_seconds(client), _own_cpu()
     with get_task_stream(client) as ts:
         wall = fn(*args, client)
+    own = _own_cpu() - own
     cpu = _cpu_seconds(client) - cpu
     compute = [sum(s["stop"] - s["start"] for s in rec["startstops"] if s["action"] == "compute") for rec in ts.data]
-    return Run(wall, cpu, len(compute), float(sum(compute)))
+    return Run(wall, cpu, len(compute), float(sum(compute)), own)
 
 
 def scheduler_costs(client, n: int = 500) -> tuple[float, float]:
@@ -165,9 +171,12 @@ def scheduler_costs(client, n: int = 500) -> tuple[float, float]:
     return per_task, float(np.median(trips))
 
 
-def model(serial: float, compute: float, tasks: int, overhead: float, workers: int) -> float:
-    """T(n) = S + C / n + N x o, but never less than one task's cost after S."""
-    return serial + max(compute / workers, compute / max(tasks, 1)) + tasks * overhead
+def model(serial: float, compute: float, tasks: int, overhead: float, workers: int, committer: float = 0.0) -> float:
+    """T(n) = S + C / n + N x o, but never less than one task's cost after S, nor than the
+    committing process's own work, N x ``committer`` (its CPU seconds per task: results taken,
+    folders renamed, plus the scheduler it hosts), after S."""
+    spread = serial + max(compute / workers, compute / max(tasks, 1)) + tasks * overhead
+    return max(spread, serial + tasks * committer)
 
 
 def main(argv=None) -> int:
@@ -208,7 +217,7 @@ def main(argv=None) -> int:
     (i1, q1, o1, r1, s1), (i2, q2, o2, r2, s2) = runs[1], runs[2]
     print(f"end of runs: {load()}")
 
-    def report(what: str, none: Run, one: Run, two: Run, target: bool) -> tuple[float, float, int]:
+    def report(what: str, none: Run, one: Run, two: Run, target: bool) -> tuple[float, float, int, float]:
         print(f"\n{what}")
         print(f"  wall: no Dask {none.wall:8.2f} s | 1 worker {one.wall:8.2f} s | 2 workers {two.wall:8.2f} s")
         print(f"  CPU:  no Dask {none.cpu:8.2f} s | 1 worker {one.cpu:8.2f} s | 2 workers {two.cpu:8.2f} s (all)")
@@ -225,22 +234,30 @@ def main(argv=None) -> int:
         print(
             f"  serial part S (walk, committer, catalog) {serial:.2f} s = {serial / one.wall:.0%} of the 1-worker time"
         )
-        pred2 = model(serial, one.compute, one.tasks, o1, 2)
+        p = one.own_cpu / max(one.tasks, 1)
+        print(
+            f"  committing process (committer, client, scheduler, nannies): {p * 1000:.1f} ms CPU per task; "
+            f"bounds the speed-up at {per / max(p, 1e-9):.0f}x"
+        )
+        pred2 = model(serial, one.compute, one.tasks, o1, 2, p)
         print(f"  model T(n) = S + C/n + N*o: T(2) predicted {pred2:.2f} s, measured {two.wall:.2f} s")
         print(
             "  predicted: "
-            + ", ".join(f"{n} workers {model(serial, one.compute, one.tasks, o1, n):.2f} s" for n in WORKER_COUNTS)
+            + ", ".join(f"{n} workers {model(serial, one.compute, one.tasks, o1, n, p):.2f} s" for n in WORKER_COUNTS)
         )
-        return serial, per, one.tasks
+        return serial, per, one.tasks, p
 
-    s_ing, per_ing, n_ing = report(f"[texture ingest, {args.count} x {args.size}^2]", none_ing, i1, i2, True)
-    s_qa, per_qa, n_qa = report(f"[QA hashing, {len(rels) / 16:g} GiB]", none_qa, q1, q2, True)
+    s_ing, per_ing, n_ing, p_ing = report(f"[texture ingest, {args.count} x {args.size}^2]", none_ing, i1, i2, True)
+    s_qa, per_qa, n_qa, p_qa = report(f"[QA hashing, {len(rels) / 16:g} GiB]", none_qa, q1, q2, True)
     print("\n[scheduler]")
     print(f"  cost per task (throughput of 500 empty tasks): {o1 * 1000:.2f} ms (1 worker), {o2 * 1000:.2f} ms (2)")
     print(f"  one round trip (submit -> result, median): {r1 * 1000:.2f} ms (1 worker), {r2 * 1000:.2f} ms (2)")
     print(f"  cluster start-up (not in the figures above): {s1:.2f} s (1 worker), {s2:.2f} s (2)")
 
-    print("\n[model at scale] T(n) = S + C/n + N*o, S scaled with the task count, o from the 1-worker run")
+    print(
+        "\n[model at scale] T(n) = max(S + C/n + N*o, S + N*p), S scaled with the task count, o and p from the"
+        " 1-worker run"
+    )
     big_sets = 100_000
     s_big = s_ing * big_sets / max(n_ing, 1)
     print(
@@ -250,7 +267,8 @@ def main(argv=None) -> int:
     print(
         "    "
         + ", ".join(
-            f"{n} workers {model(s_big, per_ing * big_sets, big_sets, o1, n) / 60:.1f} min" for n in WORKER_COUNTS
+            f"{n} workers {model(s_big, per_ing * big_sets, big_sets, o1, n, p_ing) / 60:.1f} min"
+            for n in WORKER_COUNTS
         )
     )
     tib_tasks = 10 * 4 * 1024  # 10 TiB in 256 MiB tasks
@@ -263,7 +281,8 @@ def main(argv=None) -> int:
     print(
         "    "
         + ", ".join(
-            f"{n} workers {model(s_tib, per_batch * tib_tasks, tib_tasks, o1, n) / 60:.1f} min" for n in WORKER_COUNTS
+            f"{n} workers {model(s_tib, per_batch * tib_tasks, tib_tasks, o1, n, p_qa) / 60:.1f} min"
+            for n in WORKER_COUNTS
         )
     )
     print(f"\nend: {load()}; the whole benchmark took {time.perf_counter() - started:.0f} s")
