@@ -230,6 +230,11 @@ def main(argv=None) -> int:
             f"  tasks {one.tasks}; compute per task {per * 1000:.1f} ms (1 worker), "
             f"{two.compute / max(two.tasks, 1) * 1000:.1f} ms (2 workers: > 1 worker means the cores are shared)"
         )
+        use1, use2 = one.compute / one.wall, two.compute / (2 * two.wall)
+        print(
+            f"  workers busy {use1:.0%} (1 worker), {use2:.0%} (2 workers) of the wall time: near 100 % with a"
+            " speed-up short of 2 means the tasks ran slower (cores shared), not that Dask left workers idle"
+        )
         serial = max(0.0, one.wall - one.compute - one.tasks * o1)
         print(
             f"  serial part S (walk, committer, catalog) {serial:.2f} s = {serial / one.wall:.0%} of the 1-worker time"
