@@ -16,6 +16,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ..atomic import atomic_folder, fsync_tree, prune_versions
 from ..errors import AssetkitError
 from ..hashing import combine_hashes, sha256_bytes, sha256_file
@@ -26,6 +28,7 @@ from ..safe_io import read_regular_bytes, rejection
 from ..staging import map_assets
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
+from .measure import measure_file
 from .paths import DATA, SIDECAR_SUFFIX, SOURCE_FOLDER, THUMBNAIL, is_map_file, version_dir
 from .sidecar import read_sidecar
 
@@ -89,12 +92,12 @@ def process_map(
     final = library.root / rel
     map_file, thumb_file = f"{rel}/{src.path.name}", f"{rel}/{THUMBNAIL}"
     if final.is_dir():  # stored before (version folders are never modified): measure the copy
-        header, rgb, stats = _measure(final / src.path.name)
+        header, stats, _ = _measure(final / src.path.name)
     else:
         with atomic_folder(final, sync=sync) as tmp:
             (tmp / src.path.name).write_bytes(data)
-            header, rgb, stats = _measure(tmp / src.path.name, src.path)
-            latlong.write_png(tmp / THUMBNAIL, latlong.tone_map(rgb))
+            header, stats, thumbnail = _measure(tmp / src.path.name, src.path)
+            latlong.write_png(tmp / THUMBNAIL, thumbnail)
     stored = {map_file: map_sha, thumb_file: sha256_file(library.root / thumb_file)}
     return EnvEntry(
         env_id=src.name,
@@ -111,13 +114,10 @@ def process_map(
     )
 
 
-def _measure(path: Path, named: Path | None = None):
-    """Decode, check and measure a map; errors name ``named`` (the source) when given.
-
-    Returns ``(header, pixels in the file's type (H, W, 3), stats)``: the checks and statistics
-    run in one blocked pass over the decoded pixels (:func:`latlong.measure_map`)."""
+def _measure(path: Path, named: Path | None = None) -> tuple[latlong.MapHeader, latlong.EnvStats, np.ndarray]:
+    """:func:`.measure.measure_file` and the not-black check: ``(header, stats, thumbnail)``."""
     try:
-        header, pixels = latlong.decode_map(path)
+        header, stats, thumbnail = measure_file(path, named)
     except AssetkitError as exc:
         if named is None:
             raise
@@ -125,9 +125,8 @@ def _measure(path: Path, named: Path | None = None):
         # a cluster): the message names the source, the same every run and every worker count
         exc.message, exc.path = exc.message.replace(str(path), str(named)), str(named)
         raise
-    stats = latlong.measure_map(pixels, named or path)[1]
     latlong.check_not_black(stats, named or path)
-    return header, pixels, stats
+    return header, stats, thumbnail
 
 
 def _ingested_message(e: EnvEntry) -> str:
