@@ -7,15 +7,12 @@ cluster start and every wait is bounded in time.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -27,6 +24,7 @@ from assetkit.cluster import dask_client, map_ordered
 from assetkit.errors import BadArgument, BadManifest
 from assetkit.recipes.params import RecipeParams
 from assetkit.recipes.shards import merge_manifest, write_recipes
+from tests.dask_fixtures import kill_a_busy_worker
 
 distributed = pytest.importorskip("distributed", reason="dask[distributed] is not installed (assetkit[dask])")
 
@@ -107,42 +105,15 @@ def test_merge_refuses_what_is_not_one_run(default_lib, tmp_path):
         write_recipes(default_lib, PARAMS, out, shard_index=4)
 
 
-@contextlib.contextmanager
-def _kills_a_busy_worker(c, timeout: float = 120.0):
-    """SIGKILL the process of the first worker seen running a task, while the block runs;
-    afterwards check that one was killed and that its nanny started a new process."""
-    pids = c.run(os.getpid)  # {worker address: pid}
-    killed: list[int] = []
-    done = threading.Event()
-
-    def kill_when_busy():
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and not done.is_set():
-            for addr, keys in c.processing().items():  # {worker address: [task keys]}
-                if keys and addr in pids:
-                    os.kill(pids[addr], signal.SIGKILL)
-                    killed.append(pids[addr])
-                    return
-            time.sleep(0.01)
-
-    killer = threading.Thread(target=kill_when_busy, daemon=True)
-    killer.start()
-    try:
-        yield
-    finally:
-        done.set()
-        killer.join(10)
-    assert killed, "no worker was seen busy, so none was killed"
-    c.wait_for_workers(len(pids), timeout=60)
-    assert killed[0] not in c.run(os.getpid).values()  # the nanny started a new process
-
-
 def test_a_killed_worker_is_replaced_and_the_bytes_do_not_change(default_lib, reference, tmp_path):
     """SIGKILL one worker process while it writes a shard: Dask reruns its tasks elsewhere."""
     out = tmp_path / "rec"
     params = RecipeParams(n=240, seed=11, shards=4, frames_per_identity=2)
-    with dask_client(workers=2) as c, _kills_a_busy_worker(c):
-        write_recipes(default_lib, params, out, client=c)
+    with dask_client(workers=2) as c:
+        with kill_a_busy_worker(c, poll=0.02) as killed:
+            write_recipes(default_lib, params, out, client=c)
+        assert killed, "no worker was seen busy, so none was killed"
+        assert killed[0] not in c.run(os.getpid).values()  # the nanny started a new process
     assert _files(out) == reference
 
 
@@ -420,8 +391,11 @@ def test_a_killed_worker_during_ingest_changes_no_byte(asset_sources, asset_refe
     from assetkit.library import Library
 
     lib = Library(tmp_path / "lib")
-    with dask_client(workers=2) as c, _kills_a_busy_worker(c):
-        report = ingest(lib, asset_sources, IngestOptions(workers=1, client=c))
+    with dask_client(workers=2) as c:
+        with kill_a_busy_worker(c) as killed:
+            report = ingest(lib, asset_sources, IngestOptions(workers=1, client=c))
+        assert killed, "no worker was seen busy, so none was killed"
+        assert killed[0] not in c.run(os.getpid).values()  # the nanny started a new process
     assert _ingest_result(lib, report) == asset_reference
 
 
@@ -436,7 +410,9 @@ def test_a_killed_worker_during_qa_hashing_changes_no_finding(default_lib, tmp_p
     lib = Library(tmp_path / "lib")
     shutil.copytree(default_lib.root, lib.root, ignore=shutil.ignore_patterns("sources"))
     alone = run_qa(lib, ["integrity"], use_hash_cache=False)
-    with dask_client(workers=2) as c, _kills_a_busy_worker(c):
-        spread = run_qa(lib, ["integrity"], use_hash_cache=False, client=c)
+    with dask_client(workers=2) as c:
+        with kill_a_busy_worker(c) as killed:
+            spread = run_qa(lib, ["integrity"], use_hash_cache=False, client=c)
+        assert killed, "no worker was seen busy, so none was killed"
     assert report_to_json(spread) == report_to_json(alone)
     assert spread.hashed_files == alone.hashed_files > 50
