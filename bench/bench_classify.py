@@ -9,19 +9,22 @@ threads, prints wall time and peak RSS of each and whether the stored classes (`
 ``tpose_prob.npy``, ``model.npz``, ``meta.json``) are byte-identical. Baseline from the same
 run: one pass over every frame that reads the pose column and computes the 6D features and
 joint angles (the I/O and feature cost any classifier pays), as its own process. Target:
-<= 30 s on 2 M frames.
+<= 30 s on 2 M frames. Wall and CPU seconds are printed with the 1-minute load average (CPU
+seconds vary less on a shared machine); the last line gives the fitting method recorded with
+the classes and the share of frames in T-pose classes.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from paper_library import DEFAULT_OUT, ensure_paper_library  # noqa: E402
-from timing import timed  # noqa: E402
+from timing import measured  # noqa: E402
 
 FILES = ("class.npy", "tpose_prob.npy", "model.npz", "meta.json")
 
@@ -58,18 +61,27 @@ def main() -> None:
     print(
         f"library: {lib} ({frames:,} frames); machine: {os.cpu_count()} cores, shared (load {os.getloadavg()[0]:.1f})"
     )
-    wall_b, rss_b = timed([sys.executable, "-c", BASELINE, str(lib)])
-    print(f"baseline feature pass      {wall_b:7.2f} s   peak RSS {rss_b:7.0f} MiB")
+    wall_b, rss_b, cpu_b = measured([sys.executable, "-c", BASELINE, str(lib)])
+    print(
+        f"baseline feature pass      {wall_b:7.2f} s   peak RSS {rss_b:7.0f} MiB   CPU {cpu_b:6.2f} s   "
+        f"(load {os.getloadavg()[0]:.1f})"
+    )
     digests = {}
     for threads in ("1", "2"):
         os.environ["OMP_NUM_THREADS"] = os.environ["OPENBLAS_NUM_THREADS"] = threads
-        wall, rss = timed([*base_cmd, "classify-poses", "--library", str(lib)])
+        wall, rss, cpu = measured([*base_cmd, "classify-poses", "--library", str(lib)])
         digests[threads] = digest(lib / "data" / "poses" / "classes")
         print(
             f"classify-poses ({threads} thread{'s' if threads != '1' else ' '}) {wall:7.2f} s   peak RSS {rss:7.0f} MiB"
-            f"   ({wall / wall_b:.2f}x the feature pass; target <= 30 s)"
+            f"   CPU {cpu:6.2f} s   ({wall / wall_b:.2f}x the feature pass, CPU {cpu / cpu_b:.2f}x; target <= 30 s; "
+            f"load {os.getloadavg()[0]:.1f})"
         )
     print(f"byte-identical for 1 and 2 threads: {digests['1'] == digests['2']}")
+    meta = json.loads((lib / "data" / "poses" / "classes" / "meta.json").read_text())
+    print(
+        f"fit method {meta['fit_method']}; T-pose classes {meta['tpose_classes']} holding "
+        f"{meta['tpose_share']:.1%} of the frames; end load {os.getloadavg()[0]:.1f}"
+    )
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_sample_poses import same_stamp, sampling_library  # noqa: E402
 from paper_library import DEFAULT_FRAMES, DEFAULT_OUT  # noqa: E402
-from timing import ASSETKIT, timed  # noqa: E402
+from timing import ASSETKIT, measured  # noqa: E402
 
 TARGET_S, TARGET_MIB, TARGET_BIG_S = 2.0, 600.0, 90.0
 
@@ -106,28 +106,31 @@ def main() -> int:
     )
     poses_out = args.out_dir / "recipes-baseline.parquet"
     for rep in range(args.reps):
-        wall, rss = timed([*ASSETKIT, "sample-poses", "--library", str(lib), "--n", "100000", "--out", str(poses_out)])
-        base = wall
+        cmd = [*ASSETKIT, "sample-poses", "--library", str(lib), "--n", "100000", "--out", str(poses_out)]
+        wall, rss, cpu = measured(cmd)
+        base, base_cpu = wall, cpu
         print(
-            f"baseline sample-poses --n 100000                {wall:6.2f} s  peak RSS {rss:5.0f} MiB  "
+            f"baseline sample-poses --n 100000           {wall:6.2f} s  peak RSS {rss:5.0f} MiB  CPU {cpu:5.2f} s "
             f"(run {rep + 1}; {load()})",
             flush=True,
         )
         for f in (1, 5):
             cmd = [*ASSETKIT, "sample", "--library", str(lib), "--n", "100000", "--frames-per-identity", str(f)]
-            wall, rss = timed([*cmd, "--out", str(out)])
+            wall, rss, cpu = measured([*cmd, "--out", str(out)])
             print(
-                f"sample --n 100000 --frames-per-identity {f}       {wall:6.2f} s  peak RSS {rss:5.0f} MiB  "
-                f"({wall / base:.2f}x sample-poses; target <= {TARGET_S:g} s, <= {TARGET_MIB:.0f} MiB; "
+                f"sample --n 100000 --frames-per-identity {f} {wall:6.2f} s  peak RSS {rss:5.0f} MiB  CPU {cpu:5.2f} s "
+                f"({wall / base:.2f}x sample-poses, CPU {cpu / base_cpu:.2f}x; target <= {TARGET_S:g} s, "
+                f"<= {TARGET_MIB:.0f} MiB; "
                 f"output {output_digest(out)}; {load()})",
                 flush=True,
             )
     poses_out.unlink(missing_ok=True)
     if args.big:
         cmd = [*ASSETKIT, "sample", "--library", str(lib), "--n", str(args.big), "--shards", "8"]
-        wall, rss = timed([*cmd, "--frames-per-identity", "5", "--out", str(out)])
+        wall, rss, cpu = measured([*cmd, "--frames-per-identity", "5", "--out", str(out)])
         print(
             f"sample --n {args.big:,} --shards 8 --frames-per-identity 5  {wall:6.1f} s  peak RSS {rss:5.0f} MiB  "
+            f"CPU {cpu:6.1f} s  "
             f"({args.big / wall:,.0f} rows/s; target <= {TARGET_BIG_S:g} s; output {output_digest(out)}; {load()})",
             flush=True,
         )

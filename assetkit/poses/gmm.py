@@ -49,18 +49,31 @@ class Mixture:
             - 0.5 * d * np.log(2 * np.pi)
             + np.log(np.diagonal(self._prec_chol, axis1=1, axis2=2)).sum(axis=1)
         )
+        m = self.weights.size
+        self._stacked = np.ascontiguousarray(self._prec_chol.transpose(1, 0, 2).reshape(d, m * d))  # (d, M d)
+        self._offsets = np.einsum("kd,kde->ke", self.means, self._prec_chol).reshape(m * d)
 
     @property
     def n_components(self) -> int:
         return int(self.weights.size)
 
     def log_joint(self, z: np.ndarray) -> np.ndarray:
-        """(n, d) -> (n, M) ``log(weight_m N(z | mean_m, cov_m))``."""
+        """(n, d) -> (n, M) ``log(weight_m N(z | mean_m, cov_m))``.
+
+        The whitened offsets of all components come from one GEMM per block of rows,
+        ``z @ [P_1 .. P_M] - [mu_1 P_1 .. mu_M P_M]`` (``P_m`` the precision's Cholesky
+        factor), instead of M passes of ``(z - mu_m) @ P_m``: the E step over every frame of
+        a library is memory-bound, and this reads ``z`` once."""
         z = np.asarray(z, dtype=np.float64)
-        logp = np.empty((z.shape[0], self.weights.size))
-        for k in range(self.weights.size):
-            y = (z - self.means[k]) @ self._prec_chol[k]
-            logp[:, k] = self._log_norm[k] - 0.5 * np.einsum("ij,ij->i", y, y)
+        m, d = self.means.shape
+        logp = np.empty((z.shape[0], m))
+        for a in range(0, z.shape[0], BLOCK):
+            y = z[a : a + BLOCK] @ self._stacked
+            y -= self._offsets
+            y *= y
+            np.sum(y.reshape(-1, m, d), axis=2, out=logp[a : a + BLOCK])
+        logp *= -0.5
+        logp += self._log_norm
         return logp
 
     def predict_proba(self, z: np.ndarray) -> np.ndarray:
@@ -111,7 +124,9 @@ def m_step(z: np.ndarray, resp: np.ndarray, reg: float) -> Mixture:
     covs = np.empty((nk.size, d, d))
     for k in range(nk.size):
         diff = z - means[k]
-        covs[k] = (resp[:, k] * diff.T) @ diff / nk[k]
+        weighted = diff.T * resp[:, k]
+        covs[k] = weighted @ diff
+        covs[k] /= nk[k]
         covs[k].flat[:: d + 1] += reg
     return Mixture(nk / n, means, covs)
 
