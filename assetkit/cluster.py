@@ -19,11 +19,38 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
 from .errors import BadArgument
 from .progress import NULL_PROGRESS, ProgressSink
+
+# One core per worker process (threads_per_worker=1): libraries' own thread pools get one
+# thread too, or N workers on N cores start N x cores threads. Dask already sets the BLAS and
+# OpenMP ones (distributed.nanny.pre-spawn-environ); OpenImageIO's pool is assetkit's to set.
+# Workers started by hand (``dask worker``) should get the same environment (docs/distributed.md).
+WORKER_ENV = {"OPENIMAGEIO_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+# What a LocalCluster's scheduler, nannies and worker processes read when they are created:
+# - pre-spawn environment without Dask's MALLOC_TRIM_THRESHOLD_=65536, which turns off glibc's
+#   dynamic mmap threshold, so every allocation over 128 KiB (a 1 MiB read buffer while
+#   hashing, a numpy temporary of a 2K map) becomes mmap + page faults + munmap: measured +80-100 %
+#   system time on hashing and texture statistics, the bulk of the 1-worker overhead;
+# - no statistical profiler (a thread sampling every task's stack every 10 ms), which serves
+#   the dashboard assetkit does not start;
+# - slower housekeeping timers (event-loop tick 20 ms -> 1 s, system monitor 0.5 -> 2 s, memory
+#   monitor 0.1 -> 1 s): with Dask's defaults an idle 2-worker cluster burns 66 ms of CPU per
+#   second (scheduler and nannies 34, workers 32), 12 ms with these; over a long ingest that
+#   was most of the remaining 1-worker overhead. A worker over its memory limit is stopped up
+#   to a second later.
+WORKER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -60,23 +87,59 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
         try:
             yield client
         finally:
-            client.close()
+            with _quiet_logs():
+                client.close()
         return
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
+    import dask
+
+    with warnings.catch_warnings(), dask.config.set(WORKER_CONFIG):
+        # no dashboard; the scheduler's HTTP health endpoint takes any free port, not 8787
+        warnings.filterwarnings("ignore", message="Port 8787 is already in use")
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+            env=WORKER_ENV,
+        )
     try:
         client = Client(cluster)
+        from .cluster_plugins import QuietWorkerLogs
+
+        client.register_plugin(QuietWorkerLogs())
         try:
             yield client
         finally:
-            client.close()
+            with _quiet_logs():
+                client.close()
     finally:
-        cluster.close()
+        with _quiet_logs():
+            cluster.close()
+
+
+@contextlib.contextmanager
+def _quiet_logs() -> Iterator[None]:
+    """``distributed`` and ``tornado`` log only CRITICAL meanwhile: closing a cluster whose
+    workers are still busy (the command failed or was interrupted) logs closed comms
+    (CommClosedError tracebacks) that say nothing to the user."""
+    loggers = [logging.getLogger(n) for n in ("distributed", "tornado")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
+
+
+def import_on_workers(client: Any, modules: tuple[str, ...]) -> None:
+    """Import ``modules`` in the main thread of every worker of ``client``'s cluster, present
+    and future (:class:`assetkit.cluster_plugins.MainThreadImports`); registered once."""
+    from .cluster_plugins import MainThreadImports
+
+    client.register_plugin(MainThreadImports(modules))
 
 
 def map_ordered(
