@@ -174,3 +174,15 @@ def test_cli_shards_merge_and_errors(lib, reference, tmp_path):
     assert _files(out) == files
     with pytest.raises(BadManifest, match="no shard manifests"):  # merged: its parts are gone
         api_merge(out)
+
+
+@pytest.mark.dask
+def test_shards_on_a_cluster_give_the_same_bytes(lib, reference, tmp_path):
+    """With a Dask client each shard is one task, written by a worker: the same folder."""
+    pytest.importorskip("distributed", reason="dask[distributed] is not installed (assetkit[dask])")
+    from assetkit.cluster import dask_client
+
+    files, _ = reference
+    with dask_client(workers=2) as client:
+        write_pose_shards(lib, PoseSampleParams(**PARAMS), tmp_path / "p", K, client=client)
+    assert _files(tmp_path / "p") == files
