@@ -69,9 +69,11 @@ def test_workers_write_the_same_bytes_as_the_threads(tree, reference, tmp_path, 
         with distributed.get_task_stream(client) as stream:
             report = ingest(lib, [tree], IngestOptions(workers=1, client=client))
     assert (_library_bytes(lib), _outcomes(report)) == reference
-    # the files were read on the workers (one task per file), not in this process
-    tasks = [t for t in stream.data if t["key"].startswith("prepare_pose_file")]
-    assert len(tasks) == 20
+    # the files were read on the workers (runs of consecutive files, at least one per worker
+    # and more when there are enough files), not in this process
+    tasks = [t for t in stream.data if t["key"].startswith("prepare_pose_files")]
+    assert 2 <= len(tasks) <= 20
+    assert len({t["worker"] for t in tasks}) == workers
     assert not lib.path(paths.STAGING).exists()  # staged frames appended and removed
 
 

@@ -319,3 +319,15 @@ def test_the_plain_header_parser_reads_what_numpy_reads(shape, dtype, fortran):
         assert np.dtype(dtype).kind in "US"
     else:
         assert got[:3] == ref and got[3] == fp.tell() == len(head)
+
+
+def test_dask_batches_are_runs_of_consecutive_files_covering_each_once():
+    from assetkit.poses.ingest import BATCH_FILES, _batches
+
+    sizes = [5, 1, 0, 90, 3, 3, 3, 40, 2, 1] * 60
+    todo = [i for i in range(len(sizes)) if i % 7 != 3]  # some files skipped by their stat
+    for slots in (1, 2, 8):
+        batches = _batches(todo, sizes, slots)
+        assert [i for b in batches for i in b] == todo
+        assert len(batches) >= 2 * slots and all(len(b) <= BATCH_FILES for b in batches)
+    assert _batches([], sizes, 2) == []

@@ -52,6 +52,7 @@ from .prepare import (
     Rejection,
     is_unchanged,
     prepare_pose_file,
+    prepare_pose_files,
     read_pose_bytes,
 )
 from .readers import read_source
@@ -76,6 +77,10 @@ def source_key(sf: SourceFile, dataset_flag: str | None) -> tuple[str, str, str,
     return "/".join([dataset, *inner[:-1], stem]), dataset, subject, stem
 
 
+BATCH_BYTES = 64 << 20  # source bytes per Dask task (about 40 paper-library takes)
+BATCH_FILES = 256
+
+
 class _Done:
     """An already-known result, for files that need no reading (same ``.result()`` as a future)."""
 
@@ -91,13 +96,15 @@ def _prepared_in_order(
     keys: list[str],
     known: dict[str, Known],
     skip: list[str | None],
+    sizes: list[int],
     params: ReadParams,
     options: IngestOptions,
     staging: Path | None,
 ):
     """``(index, Prepared)`` per file in input order: ``skip[i]`` (the catalogued sha256 of a
     file unchanged by its stat) needs no reading; the others run :func:`prepare_pose_file` on
-    reader threads, or on the Dask workers of ``options.client`` (staging their frames)."""
+    reader threads, or on the Dask workers of ``options.client`` (staging their frames), in
+    batches of consecutive files (:func:`_batches`)."""
     client = options.client
     if client is None:
         workers = max(1, int(options.workers))
@@ -112,15 +119,49 @@ def _prepared_in_order(
         return
     assert staging is not None
     slots = max(1, sum(client.nthreads().values()))
+    todo = [i for i in range(len(files)) if skip[i] is None]
 
-    def submit_task(i: int) -> Any:
-        if skip[i] is not None:
-            return _Done(Prepared(skip[i], None))
+    def submit_batch(batch: list[int]) -> Any:
         return client.submit(
-            prepare_pose_file, files[i].path, known.get(keys[i]), params, staging / f"{i:06d}.frames", pure=False
+            prepare_pose_files,
+            [files[i].path for i in batch],
+            [known.get(keys[i]) for i in batch],
+            params,
+            [staging / f"{i:06d}.frames" for i in batch],
+            pure=False,
         )
 
-    yield from in_order(submit_task, range(len(files)), 4 * slots)
+    done = 0
+    for batch, results in in_order(submit_batch, _batches(todo, sizes, slots), 2 * slots):
+        for i, prepared in zip(batch, results, strict=True):
+            while done < i:  # files before it that needed no reading
+                yield done, Prepared(skip[done], None)
+                done += 1
+            yield i, prepared
+            done = i + 1
+    for i in range(done, len(files)):
+        yield i, Prepared(skip[i], None)
+
+
+def _batches(todo: list[int], sizes: list[int], slots: int) -> list[list[int]]:
+    """``todo`` in runs of consecutive files, one Dask task each (a task per small file costs
+    more in scheduling than in reading): each run closes once it holds a quarter of a worker
+    slot's share of the source bytes (about ``4 * slots`` runs, so every worker has several),
+    :data:`BATCH_BYTES` or :data:`BATCH_FILES`, whichever comes first."""
+    total = sum(sizes[i] for i in todo)
+    target = max(1, min(BATCH_BYTES, total // (4 * slots)))
+    batches: list[list[int]] = []
+    run: list[int] = []
+    held = 0
+    for i in todo:
+        run.append(i)
+        held += sizes[i]
+        if held >= target or len(run) >= BATCH_FILES:
+            batches.append(run)
+            run, held = [], 0
+    if run:
+        batches.append(run)
+    return batches
 
 
 class _ShapeLookup:
@@ -198,7 +239,8 @@ def ingest_pose_files(
             progress.task("files", total=len(files), unit="files") as ftask,
             progress.task("source frames", unit="frames") as frtask,
         ):
-            results = _prepared_in_order(files, keys, known, skip, params, options, staging)
+            sizes = [st.size if st is not None else 0 for st in stats]
+            results = _prepared_in_order(files, keys, known, skip, sizes, params, options, staging)
             for i, prepared in results:
                 sf, key, (_, dataset, subject, name) = files[i], keys[i], keyed[i]
                 sha, rec = prepared.sha256, prepared.record

@@ -205,6 +205,13 @@ def prepare_pose_file(path: Path, prev: Known | None, params: ReadParams, stage_
     return Prepared(sha, prepared)
 
 
+def prepare_pose_files(
+    paths: list[Path], prevs: list[Known | None], params: ReadParams, stage_to: list[Path]
+) -> list[Prepared]:
+    """:func:`prepare_pose_file` of each file in turn (one Dask task for a run of files)."""
+    return [prepare_pose_file(p, prev, params, st) for p, prev, st in zip(paths, prevs, stage_to, strict=True)]
+
+
 def _prepare_motion(m: Motion, params: ReadParams, path: Path) -> PreparedMotion:
     if m.fps is None:  # readers give every motion a rate (the file's or --source-fps) or reject it
         raise BadFrameRate("motion has no frame rate", path=path)
