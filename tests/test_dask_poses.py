@@ -20,6 +20,7 @@ from assetkit.cluster import dask_client
 from assetkit.ingest import IngestOptions, ingest
 from assetkit.library import Library
 from assetkit.poses import paths
+from assetkit.staging import STAGING_PREFIX
 from tests.conftest import make_tree, smplh_npz
 from tests.dask_fixtures import kill_a_busy_worker
 from tests.ingest_fixtures import mixed_pose_tree
@@ -38,6 +39,13 @@ def _library_bytes(lib: Library) -> dict[str, bytes]:
         for p in sorted(lib.root.rglob("*"))
         if p.is_file() and p.name not in (".assetkit.lock", "source-stats.json")
     }
+
+
+def _staged(lib: Library) -> list[Path]:
+    """Everything in the library's staging areas (``data/.tmp-staging-*``, assetkit.staging)."""
+    return [p for area in lib.path("data").glob(STAGING_PREFIX + "*") for p in area.rglob("*")] + list(
+        lib.path("data").glob(STAGING_PREFIX + "*")
+    )
 
 
 def _outcomes(report) -> list[tuple]:
@@ -74,7 +82,7 @@ def test_workers_write_the_same_bytes_as_the_threads(tree, reference, tmp_path, 
     tasks = [t for t in stream.data if t["key"].startswith("prepare_pose_files")]
     assert 2 <= len(tasks) <= 20
     assert len({t["worker"] for t in tasks}) == workers
-    assert not lib.path(paths.STAGING).exists()  # staged frames appended and removed
+    assert not _staged(lib)  # staged frames appended, the staging area removed
 
 
 def test_reingest_on_the_cluster_reads_only_what_changed(tree, tmp_path):
@@ -138,7 +146,7 @@ def test_a_committer_killed_mid_run_commits_nothing(tree, reference, tmp_path):
         while not marker.exists():
             assert proc.poll() is None and time.monotonic() < deadline, "the ingest did not reach the pause"
             time.sleep(0.05)
-        while not any(lib.path(paths.STAGING).rglob("*.frames")):  # the workers stage ahead of the committer
+        while not any(p.suffix == ".frames" for p in _staged(lib)):  # the workers stage ahead of the committer
             assert time.monotonic() < deadline, (
                 f"no staged frames appeared in the library: {sorted(lib.root.rglob('*'))}"
             )
@@ -150,5 +158,5 @@ def test_a_committer_killed_mid_run_commits_nothing(tree, reference, tmp_path):
     assert not list(lib.path(paths.STORE).glob("seg-*"))
     assert "sequenceId" not in lib.catalog("poses").read_text()
     report = ingest(lib, [tree], IngestOptions(workers=2))  # the next ingest sweeps the leftovers
-    assert not lib.path(paths.STAGING).exists()
+    assert not _staged(lib)
     assert (_library_bytes(lib), _outcomes(report)) == reference

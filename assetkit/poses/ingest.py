@@ -15,10 +15,9 @@ files are swept by the next ingest).
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
-import secrets
-import shutil
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path, PurePosixPath
 from typing import Any
@@ -33,6 +32,7 @@ from ..library import Library
 from ..ordered import in_order
 from ..progress import ProgressSink
 from ..safe_io import library_write_error
+from ..staging import staging_area
 from . import paths
 from .catalog import (
     PoseCatalog,
@@ -187,18 +187,6 @@ class _ShapeLookup:
         return self.cache[folder]
 
 
-def _new_staging(library: Library, client: Any) -> Path | None:
-    """A fresh staging folder for this run's workers (None without Dask). Folders of earlier
-    runs are removed first: the caller holds the lock, so no other ingest is using them."""
-    root = library.path(paths.STAGING)
-    shutil.rmtree(root, ignore_errors=True)
-    if client is None:
-        return None
-    folder = root / f"run-{secrets.token_hex(6)}"
-    folder.mkdir(parents=True)
-    return folder
-
-
 def ingest_pose_files(
     library: Library, files: list[SourceFile], options: IngestOptions, progress: ProgressSink
 ) -> list[Outcome]:
@@ -233,7 +221,8 @@ def ingest_pose_files(
     seen: dict[str, str] = {}
     verified: dict[str, tuple[SourceStat, str]] = {}  # key -> (stat, sha) read or skipped this run
     changed = False
-    staging = _new_staging(library, options.client)
+    stack = contextlib.ExitStack()  # the staging area workers write frames into (with Dask)
+    staging = stack.enter_context(staging_area(library)) if options.client is not None else None
     try:
         with (
             progress.task("files", total=len(files), unit="files") as ftask,
@@ -330,8 +319,7 @@ def ingest_pose_files(
             writer.abort()
         raise
     finally:
-        if staging is not None:
-            shutil.rmtree(staging.parent, ignore_errors=True)
+        stack.close()  # removes the staging area with anything a failed run left in it
     _record_stats(library, catalog, recorded, verified)
     _gc_libraries(library, catalog)
     collect_betas_garbage(library, catalog)

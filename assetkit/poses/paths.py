@@ -25,7 +25,6 @@ BETAS = f"{DATA}/betas"  # beta vectors longer than the layer's 16, <sha256 of f
 CLASSES = f"{DATA}/classes"  # fitted T-pose/GMM classes
 CATALOG_INDEX = f"{DATA}/catalog-index.json"  # JSON index of poses.usda, keyed by its sha256
 SOURCE_STATS = f"{DATA}/source-stats.json"  # stat of each ingested source file (skip unchanged)
-STAGING = f"{DATA}/staging"  # frames Dask workers read and resampled, until the committer appends them
 
 
 def store_dir(library: Library) -> Path:
