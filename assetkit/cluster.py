@@ -23,7 +23,7 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
-from .errors import BadArgument
+from .errors import BadArgument, ClusterError
 from .progress import NULL_PROGRESS, ProgressSink
 
 # One core per worker process (threads_per_worker=1): libraries' own thread pools get one
@@ -85,7 +85,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
         except OSError as exc:
             raise BadArgument(f"no Dask scheduler answers at {scheduler} ({exc})") from None
         try:
-            yield client
+            with cluster_failures(scheduler):
+                yield client
         finally:
             with _quiet_logs():
                 client.close()
@@ -109,13 +110,45 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
 
         client.register_plugin(QuietWorkerLogs())
         try:
-            yield client
+            with cluster_failures(f"the local cluster of {workers} worker(s)"):
+                yield client
         finally:
             with _quiet_logs():
                 client.close()
     finally:
         with _quiet_logs():
             cluster.close()
+
+
+@contextlib.contextmanager
+def cluster_failures(where: str) -> Iterator[None]:
+    """Raise the cluster's own failures inside the block as :class:`ClusterError` naming
+    ``where`` (the scheduler address or the local cluster), so a command reports them as it
+    reports any error: a task whose workers kept dying (``KilledWorker``, after Dask's
+    retries), a cancelled task, a lost scheduler connection. A task's own exceptions (a full
+    library disk, an ``AssetkitError``) pass through unchanged."""
+    from concurrent.futures import CancelledError
+
+    from distributed import KilledWorker
+    from distributed.comm.core import CommClosedError
+
+    try:
+        yield
+    except KilledWorker as exc:
+        raise ClusterError(
+            f"{where}: a task's workers died {_retries()} times running it ({exc}); "
+            "a worker out of memory is the usual cause (fewer workers, or more memory each)"
+        ) from None
+    except CancelledError as exc:
+        raise ClusterError(f"{where}: a task was cancelled ({exc or 'by the scheduler'})") from None
+    except CommClosedError as exc:
+        raise ClusterError(f"{where}: lost the connection to the scheduler ({exc})") from None
+
+
+def _retries() -> int:
+    import dask
+
+    return int(dask.config.get("distributed.scheduler.allowed-failures")) + 1
 
 
 @contextlib.contextmanager

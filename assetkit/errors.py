@@ -133,6 +133,11 @@ class BadOutput(BadArgument):
     directory where a file goes; a file where a folder goes)."""
 
 
+class ClusterError(AssetkitError):
+    """The Dask cluster failed the run: a task's workers kept dying (Dask gave up retrying),
+    the scheduler went away, or a task was cancelled. Nothing of the run is committed."""
+
+
 class InsufficientData(AssetkitError):
     """Too few rows, or too little variation (zero variance, rank-deficient basis), for a fit."""
 

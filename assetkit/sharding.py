@@ -116,6 +116,26 @@ def _parts(out_dir: Path) -> list[Path]:
     return parts
 
 
+def _check_part(path: Path, manifest: dict) -> None:
+    """A shard manifest lists one shard: its file (a plain name in the folder), sha256, rows
+    ``[start, stop)`` and a counts object; raises :class:`~assetkit.errors.BadManifest` naming
+    the field that is missing or mistyped (a hand-edited or truncated part must not traceback)."""
+    shards = manifest.get("shards")
+    if not isinstance(shards, list) or len(shards) != 1 or not isinstance(shards[0], dict):
+        raise BadManifest("a shard manifest lists exactly one shard", path=path)
+    entry = shards[0]
+    name = entry.get("file")
+    if not isinstance(name, str) or not name or Path(name).name != name or name in (".", ".."):
+        raise BadManifest(f"shard entry's file must be a plain file name, got {name!r}", path=path)
+    if not isinstance(entry.get("sha256"), str):
+        raise BadManifest("shard entry lacks its sha256", path=path)
+    rows = entry.get("rows")
+    if not (isinstance(rows, list) and len(rows) == 2 and all(type(r) is int for r in rows)):
+        raise BadManifest(f"shard entry's rows must be [start, stop], got {rows!r}", path=path)
+    if not isinstance(manifest.get("counts"), dict):
+        raise BadManifest("shard manifest lacks its counts", path=path)
+
+
 def merge_parts(out_dir: Path, kind: ShardedTable) -> dict:
     """Assemble and commit ``manifest.json`` of ``out_dir`` from its shard manifests.
 
@@ -125,12 +145,14 @@ def merge_parts(out_dir: Path, kind: ShardedTable) -> dict:
     loaded = []
     for p in _parts(out_dir):
         m = kind.read(p)
-        if len(m.get("shards") or []) != 1:
-            raise BadManifest("a shard manifest lists exactly one shard", path=p)
+        _check_part(p, m)
         loaded.append((p, m))
     first_path, first = loaded[0]
     same = {k: v for k, v in first.items() if k not in ("shards", "counts")}
-    plans = kind.plans(first)
+    try:
+        plans = kind.plans(first)
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise BadManifest(f"shard manifest lacks or mistypes the field {exc}", path=first_path) from None
     plan_index = {rows: k for k, rows in enumerate(plans)}
     by_index: dict[int, tuple[Path, dict]] = {}
     for p, m in loaded:
@@ -147,14 +169,18 @@ def merge_parts(out_dir: Path, kind: ShardedTable) -> dict:
     missing = [k for k in range(len(plans)) if k not in by_index]
     if missing:
         raise BadManifest(f"shards {missing} of {len(plans)} are not written yet (`{kind.writer}`)", path=out_dir)
-    counts = kind.zero_counts(first)
     entries = []
     for k in range(len(plans)):
         p, m = by_index[k]
         entry = m["shards"][0]
         if not (out_dir / entry["file"]).is_file() or sha256_file(out_dir / entry["file"]) != entry["sha256"]:
             raise BadManifest(f"shard file {entry['file']} is missing or differs from its manifest", path=p)
-        kind.add_counts(counts, m["counts"])
+        try:
+            if k == 0:
+                counts = kind.zero_counts(first)
+            kind.add_counts(counts, m["counts"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise BadManifest(f"shard manifest's counts lack or mistype {exc}", path=p) from None
         entries.append(entry)
     manifest = {**same, "counts": counts, "shards": entries}
     commit_manifest(out_dir, manifest)

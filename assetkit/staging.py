@@ -74,6 +74,19 @@ def sweep_staging(library: Library) -> list[Path]:
     return removed
 
 
+def staged_parent(staging: Path, rel: str) -> Path:
+    """The folder of ``staging/rel``, created one level at a time **below** ``staging`` but
+    never ``staging`` itself: a worker still running after its committer gave up (and removed
+    the staging area) gets :class:`FileNotFoundError` instead of recreating the area — which
+    no one would remove — and filling it."""
+    folder = staging
+    for part in Path(rel).parent.parts:
+        folder = folder / part
+        with contextlib.suppress(FileExistsError):
+            os.mkdir(folder)  # FileNotFoundError when the staging area is gone
+    return folder
+
+
 def commit_staged(staging: Path, library: Library, rel: str) -> None:
     """Move the staged version folder (or content-named file) ``staging/rel`` to
     ``library.root/rel``: flushed (a no-op when the worker flushed it), one rename, the parent

@@ -21,7 +21,7 @@ from typer.testing import CliRunner
 
 from assetkit.cli import app
 from assetkit.cluster import dask_client, map_ordered
-from assetkit.errors import BadArgument, BadManifest
+from assetkit.errors import BadArgument, BadManifest, ClusterError
 from assetkit.recipes.params import RecipeParams
 from assetkit.recipes.shards import merge_manifest, write_recipes
 from tests.dask_fixtures import kill_a_busy_worker
@@ -69,6 +69,29 @@ def test_results_come_back_in_input_order_whatever_finishes_first(client):
 def _sleep_then_return(x: float) -> float:
     time.sleep(x)
     return x
+
+
+def _die(x: int) -> int:
+    os._exit(3)  # the worker process dies mid-task, every time it runs
+
+
+def test_a_task_whose_workers_keep_dying_is_a_named_cluster_error():
+    import dask
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with pytest.raises(ClusterError, match=r"local cluster of 1 worker\(s\): a task's workers died 1 times"):
+            with dask_client(workers=1) as c:
+                map_ordered(c, _die, [1])
+        # an error the task raises itself is not turned into a cluster error
+        with pytest.raises(ZeroDivisionError):
+            with dask_client(workers=1) as c:
+                map_ordered(c, lambda x: 1 / x, [0])
+        # and a cancelled task names the cluster too
+        with pytest.raises(ClusterError, match="a task was cancelled"):
+            with dask_client(workers=1) as c:
+                fut = c.submit(_sleep_then_return, 5.0, pure=False)
+                c.cancel([fut])
+                fut.result()
 
 
 def test_shards_written_one_at_a_time_merge_to_the_same_bytes(default_lib, reference, tmp_path):

@@ -120,7 +120,7 @@ def _enospc(*args, **kwargs):
     raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
 
-@pytest.mark.parametrize("where", ["segment", "catalog", "texture-copy"])
+@pytest.mark.parametrize("where", ["segment", "catalog", "texture-copy", "hair-copy", "environment-copy"])
 def test_disk_full_during_commit_exits_2_naming_the_library(lib, tmp_path, monkeypatch, where):
     from pxr import Sdf
 
@@ -138,9 +138,25 @@ def test_disk_full_during_commit_exits_2_naming_the_library(lib, tmp_path, monke
             raise RuntimeError("Error in 'SdfLayer::Export': failed to write: No space left on device")
 
         monkeypatch.setattr(Sdf.Layer, "Export", export)
-    else:
+    elif where == "texture-copy":
         src = make_root(tmp_path / "tex", {"f1": ((200, 150, 120), "female")}, {})
         monkeypatch.setattr(tex_ingest.shutil, "copyfile", _enospc)
+    elif where == "hair-copy":  # a full disk is the library's problem, not one asset's rejection
+        import assetkit.hair.ingest as hair_ingest
+        from tests.test_hair import write_asset
+
+        src = tmp_path / "hairsrc"
+        write_asset(src, "scalp", "crop")
+        write_asset(src, "eyebrows", "thin")
+        monkeypatch.setattr(hair_ingest.shutil, "copyfile", _enospc)
+    else:
+        import assetkit.environments.ingest as env_ingest
+        from tests.env_fixtures import sky, write_env
+
+        src = tmp_path / "envsrc"
+        for k in range(2):
+            write_env(src / "environments", f"sky{k}", sky(seed=k))
+        monkeypatch.setattr(env_ingest.latlong, "write_png", _enospc)
     result = run(["ingest", "-L", lib.root, src])
     assert result.exit_code == 2, result.output
     message = " ".join(result.stderr.split())

@@ -186,3 +186,30 @@ def test_shards_on_a_cluster_give_the_same_bytes(lib, reference, tmp_path):
     with dask_client(workers=2) as client:
         write_pose_shards(lib, PoseSampleParams(**PARAMS), tmp_path / "p", K, client=client)
     assert _files(tmp_path / "p") == files
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda m: m.pop("counts"), "lacks its counts"),
+        (lambda m: m["shards"][0].pop("sha256"), "lacks its sha256"),
+        (lambda m: m["shards"][0].update(rows=[0]), r"rows must be \[start, stop\]"),
+        (lambda m: m["shards"][0].update(rows=["0", "9"]), r"rows must be \[start, stop\]"),
+        (lambda m: m["shards"][0].update(file="../elsewhere.parquet"), "plain file name"),
+        (lambda m: m["shards"][0].pop("file"), "plain file name"),
+        (lambda m: m.update(shards=[m["shards"][0], m["shards"][0]]), "exactly one shard"),
+        (lambda m: m.update(shards="shard-0"), "exactly one shard"),
+        (lambda m: m.pop("rows"), "lacks or mistypes the field 'rows'"),
+        (lambda m: m.update(counts={"per_class": 3}), "counts lack or mistype"),
+    ],
+)
+def test_a_malformed_part_is_named_not_a_traceback(lib, tmp_path, edit, message):
+    out = tmp_path / "p"
+    write_pose_shards(lib, PoseSampleParams(**{**PARAMS, "n": 300}), out, 1, shard_index=0)
+    part = out / "shard-00000-of-00001.manifest.json"
+    m = json.loads(part.read_text())
+    edit(m)
+    part.write_text(json.dumps(m))
+    with pytest.raises(BadManifest, match=message) as err:
+        merge_manifest(out)
+    assert part.name in str(err.value)

@@ -24,7 +24,7 @@ from ..hashing import combine_hashes, sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
-from ..safe_io import read_regular_bytes, rejection
+from ..safe_io import is_disk_full, library_write_error, read_regular_bytes, rejection
 from ..staging import map_assets
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
@@ -156,6 +156,8 @@ def ingest_map(store: Library, item: tuple[_Source, str | None], sync: bool = Tr
         entry = process_map(store, src, f"{SOURCE_FOLDER}/{src.path.name}", sha, data, map_sha, sync=sync)
         del data
     except Exception as exc:  # any failure reading one map is that map's rejection
+        if isinstance(exc, OSError) and is_disk_full(exc):  # the library's disk: stop, commit nothing
+            raise library_write_error(exc, store.root) from None
         error, message = rejection(exc)
         kept = "; the catalogued version is kept" if prev_sha is not None else ""
         return Outcome(path, "rejected", asset_id=src.name, error=error, message=message + kept), None

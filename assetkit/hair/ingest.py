@@ -20,7 +20,7 @@ from ..hashing import combine_hashes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
-from ..safe_io import rejection
+from ..safe_io import is_disk_full, library_write_error, rejection
 from ..staging import map_assets
 from .catalog import HairEntry, read_catalog, write_catalog
 from .curves import read_curves, write_payload
@@ -130,6 +130,8 @@ def ingest_asset(store: Library, item: tuple[Path, str, str, str | None]) -> tup
             return Outcome(path, "unchanged", kind=kind, asset_id=asset_id, message="same content as catalogued"), None
         entry = process_asset(store, folder, kind, name, files, sha)
     except Exception as exc:  # any failure reading one asset is that asset's rejection
+        if isinstance(exc, OSError) and is_disk_full(exc):  # the library's disk: stop, commit nothing
+            raise library_write_error(exc, store.root) from None
         error, message = rejection(exc)
         kept = "; the catalogued version is kept" if prev_sha is not None else ""
         return Outcome(path, "rejected", asset_id=asset_id, error=error, message=message + kept), None

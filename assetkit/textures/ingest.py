@@ -31,7 +31,7 @@ from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import library_write_error, rejection, require_regular
 from ..schema import TEXTURE_STATS_VERSION
-from ..staging import commit_staged, staging_area
+from ..staging import commit_staged, staged_parent, staging_area
 from . import imageio, paths
 from .catalog import MapRecord, TextureCatalog, TextureEntry, read_catalog, write_catalog
 from .checks import SetMeasurement, check_headers, check_map_pixels, measure_set
@@ -210,6 +210,7 @@ def _prepare_shared(s: TextureSetSource, shared: tuple[dict[str, RegionMask], di
             for role in sorted(s.maps):
                 rel = _stored_rel(s, role, prep.hashes[role])
                 if not (library_root / rel).is_file():
+                    staged_parent(staging, rel)  # refuses to recreate a removed staging area
                     _store_file(Library(staging), s.maps[role], rel)
                     prep.staged.add(rel)
         except OSError as exc:
@@ -302,6 +303,9 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
             staging = stack.enter_context(staging_area(library))
             [shared] = options.client.scatter([(masks, known, library.root, staging)], broadcast=True)
             futures = options.client.map(_prepare_shared, sets, shared=shared, pure=False)
+            # on an early exit (a full library disk) tasks not yet run must not start copying
+            # into a staging area about to be removed: cancel them before it is (LIFO exit)
+            stack.callback(options.client.cancel, futures)
             prepared: Iterator[_Prepared] = (
                 f.result() for f in futures
             )  # in input order: the catalog does not depend on timing
