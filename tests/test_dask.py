@@ -261,10 +261,14 @@ def test_qa_hashes_on_the_cluster_give_the_same_report(default_lib, client, tmp_
 
     lib = Library(tmp_path / "lib")
     shutil.copytree(default_lib.root, lib.root, ignore=shutil.ignore_patterns("sources"))
-    rules = ["integrity", "clothing", "textures"]
+    rules = ["integrity", "clothing", "textures", "environments"]
     alone = run_qa(lib, rules, use_hash_cache=False)
-    spread = run_qa(lib, rules, use_hash_cache=False, client=client)
+    with distributed.get_task_stream(client) as stream:
+        spread = run_qa(lib, rules, use_hash_cache=False, client=client)
     assert report_to_json(spread) == report_to_json(alone)
+    # the re-checks (every texture set decoded, every environment texel measured) ran on the workers
+    ran = {str(t["key"]).split("-")[0] for t in stream.data}
+    assert {"_check_set", "_remeasure", "_hash_files"} <= ran, ran
     assert spread.hashed_files == alone.hashed_files > 50
     # a changed file is found the same way on the workers
     target = next(p for p in sorted((lib.root / "data" / "textures").rglob("*.png")))

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
 
 from .context import FileRef, QAContext
 from .findings import Finding
@@ -24,29 +26,31 @@ class EnvironmentMapsRule(Rule):
     catalog = "environments"
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
-        from ..environments import latlong
-        from ..environments.measure import measure_file
-        from ..errors import AssetkitError
-
         catalog = ctx.catalog("environments")
         if catalog is None or not catalog.entries:
             return
         entries = catalog.sorted_entries()
         status = ctx.file_status([FileRef("environments", e.env_id, f, s) for e in entries for f, s in e.files.items()])
-        with ctx.progress.task("check environments", total=len(entries), unit="map") as task:
-            for e in entries:
+        todo = []
+        for e in entries:
+            if status.get(e.map_file) != "ok":
+                yield self.could_not_check(
+                    "stored map is missing or changed (see integrity rules)", e.env_id, e.map_file
+                )
+            else:
+                todo.append(e)
+        paths = [ctx.library.root / e.map_file for e in todo]
+        client = ctx.hashes.client  # decoding every texel again is the heavy part: on the workers
+        results = (
+            (f.result() for f in client.map(_remeasure, paths, pure=False))
+            if client is not None
+            else map(_remeasure, paths)
+        )
+        with ctx.progress.task("check environments", total=len(todo), unit="map") as task:
+            for e, (stats, problem) in zip(todo, results, strict=True):  # input order: the same report
                 task.advance()
-                if status.get(e.map_file) != "ok":
-                    yield self.could_not_check(
-                        "stored map is missing or changed (see integrity rules)", e.env_id, e.map_file
-                    )
-                    continue
-                path = ctx.library.root / e.map_file
-                try:
-                    stats = measure_file(path)[1]  # checks every texel
-                    latlong.check_not_black(stats, path)
-                except AssetkitError as exc:
-                    yield self.failed(exc.message, e.env_id, e.map_file)
+                if problem is not None:
+                    yield self.failed(problem, e.env_id, e.map_file)
                     continue
                 for key in ("mean_luminance", "illuminance_up", "dominant_share"):
                     got, want = getattr(stats, key), getattr(e.stats, key)
@@ -54,6 +58,22 @@ class EnvironmentMapsRule(Rule):
                         yield self.failed(
                             f"{key} is {got:.6g} recomputed, {want:.6g} in the catalog", e.env_id, e.map_file, check=key
                         )
+
+
+def _remeasure(path: Path) -> tuple[Any, str | None]:
+    """``(statistics, None)`` of the stored map at ``path`` with ingest's checks of every
+    texel passed, or ``(None, what is wrong)``; the same function in-process and on cluster
+    workers."""
+    from ..environments import latlong
+    from ..environments.measure import measure_file
+    from ..errors import AssetkitError
+
+    try:
+        stats = measure_file(path)[1]
+        latlong.check_not_black(stats, path)
+    except AssetkitError as exc:
+        return None, exc.message
+    return stats, None
 
 
 @register

@@ -3,9 +3,11 @@ re-run on the stored copies of every catalogued set."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
@@ -38,7 +40,6 @@ class TextureMapsRule(Rule):
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
         from ..textures.catalog import referenced_files
-        from ..textures.checks import check_texture_set
 
         catalog = ctx.textures
         if catalog is None or not catalog.entries:
@@ -61,20 +62,38 @@ class TextureMapsRule(Rule):
             else:
                 todo.append(e)
 
-        def run(e):
-            maps = {role: ctx.library.root / m.file for role, m in e.maps.items()}
-            region = masks.get(e.region) if e.mask_source == "region" else None
-            return e, check_texture_set(maps, e.texture_id, region_mask=region)
-
+        jobs = [
+            (
+                {role: ctx.library.root / m.file for role, m in e.maps.items()},
+                e.texture_id,
+                e.region if e.mask_source == "region" else None,
+            )
+            for e in todo
+        ]
         root = str(ctx.library.root) + os.sep
-        with (
-            ctx.progress.task("check textures", total=len(todo), unit="set") as task,
-            ThreadPoolExecutor(min(4, os.cpu_count() or 1)) as pool,
-        ):
-            for e, findings in pool.map(run, todo):
+        with ctx.progress.task("check textures", total=len(todo), unit="set") as task, contextlib.ExitStack() as stack:
+            results: Iterator[list[Finding]]
+            if ctx.hashes.client is not None:  # decoding on the cluster's workers, masks sent once
+                client = ctx.hashes.client
+                [shared] = client.scatter([masks], broadcast=True)
+                results = (f.result() for f in client.map(_check_set, jobs, masks=shared, pure=False))
+            else:
+                pool = stack.enter_context(ThreadPoolExecutor(min(4, os.cpu_count() or 1)))
+                results = pool.map(lambda j: _check_set(j, masks), jobs)
+            for e, findings in zip(todo, results, strict=True):  # input order: the same report
                 for f in findings:
                     judged = self.judge(f, e.texture_id, f.file.removeprefix(root))
                     if judged is not None:
                         out.append(judged)
                 task.advance()
         yield from out
+
+
+def _check_set(job: tuple[dict[str, Path], str, str | None], masks: dict[str, np.ndarray | None]) -> list[Finding]:
+    """Ingest's checks of one stored set ``(maps by role, texture id, region or None)``; the
+    same function on QA's threads and on cluster workers (the report does not depend on
+    where it ran)."""
+    from ..textures.checks import check_texture_set
+
+    maps, texture_id, region = job
+    return check_texture_set(maps, texture_id, region_mask=None if region is None else masks.get(region))
