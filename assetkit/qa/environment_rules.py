@@ -9,6 +9,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from ..cluster import map_ordered
 from .context import FileRef, QAContext
 from .findings import Finding
 from .rule import Rule, register
@@ -39,25 +40,25 @@ class EnvironmentMapsRule(Rule):
                 )
             else:
                 todo.append(e)
-        paths = [ctx.library.root / e.map_file for e in todo]
-        client = ctx.hashes.client  # decoding every texel again is the heavy part: on the workers
-        results = (
-            (f.result() for f in client.map(_remeasure, paths, pure=False))
-            if client is not None
-            else map(_remeasure, paths)
+        # decoding every texel again is the heavy part: on the workers when QA has a cluster
+        results = map_ordered(
+            ctx.hashes.client,
+            _remeasure,
+            [ctx.library.root / e.map_file for e in todo],
+            progress=ctx.progress,
+            what="check environments",
+            unit="map",
         )
-        with ctx.progress.task("check environments", total=len(todo), unit="map") as task:
-            for e, (stats, problem) in zip(todo, results, strict=True):  # input order: the same report
-                task.advance()
-                if problem is not None:
-                    yield self.failed(problem, e.env_id, e.map_file)
-                    continue
-                for key in ("mean_luminance", "illuminance_up", "dominant_share"):
-                    got, want = getattr(stats, key), getattr(e.stats, key)
-                    if not math.isclose(got, want, rel_tol=STATS_RTOL, abs_tol=1e-9):
-                        yield self.failed(
-                            f"{key} is {got:.6g} recomputed, {want:.6g} in the catalog", e.env_id, e.map_file, check=key
-                        )
+        for e, (stats, problem) in zip(todo, results, strict=True):  # input order: the same report
+            if problem is not None:
+                yield self.failed(problem, e.env_id, e.map_file)
+                continue
+            for key in ("mean_luminance", "illuminance_up", "dominant_share"):
+                got, want = getattr(stats, key), getattr(e.stats, key)
+                if not math.isclose(got, want, rel_tol=STATS_RTOL, abs_tol=1e-9):
+                    yield self.failed(
+                        f"{key} is {got:.6g} recomputed, {want:.6g} in the catalog", e.env_id, e.map_file, check=key
+                    )
 
 
 def _remeasure(path: Path) -> tuple[Any, str | None]:
