@@ -169,6 +169,10 @@ def merge_parts(out_dir: Path, kind: ShardedTable) -> dict:
     missing = [k for k in range(len(plans)) if k not in by_index]
     if missing:
         raise BadManifest(f"shards {missing} of {len(plans)} are not written yet (`{kind.writer}`)", path=out_dir)
+    try:
+        counts = kind.zero_counts(first)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise BadManifest(f"shard manifest's counts lack or mistype {exc}", path=first_path) from None
     entries = []
     for k in range(len(plans)):
         p, m = by_index[k]
@@ -176,8 +180,6 @@ def merge_parts(out_dir: Path, kind: ShardedTable) -> dict:
         if not (out_dir / entry["file"]).is_file() or sha256_file(out_dir / entry["file"]) != entry["sha256"]:
             raise BadManifest(f"shard file {entry['file']} is missing or differs from its manifest", path=p)
         try:
-            if k == 0:
-                counts = kind.zero_counts(first)
             kind.add_counts(counts, m["counts"])
         except (KeyError, TypeError, ValueError) as exc:
             raise BadManifest(f"shard manifest's counts lack or mistype {exc}", path=p) from None
