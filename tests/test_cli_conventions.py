@@ -5,6 +5,7 @@ added later is checked without an edit here): help text, one real example that p
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import shlex
 from pathlib import Path
@@ -120,6 +121,14 @@ def test_help_examples_run_on_the_default_library(default_lib, tmp_path, monkeyp
     lines = [line for path, _ in COMMANDS for line in examples(help_text(path))]
     lines = sorted((line for line in lines if not any(s in line for s in SLOW_OR_OWN)), key=lambda s: "export" in s)
     assert len(lines) >= 8
+    # `assetkit render` needs Blender as a Python module (scripts/test.sh installs it where bpy
+    # exists for the Python): without it the render examples are left out and the test says so
+    no_bpy = importlib.util.find_spec("bpy") is None
+    left_out = [line for line in lines if no_bpy and line.startswith("assetkit render ")]
     for line in lines:
+        if line in left_out:
+            continue
         result = CliRunner().invoke(app, shlex.split(line, comments=True)[1:])
         assert result.exit_code == 0, f"{line}: exit {result.exit_code}\n{result.output}"
+    if left_out:
+        pytest.skip(f"bpy is not installed: {len(left_out)} `assetkit render` example(s) not run; the others passed")
