@@ -63,6 +63,19 @@ def plan_shards(identities: int, frames_per_identity: int, n: int, shards: int) 
     return out
 
 
+def recipes_table_metadata(sampler: RecipeSampler, params: RecipeParams, library_content_hash: str, **extra) -> dict:
+    """The provenance a recipe table (or shard) records: parameters, seed, library hash and the
+    sampler's metadata (``extra``: more keys, e.g. a shard's place)."""
+    return table_metadata(
+        table=TABLE,
+        schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
+        parameters=params.to_dict(),
+        seed=params.seed,
+        library_content_hash=library_content_hash,
+        extra={**extra, **sampler.metadata()},
+    )
+
+
 @dataclass
 class RecipeResult:
     out_dir: Path
@@ -107,19 +120,8 @@ def _write_shard(job: ShardJob, sampler: RecipeSampler | None = None, task=None,
                 background.write(table)
                 if task is not None:
                     task.advance(table.num_rows)
-        writer.finish(
-            table_metadata(
-                table=TABLE,
-                schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
-                parameters=params.to_dict(),
-                seed=params.seed,
-                library_content_hash=job.library_content_hash,
-                extra={
-                    "shard": {"index": job.index, "of": params.shards, "rows": [r0, r1], "identities": [i0, i1]},
-                    **sampler.metadata(),
-                },
-            )
-        )
+        shard = {"index": job.index, "of": params.shards, "rows": [r0, r1], "identities": [i0, i1]}
+        writer.finish(recipes_table_metadata(sampler, params, job.library_content_hash, shard=shard))
     entry = {
         "file": path.name,
         "rows": [r0, r1],
@@ -152,16 +154,7 @@ def recipes_table(
             table = sampler.rows(a, min(a + CHUNK_ROWS, params.n))
             writer.write(table)
             task.advance(table.num_rows)
-        writer.finish(
-            table_metadata(
-                table=TABLE,
-                schema_version=TABLE_SCHEMA_VERSIONS[TABLE],
-                parameters=params.to_dict(),
-                seed=params.seed,
-                library_content_hash=library.content_hash(),
-                extra=sampler.metadata(),
-            )
-        )
+        writer.finish(recipes_table_metadata(sampler, params, library.content_hash()))
     return writer.table
 
 
