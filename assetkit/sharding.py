@@ -33,6 +33,18 @@ MANIFEST = "manifest.json"
 KINDS = {"recipes": "assetkit.recipes.shards", "poses": "assetkit.poses.shards"}
 
 
+@dataclass
+class ShardsResult:
+    """What a sharded write (or a manifest merge) produced: the folder and the manifest (or one
+    shard's part of it). Each table kind names its own subclass."""
+
+    out_dir: Path
+    manifest: dict
+
+    def to_dict(self) -> dict:
+        return {"out_dir": str(self.out_dir), "manifest": self.manifest}
+
+
 def shard_name(k: int, shards: int) -> str:
     """``shard-0000k-of-0000K`` (five digits at least, so names sort in shard order)."""
     width = max(5, len(str(shards)))

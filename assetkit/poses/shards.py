@@ -30,6 +30,7 @@ from ..schema import TABLE_SCHEMA_VERSIONS
 from ..sharding import (
     MANIFEST,
     ShardedTable,
+    ShardsResult,
     check_shard_index,
     commit_manifest,
     read_manifest_json,
@@ -55,15 +56,8 @@ def check_shards(n: int, shards: int) -> None:
         raise BadArgument(f"--shards must be an integer in 1..{min(n, MAX_SHARDS):,} (at most --n), got {shards}")
 
 
-@dataclass
-class PoseShardsResult:
+class PoseShardsResult(ShardsResult):
     """What :func:`write_pose_shards` wrote: the folder and the manifest (or one shard's part)."""
-
-    out_dir: Path
-    manifest: dict
-
-    def to_dict(self) -> dict:
-        return {"out_dir": str(self.out_dir), "manifest": self.manifest}
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,7 @@ from ..schema import RECIPES_READABLE, TABLE_SCHEMA_VERSIONS
 from ..sharding import (
     MANIFEST,
     ShardedTable,
+    ShardsResult,
     check_shard_index,
     commit_manifest,
     merge_parts,
@@ -76,13 +77,8 @@ def recipes_table_metadata(sampler: RecipeSampler, params: RecipeParams, library
     )
 
 
-@dataclass
-class RecipeResult:
-    out_dir: Path
-    manifest: dict
-
-    def to_dict(self) -> dict:
-        return {"out_dir": str(self.out_dir), "manifest": self.manifest}
+class RecipeResult(ShardsResult):
+    """What :func:`write_recipes` wrote: the folder and the manifest (or one shard's part)."""
 
 
 @dataclass(frozen=True)
