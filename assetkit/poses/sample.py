@@ -243,12 +243,15 @@ class PoseSampler:
             self.ecdf /= self.ecdf[-1]
         self._strings: dict[str, Any] | None = None
         self._hand_labels: tuple[Any, Any] = (None, None)
+        self._schemas: dict[str, Any] = {}  # by prefix: built once, not per chunk
 
     def schema(self, prefix: str = ""):
-        s = pose_table_schema(self.n_expr)
-        import pyarrow as pa
+        if prefix not in self._schemas:
+            import pyarrow as pa
 
-        return pa.schema([pa.field(prefix + f.name, f.type) for f in s])
+            s = pose_table_schema(self.n_expr)
+            self._schemas[prefix] = pa.schema([pa.field(prefix + f.name, f.type) for f in s])
+        return self._schemas[prefix]
 
     def draw(self, u: np.ndarray) -> dict:
         """Pose rows for uniforms ``u`` (n, 6) (columns ``U_*``): a dict of numpy arrays."""

@@ -18,6 +18,8 @@ over ``[a, b)`` gives exactly the rows a full run writes there.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..errors import BadArgument, EmptyLibrary
@@ -71,6 +73,7 @@ class RecipeSampler:
         )
         self.outfits = OutfitSampler.from_library(library, config)
         self.genders = identity_genders(params)
+        self._schema: Any = None
         self._skin_schema = samples_schema()
         self._skin_strings = string_sources(self.skin_index)
         self._outfit_files = _outfit_file_tables(self.outfits)
@@ -94,6 +97,12 @@ class RecipeSampler:
 
     # --- schema -------------------------------------------------------------------------
     def schema(self):
+        """The table's Arrow schema (built on first use, then the same object for every chunk)."""
+        if self._schema is None:
+            self._schema = self._build_schema()
+        return self._schema
+
+    def _build_schema(self):
         import pyarrow as pa
 
         from ..clothing.outfits import SLOTS
@@ -138,7 +147,7 @@ class RecipeSampler:
             max_delta=self.max_delta,
             metric=p.metric,
         )
-        out = {"codes": codes, "seeds": seeds, "body": body, "face": face, "skin": skin}
+        out = {"codes": codes, "gender_names": gender_names, "seeds": seeds, "body": body, "face": face, "skin": skin}
         if not p.outfit_per_frame:
             out["outfit"] = self._outfits(derive_seeds(p.seed, "outfit", ids), gender_names)
         if p.scene_columns:
@@ -214,7 +223,7 @@ class RecipeSampler:
             else:
                 cols["skin_" + f.name] = pa.array(v, type=f.type)
         if p.outfit_per_frame:
-            idx = self._outfits(derive_seeds(p.seed, "outfit", r), np.array(GENDERS)[block["codes"][inv]])
+            idx = self._outfits(derive_seeds(p.seed, "outfit", r), block["gender_names"][inv])
             sel = np.arange(r.size)
         else:
             idx, sel = block["outfit"], inv
