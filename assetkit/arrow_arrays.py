@@ -28,6 +28,15 @@ def from_numpy(values: np.ndarray) -> Any:
     return pa.Array.from_buffers(pa.from_numpy_dtype(arr.dtype), arr.size, [None, pa.py_buffer(arr)])
 
 
+def fixed_float32(values: np.ndarray, width: int | None = None) -> Any:
+    """A ``pyarrow.FixedSizeListArray`` of float32 lists of ``width`` (default: the columns of
+    2-D ``values``), one per row of ``values``; the values cast to float32."""
+    import pyarrow as pa
+
+    v = np.ascontiguousarray(values, dtype=np.float32)
+    return pa.FixedSizeListArray.from_arrays(from_numpy(v.reshape(-1)), v.shape[1] if width is None else width)
+
+
 def strings(values: Sequence[str]) -> Any:
     """A ``pyarrow.StringArray`` of Python strings (no nulls; UTF-8)."""
     import pyarrow as pa

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ..arrow_arrays import from_numpy, strings, take
+from ..arrow_arrays import fixed_float32, from_numpy, strings, take
 from ..errors import AssetkitWarning, BadArgument
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
@@ -157,13 +157,6 @@ def pose_table_schema(n_expr: int):
             ("expression", vec(n_expr) if n_expr else pa.list_(pa.float32())),
         ]
     )
-
-
-def _fixed(values: np.ndarray, width: int):
-    import pyarrow as pa
-
-    flat = from_numpy(np.ascontiguousarray(values, dtype=np.float32).reshape(-1))
-    return pa.FixedSizeListArray.from_arrays(flat, width)
 
 
 def hand_source_labels(origin: str, rows: int):
@@ -353,13 +346,13 @@ class PoseSampler:
                 "tpose_prob": from_numpy(d["tpose_prob"]),
                 "weight": from_numpy(d["weight"]),
                 "mirrored": from_numpy(d["mirrored"]),
-                "root_orient": _fixed(pose[:, L.ROOT], 3),
-                "body_pose": _fixed(pose[:, L.BODY], 63),
-                "left_hand_pose": _fixed(pose[:, L.LEFT_HAND], 45),
-                "right_hand_pose": _fixed(pose[:, L.RIGHT_HAND], 45),
-                "eye_pose": _fixed(pose[:, L.EYES], 6),
-                "jaw_pose": _fixed(d["jaw"], 3),
-                "trans": _fixed(d["trans"], 3),
+                "root_orient": fixed_float32(pose[:, L.ROOT], 3),
+                "body_pose": fixed_float32(pose[:, L.BODY], 63),
+                "left_hand_pose": fixed_float32(pose[:, L.LEFT_HAND], 45),
+                "right_hand_pose": fixed_float32(pose[:, L.RIGHT_HAND], 45),
+                "eye_pose": fixed_float32(pose[:, L.EYES], 6),
+                "jaw_pose": fixed_float32(d["jaw"], 3),
+                "trans": fixed_float32(d["trans"], 3),
                 "left_hand_source": take(self._hand_labels[0], d["rows_l"] + 1),
                 "right_hand_source": take(self._hand_labels[1], d["rows_r"] + 1),
             }
@@ -367,7 +360,7 @@ class PoseSampler:
         n = frames.size
         if self.bank is not None:
             cols["expression_id"] = self.bank.ids(d["erows"])
-            cols["expression"] = _fixed(self.bank.weights[d["erows"]], self.n_expr)
+            cols["expression"] = fixed_float32(self.bank.weights[d["erows"]], self.n_expr)
         else:
             # Absent, so null (as every table marks an absent value), not "" and [].
             cols["expression_id"] = pa.nulls(n, pa.string())

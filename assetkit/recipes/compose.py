@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..arrow_arrays import fixed_float32
 from ..errors import BadArgument, EmptyLibrary
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
@@ -201,8 +202,8 @@ class RecipeSampler:
             "gender": self._genders.take(pa.array(block["codes"][inv])),
             "seed": pa.array(seed_column(row_seeds)),
             "identity_seed": pa.array(seed_column(block["seeds"][inv])),
-            "body_betas": _fixed(block["body"][inv]),
-            "face_identity": _fixed(block["face"][inv]),
+            "body_betas": fixed_float32(block["body"][inv]),
+            "face_identity": fixed_float32(block["face"][inv]),
             "body_fit": self._fits.take(zeros),
             "face_fit": self._fits.take(pa.array(np.ones(r.size, dtype=np.int8))),
         }
@@ -217,7 +218,7 @@ class RecipeSampler:
                 continue
             v = np.asarray(skin[f.name])[inv]
             if pa.types.is_fixed_size_list(f.type):
-                cols["skin_" + f.name] = _fixed(v)
+                cols["skin_" + f.name] = fixed_float32(v)
             elif f.type == pa.string():
                 cols["skin_" + f.name] = string_column(v)
             else:
@@ -269,7 +270,7 @@ class RecipeSampler:
             "camera_yaw_deg": pa.array(cam["yaw"], f32),
             "camera_pitch_deg": pa.array(cam["pitch"], f32),
             "camera_roll_deg": pa.array(cam["roll"], f32),
-            "camera_look_at": _fixed(look),
+            "camera_look_at": fixed_float32(look),
             "image_width": pa.array(np.full(r.size, cam_cfg.image_width, np.int32)),
             "image_height": pa.array(np.full(r.size, cam_cfg.image_height, np.int32)),
         }
@@ -280,7 +281,7 @@ class RecipeSampler:
         for key in ("melanin", "redness"):
             v = hair[key][inv]
             cols[f"hair_{key}"] = pa.array(v, f32, mask=np.isnan(v))
-            cols[f"hair_part_{key}"] = _fixed(hair[f"part_{key}"][inv])
+            cols[f"hair_part_{key}"] = fixed_float32(hair[f"part_{key}"][inv])
         return cols
 
     def metadata(self) -> dict:
@@ -364,13 +365,6 @@ def _null_last(index: np.ndarray, size: int):
 
     index = np.asarray(index)
     return pa.array(np.where(index < 0, size - 1, index).astype(np.int32))
-
-
-def _fixed(values: np.ndarray):
-    import pyarrow as pa
-
-    v = np.ascontiguousarray(values, dtype=np.float32)
-    return pa.FixedSizeListArray.from_arrays(pa.array(v.reshape(-1)), v.shape[1])
 
 
 def scene_fields() -> list:
