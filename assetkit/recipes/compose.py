@@ -18,8 +18,11 @@ over ``[a, b)`` gives exactly the rows a full run writes there.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from ..arrow_arrays import fixed_float32
 from ..errors import BadArgument, EmptyLibrary
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
@@ -71,6 +74,7 @@ class RecipeSampler:
         )
         self.outfits = OutfitSampler.from_library(library, config)
         self.genders = identity_genders(params)
+        self._schema: Any = None
         self._skin_schema = samples_schema()
         self._skin_strings = string_sources(self.skin_index)
         self._outfit_files = _outfit_file_tables(self.outfits)
@@ -94,6 +98,12 @@ class RecipeSampler:
 
     # --- schema -------------------------------------------------------------------------
     def schema(self):
+        """The table's Arrow schema (built on first use, then the same object for every chunk)."""
+        if self._schema is None:
+            self._schema = self._build_schema()
+        return self._schema
+
+    def _build_schema(self):
         import pyarrow as pa
 
         from ..clothing.outfits import SLOTS
@@ -138,7 +148,7 @@ class RecipeSampler:
             max_delta=self.max_delta,
             metric=p.metric,
         )
-        out = {"codes": codes, "seeds": seeds, "body": body, "face": face, "skin": skin}
+        out = {"codes": codes, "gender_names": gender_names, "seeds": seeds, "body": body, "face": face, "skin": skin}
         if not p.outfit_per_frame:
             out["outfit"] = self._outfits(derive_seeds(p.seed, "outfit", ids), gender_names)
         if p.scene_columns:
@@ -192,8 +202,8 @@ class RecipeSampler:
             "gender": self._genders.take(pa.array(block["codes"][inv])),
             "seed": pa.array(seed_column(row_seeds)),
             "identity_seed": pa.array(seed_column(block["seeds"][inv])),
-            "body_betas": _fixed(block["body"][inv]),
-            "face_identity": _fixed(block["face"][inv]),
+            "body_betas": fixed_float32(block["body"][inv]),
+            "face_identity": fixed_float32(block["face"][inv]),
             "body_fit": self._fits.take(zeros),
             "face_fit": self._fits.take(pa.array(np.ones(r.size, dtype=np.int8))),
         }
@@ -208,13 +218,13 @@ class RecipeSampler:
                 continue
             v = np.asarray(skin[f.name])[inv]
             if pa.types.is_fixed_size_list(f.type):
-                cols["skin_" + f.name] = _fixed(v)
+                cols["skin_" + f.name] = fixed_float32(v)
             elif f.type == pa.string():
                 cols["skin_" + f.name] = string_column(v)
             else:
                 cols["skin_" + f.name] = pa.array(v, type=f.type)
         if p.outfit_per_frame:
-            idx = self._outfits(derive_seeds(p.seed, "outfit", r), np.array(GENDERS)[block["codes"][inv]])
+            idx = self._outfits(derive_seeds(p.seed, "outfit", r), block["gender_names"][inv])
             sel = np.arange(r.size)
         else:
             idx, sel = block["outfit"], inv
@@ -260,7 +270,7 @@ class RecipeSampler:
             "camera_yaw_deg": pa.array(cam["yaw"], f32),
             "camera_pitch_deg": pa.array(cam["pitch"], f32),
             "camera_roll_deg": pa.array(cam["roll"], f32),
-            "camera_look_at": _fixed(look),
+            "camera_look_at": fixed_float32(look),
             "image_width": pa.array(np.full(r.size, cam_cfg.image_width, np.int32)),
             "image_height": pa.array(np.full(r.size, cam_cfg.image_height, np.int32)),
         }
@@ -271,7 +281,7 @@ class RecipeSampler:
         for key in ("melanin", "redness"):
             v = hair[key][inv]
             cols[f"hair_{key}"] = pa.array(v, f32, mask=np.isnan(v))
-            cols[f"hair_part_{key}"] = _fixed(hair[f"part_{key}"][inv])
+            cols[f"hair_part_{key}"] = fixed_float32(hair[f"part_{key}"][inv])
         return cols
 
     def metadata(self) -> dict:
@@ -355,13 +365,6 @@ def _null_last(index: np.ndarray, size: int):
 
     index = np.asarray(index)
     return pa.array(np.where(index < 0, size - 1, index).astype(np.int32))
-
-
-def _fixed(values: np.ndarray):
-    import pyarrow as pa
-
-    v = np.ascontiguousarray(values, dtype=np.float32)
-    return pa.FixedSizeListArray.from_arrays(pa.array(v.reshape(-1)), v.shape[1])
 
 
 def scene_fields() -> list:
