@@ -6,11 +6,12 @@ that treats domains alike (ingest, ``info``, QA, the embedded default library, t
 the library layout) iterates that list instead of keeping its own registry.
 
 This module is a leaf: it imports nothing from assetkit beyond other leaf modules, so any
-module may import it. The callables a declaration holds import their implementation lazily
-(inside the function), which keeps ``import assetkit`` light (no pxr, OpenImageIO, sklearn).
+module may import it. A declaration names its implementation by module path (:func:`lazy`
+callables, module names for QA rules and the default library part), imported only when used,
+which keeps ``import assetkit`` light (no pxr, OpenImageIO, sklearn).
 
 Layering (imports only point downwards; ``tests/test_imports.py`` fails on any cycle,
-function-local imports included):
+function-local imports and the module names given to ``lazy(...)`` and ``Domain(...)`` included):
 
 1. leaves: ``errors``, ``schema``, ``atomic``, ``hashing``, ``lock``, ``progress``,
    ``library`` (paths of a library folder), ``ingest_types``, ``findings``, ``domain``;
@@ -22,10 +23,10 @@ function-local imports included):
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import importlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -71,14 +72,15 @@ class Domain:
       records none by design (presence is checked) and ``""`` where an older library lacks one;
       QA checks they exist and still hash as recorded, and that nothing else sits in ``data/<name>/``.
     - ``summarise(library)``: the JSON-ready ``assetkit info`` section.
-    - ``qa_rule_modules()``: the modules defining the domain's QA rules, in run order (their
-      import registers the rules; see :mod:`assetkit.qa.rule`).
-    - ``default_part()``: the module of the embedded default library that writes this domain's
-      synthetic sources: ``make_sources(folder, seed) -> list[Path]`` (folders or files to
-      ingest) and optionally ``after_ingest(library, sources, seed)``.
+    - ``qa_rule_modules``: the names of the modules defining the domain's QA rules, in run order
+      (their import registers the rules; see :mod:`assetkit.qa.rule`).
+    - ``default_part``: the name of the module of the embedded default library that writes this
+      domain's synthetic sources: ``make_sources(folder, seed) -> list[Path]`` (folders or files
+      to ingest) and optionally ``after_ingest(library, sources, seed)``.
 
-    Callables import their implementation inside the function, so importing the registry stays
-    light (no pxr, OpenImageIO, sklearn) and no domain module imports the registry back.
+    The callables are :func:`lazy` stand-ins and the modules are given by name, so importing the
+    registry stays light (no pxr, OpenImageIO, sklearn) and no domain module imports the
+    registry back.
     """
 
     name: str
@@ -92,8 +94,8 @@ class Domain:
     read_catalog: Callable[[Library], Any] | None = None
     referenced_files: Callable[[Library, Any], list[FileRef]] | None = None
     summarise: Callable[[Library], dict] | None = None
-    qa_rule_modules: Callable[[], Sequence[ModuleType]] | None = None
-    default_part: Callable[[], ModuleType] | None = None
+    qa_rule_modules: tuple[str, ...] = ()
+    default_part: str | None = None
 
     def __post_init__(self) -> None:
         if self.claims_directory is not None and self.recognises_file is not None:
@@ -105,3 +107,32 @@ class Domain:
     def layer_name(self) -> str | None:
         """File name of the catalog layer in ``catalogs/`` (``poses.usda``), or ``None``."""
         return f"{self.name}.usda" if self.prim else None
+
+
+def lazy(module: str, attr: str) -> Callable[..., Any]:
+    """A stand-in for ``module.attr`` (``module`` absolute, ``"assetkit.poses.ingest"``) that
+    imports ``module`` on its first call and forwards every call to ``attr``.
+
+    What a function-local import in a wrapper function did, written once. ``tests/test_imports.py``
+    counts the module named here as an import of the calling module.
+    """
+    return _Lazy(module, attr)
+
+
+class _Lazy:
+    __slots__ = ("_target", "attr", "module")
+
+    def __init__(self, module: str, attr: str) -> None:
+        self.module, self.attr = module, attr
+        self._target: Callable[..., Any] | None = None
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        if self._target is None:
+            self._target = getattr(importlib.import_module(self.module), self.attr)
+        return self._target(*args, **kwargs)
+
+    def __reduce__(self) -> tuple[Any, ...]:  # picklable, as the module-level wrappers were
+        return (_Lazy, (self.module, self.attr))
+
+    def __repr__(self) -> str:
+        return f"lazy({self.module!r}, {self.attr!r})"

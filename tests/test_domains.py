@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import pickle
 from pathlib import Path
 
 import pytest
@@ -41,12 +42,25 @@ def test_uncatalogued_content_is_every_domain_without_a_layer():
 def test_every_declared_callable_resolves():
     """The lazy imports inside each declaration point at real modules and functions."""
     for d in domains.DOMAINS:
-        if d.qa_rule_modules is not None:
-            assert all(m.__name__.startswith("assetkit.qa.") for m in d.qa_rule_modules())
+        assert all(name.startswith("assetkit.qa.") for name in d.qa_rule_modules)
+        for name in d.qa_rule_modules:
+            importlib.import_module(name)
         if d.default_part is not None:
-            assert callable(d.default_part().make_sources)
+            assert callable(importlib.import_module(d.default_part).make_sources)
         if d.claims_directory is not None:
             assert d.claims_directory(PACKAGE) is False  # the package folder is no asset root
+        for field in (
+            "claims_directory",
+            "recognises_file",
+            "ingest_roots",
+            "read_catalog",
+            "referenced_files",
+            "summarise",
+        ):
+            stand_in = getattr(d, field)
+            if stand_in is not None:
+                assert callable(getattr(importlib.import_module(stand_in.module), stand_in.attr)), (d.name, field)
+                assert pickle.loads(pickle.dumps(stand_in)).attr == stand_in.attr
 
 
 def test_no_module_keeps_its_own_domain_list():

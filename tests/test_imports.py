@@ -7,6 +7,11 @@ submodule ``pkg.name`` when such a module exists (else at ``pkg`` itself). Impor
 submodule also runs its packages' ``__init__``, but those edges are implicit and a package
 ``__init__`` that imports nothing keeps them harmless, so only written imports count.
 
+Module names written as strings in a domain declaration count too: any string constant naming
+an assetkit module inside a call to ``lazy(...)`` or ``Domain(...)`` (``lazy("assetkit.poses.ingest",
+"ingest_pose_files")``, ``qa_rule_modules=("assetkit.qa.pose_rules",)``) is an edge, since the
+declaration imports that module when used.
+
 Layering rule that keeps the graph acyclic: leaves (errors, schema, atomic, library, domain,
 ingest_types, findings, each domain's ``paths``) import no orchestrator; domain packages import
 leaves and each other downwards; :mod:`assetkit.domains` imports the domain declarations; the
@@ -19,6 +24,8 @@ import ast
 from pathlib import Path
 
 PACKAGE = "assetkit"
+# Calls whose string arguments name modules imported later (see assetkit.domain.lazy).
+LAZY_CALLS = frozenset({"lazy", "Domain"})
 ROOT = Path(__file__).resolve().parents[1] / PACKAGE
 
 
@@ -48,7 +55,13 @@ def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
             out.add(target)
 
     for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
+        if isinstance(node, ast.Call) and _called_name(node.func) in LAZY_CALLS:
+            for arg in [*node.args, *(k.value for k in node.keywords)]:
+                for const in ast.walk(arg):
+                    if isinstance(const, ast.Constant) and isinstance(const.value, str):
+                        if const.value.split(".")[0] == PACKAGE:
+                            add(const.value)
+        elif isinstance(node, ast.Import):
             for alias in node.names:
                 if alias.name.split(".")[0] == PACKAGE:
                     add(alias.name)
@@ -67,6 +80,14 @@ def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
                 sub = f"{base}.{alias.name}"
                 add(sub if sub in known else base)
     return out
+
+
+def _called_name(func: ast.expr) -> str | None:
+    if isinstance(func, ast.Name):
+        return func.id
+    if isinstance(func, ast.Attribute):
+        return func.attr
+    return None
 
 
 def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
@@ -161,6 +182,29 @@ def test_the_parser_sees_every_kind_of_import(tmp_path):
     cycles = find_cycles(graph)
     assert len(cycles) == 1
     assert cycles[0][0] == cycles[0][-1] and set(cycles[0]) == {"assetkit.a", "assetkit.sub.b", "assetkit.c"}
+
+
+def test_the_parser_sees_lazy_declarations(tmp_path):
+    """Module names given to ``lazy(...)`` or ``Domain(...)`` are edges, and a cycle closed only
+    through one is found."""
+    pkg = tmp_path / PACKAGE
+    (pkg / "dom").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "domain.py").write_text("def lazy(module, attr): ...\nclass Domain: ...\n")
+    (pkg / "dom" / "__init__.py").write_text("")
+    (pkg / "dom" / "domain.py").write_text(
+        "from .. import domain\n"
+        "from ..domain import Domain, lazy\n"
+        'D = Domain(run=lazy("assetkit.dom.impl", "run"), rules=("assetkit.rules",), inputs="texture roots")\n'
+        'X = domain.lazy("assetkit.dom.impl.not_a_module", "f")\n'
+        'Y = print("assetkit.rules")\n'
+    )
+    (pkg / "dom" / "impl.py").write_text("")
+    (pkg / "rules.py").write_text("from .dom import domain\n")
+    graph = import_graph(pkg)
+    assert graph["assetkit.dom.domain"] == {"assetkit.domain", "assetkit.dom.impl", "assetkit.rules"}
+    cycles = find_cycles(graph)
+    assert len(cycles) == 1 and set(cycles[0]) == {"assetkit.dom.domain", "assetkit.rules"}
 
 
 # Distribution that provides each top-level module assetkit imports (where the names differ).

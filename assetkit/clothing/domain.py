@@ -5,62 +5,17 @@ A clothing root is a folder of ``<category>/<name>/asset.json`` asset folders (o
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from ..domain import Domain
+from ..domain import Domain, lazy
 from . import paths
-
-
-def _claims_directory(path: Path) -> bool:
-    from .ingest import claims_directory
-
-    return claims_directory(path)
-
-
-def _ingest(library, roots, options, progress):
-    from .ingest import ingest_roots
-
-    return ingest_roots(library, roots, options, progress)
-
-
-def _read_catalog(library):
-    from .catalog import read_catalog
-
-    return read_catalog(library)
-
-
-def _referenced_files(library, catalog):
-    from .catalog import referenced_files
-
-    return referenced_files(library, catalog)
-
-
-def _summarise(library) -> dict:
-    from .info import summarise
-
-    return summarise(library)
-
-
-def _qa_rule_modules():
-    from ..qa import clothing_rules
-
-    return (clothing_rules,)
-
-
-def _default_part():
-    from ..default_library import clothing
-
-    return clothing
-
 
 DOMAIN = Domain(
     name=paths.NAME,
     prim=paths.PRIM,
-    claims_directory=_claims_directory,
-    ingest_roots=_ingest,
-    read_catalog=_read_catalog,
-    referenced_files=_referenced_files,
-    summarise=_summarise,
-    qa_rule_modules=_qa_rule_modules,
-    default_part=_default_part,
+    claims_directory=lazy("assetkit.clothing.ingest", "claims_directory"),
+    ingest_roots=lazy("assetkit.clothing.ingest", "ingest_roots"),
+    read_catalog=lazy("assetkit.clothing.catalog", "read_catalog"),
+    referenced_files=lazy("assetkit.clothing.catalog", "referenced_files"),
+    summarise=lazy("assetkit.clothing.info", "summarise"),
+    qa_rule_modules=("assetkit.qa.clothing_rules",),
+    default_part="assetkit.default_library.clothing",
 )

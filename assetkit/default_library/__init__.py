@@ -11,6 +11,7 @@ and the seed, so changed code never serves a stale library.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import os
 import shutil
 from pathlib import Path
@@ -58,7 +59,7 @@ def build_library(dest: Path, seed: int = DEFAULT_SEED) -> Library:
     lib = Library(dest)
     sources = dest / "sources"
     sources.mkdir(parents=True, exist_ok=True)
-    modules = [d.default_part() for d in domains.DOMAINS if d.default_part is not None]
+    modules = [importlib.import_module(d.default_part) for d in domains.DOMAINS if d.default_part is not None]
     roots: list[Path] = []
     for mod in modules:
         roots.extend(mod.make_sources(sources, seed))

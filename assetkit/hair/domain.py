@@ -6,62 +6,17 @@ A hair root is a folder named ``hair`` holding ``<kind>/<name>/`` asset folders 
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from ..domain import Domain
+from ..domain import Domain, lazy
 from . import paths
-
-
-def _claims_directory(path: Path) -> bool:
-    from .ingest import claims_directory
-
-    return claims_directory(path)
-
-
-def _ingest(library, roots, options, progress):
-    from .ingest import ingest_roots
-
-    return ingest_roots(library, roots, options, progress)
-
-
-def _read_catalog(library):
-    from .catalog import read_catalog
-
-    return read_catalog(library)
-
-
-def _referenced_files(library, catalog):
-    from .catalog import referenced_files
-
-    return referenced_files(library, catalog)
-
-
-def _summarise(library) -> dict:
-    from .info import summarise
-
-    return summarise(library)
-
-
-def _qa_rule_modules():
-    from ..qa import hair_rules
-
-    return (hair_rules,)
-
-
-def _default_part():
-    from ..default_library import hair
-
-    return hair
-
 
 DOMAIN = Domain(
     name=paths.NAME,
     prim=paths.PRIM,
-    claims_directory=_claims_directory,
-    ingest_roots=_ingest,
-    read_catalog=_read_catalog,
-    referenced_files=_referenced_files,
-    summarise=_summarise,
-    qa_rule_modules=_qa_rule_modules,
-    default_part=_default_part,
+    claims_directory=lazy("assetkit.hair.ingest", "claims_directory"),
+    ingest_roots=lazy("assetkit.hair.ingest", "ingest_roots"),
+    read_catalog=lazy("assetkit.hair.catalog", "read_catalog"),
+    referenced_files=lazy("assetkit.hair.catalog", "referenced_files"),
+    summarise=lazy("assetkit.hair.info", "summarise"),
+    qa_rule_modules=("assetkit.qa.hair_rules",),
+    default_part="assetkit.default_library.hair",
 )

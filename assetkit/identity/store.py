@@ -160,6 +160,14 @@ def load_face_fit(library: Library) -> Stored[FaceGaussians]:
     return Stored(fit, meta["fit_hash"], path, meta)
 
 
+def read_catalog(library: Library) -> dict:
+    """The identity "catalog": its stored fits, ``{"body": Stored | None, "face": Stored | None}``."""
+    return {
+        "body": load_body_fit(library) if library.path(paths.BODY_FIT).is_file() else None,
+        "face": load_face_fit(library) if library.path(paths.FACE_FIT).is_file() else None,
+    }
+
+
 def _load(path: Path, kind: str, how: str) -> tuple[dict[str, np.ndarray], dict]:
     if not path.is_file():
         raise LibraryError(f"the library has no {kind} fit yet; run `{how}` first", path=path)

@@ -8,6 +8,7 @@ runs.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Iterable, Iterator
 from types import ModuleType
 
@@ -24,8 +25,7 @@ def rule_modules() -> list[ModuleType]:
     """The modules defining rules, in run order."""
     out: list[ModuleType] = [integrity, usd_rules]
     for domain in domains.DOMAINS:
-        if domain.qa_rule_modules is not None:
-            out.extend(domain.qa_rule_modules())
+        out.extend(importlib.import_module(name) for name in domain.qa_rule_modules)
     out.append(coverage)
     return out
 

@@ -5,64 +5,20 @@ A texture root is a folder with ``face/`` and/or ``body/`` holding one folder pe
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from ..domain import Domain
+from ..domain import Domain, lazy
 from . import paths
-
-
-def _claims_directory(path: Path) -> bool:
-    from .layout import is_texture_root  # not .ingest: ingest asks every domain about every folder
-
-    return is_texture_root(Path(path))
-
-
-def _ingest(library, roots, options, progress):
-    from .ingest import ingest_roots
-
-    return ingest_roots(library, roots, options, progress)
-
-
-def _read_catalog(library):
-    from .catalog import read_catalog
-
-    return read_catalog(library)
-
-
-def _referenced_files(library, catalog):
-    from .catalog import referenced_files
-
-    return referenced_files(library, catalog)
-
-
-def _summarise(library) -> dict:
-    from .info import summarise
-
-    return summarise(library)
-
-
-def _qa_rule_modules():
-    from ..qa import texture_rules
-
-    return (texture_rules,)
-
-
-def _default_part():
-    from ..default_library import textures
-
-    return textures
-
 
 DOMAIN = Domain(
     name=paths.NAME,
     prim=paths.PRIM,
-    claims_directory=_claims_directory,
-    ingest_roots=_ingest,
+    # .layout, not .ingest: ingest asks every domain about every folder
+    claims_directory=lazy("assetkit.textures.layout", "is_texture_root"),
+    ingest_roots=lazy("assetkit.textures.ingest", "ingest_roots"),
     ingest_flags=(("face_mask", "--face-mask"), ("body_mask", "--body-mask")),
     inputs="texture roots (<root>/face, <root>/body)",
-    read_catalog=_read_catalog,
-    referenced_files=_referenced_files,
-    summarise=_summarise,
-    qa_rule_modules=_qa_rule_modules,
-    default_part=_default_part,
+    read_catalog=lazy("assetkit.textures.catalog", "read_catalog"),
+    referenced_files=lazy("assetkit.textures.catalog", "referenced_files"),
+    summarise=lazy("assetkit.textures.info", "summarise"),
+    qa_rule_modules=("assetkit.qa.texture_rules",),
+    default_part="assetkit.default_library.textures",
 )
