@@ -118,9 +118,7 @@ def _set_common_attrs(spec, entry: ClothingEntry) -> None:
     for key in ("category", "name", "licence", "gender_fit"):
         usd.set_attr(spec, f"sidecar:{_camel(key)}", "string", getattr(s, key))
     usd.set_attr(spec, "sidecar:tags", "string[]", list(s.tags))
-    names = sorted(entry.files)
-    usd.set_attr(spec, "file:paths", "string[]", names)
-    usd.set_attr(spec, "file:sha256", "string[]", [entry.files[n] for n in names])
+    usd.set_file_attrs(spec, entry.files)
     usd.set_attr(spec, "check:warnings", "string[]", entry.warnings)
     usd.set_attr(spec, "check:infos", "string[]", entry.infos)
 
@@ -182,12 +180,8 @@ def write_catalog(library: Library, catalog: ClothingCatalog) -> None:
 
 def read_catalog(library: Library) -> ClothingCatalog:
     """Parse ``clothing.usda`` into entries (no image or mesh is opened)."""
-    path = library.catalog(DOMAIN)
     catalog = ClothingCatalog()
-    if not path.exists():
-        return catalog
-    layer = usd.open_layer(path)
-    for spec, a in usd.asset_specs(layer.rootPrims, "assetId"):
+    for spec, a in usd.catalog_specs(library.catalog(DOMAIN), "assetId"):
         sidecar = Sidecar.from_dict(json.loads(a["sidecarJson"]))
         entry = ClothingEntry(
             asset_id=a["assetId"],

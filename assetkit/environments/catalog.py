@@ -105,22 +105,15 @@ def write_catalog(library: Library, catalog: EnvCatalog) -> None:
         usd.set_attr(spec, "stats:lighting", "token", e.stats.lighting)
         usd.set_attr(spec, "check:resolution", "int[]", list(e.resolution))
         usd.set_attr(spec, "check:pixelFormat", "token", e.pixel_format)
-        names = sorted(e.files)
-        usd.set_attr(spec, "file:paths", "string[]", names)
-        usd.set_attr(spec, "file:sha256", "string[]", [e.files[n] for n in names])
+        usd.set_file_attrs(spec, e.files)
         e.prim_path = path
     usd.save_layer(layer, library.catalog(NAME))
 
 
 def read_catalog(library: Library) -> EnvCatalog:
     """Parse ``environments.usda`` into entries (no map is opened)."""
-    path = library.catalog(NAME)
     catalog = EnvCatalog()
-    if not path.exists():
-        return catalog
-    layer = usd.open_layer(path)
-    root = usd.domain_root(layer, PRIM)
-    for spec, a in usd.asset_specs(root.nameChildren if root is not None else (), "envId"):
+    for spec, a in usd.catalog_specs(library.catalog(NAME), "envId", PRIM):
         stats = EnvStats(
             **{key: float(a[attr]) for key, attr in _STATS},
             dominant_direction=tuple(float(v) for v in a["stats:dominantDirection"]),  # type: ignore[arg-type]

@@ -89,22 +89,15 @@ def write_catalog(library: Library, catalog: HairCatalog) -> None:
         usd.set_attr(spec, "check:meanLengthMetres", "double", float(e.stats["mean_length_m"]))
         usd.set_attr(spec, "check:extentMin", "double3", Gf.Vec3d(*map(float, e.stats["extent_min"])))
         usd.set_attr(spec, "check:extentMax", "double3", Gf.Vec3d(*map(float, e.stats["extent_max"])))
-        names = sorted(e.files)
-        usd.set_attr(spec, "file:paths", "string[]", names)
-        usd.set_attr(spec, "file:sha256", "string[]", [e.files[n] for n in names])
+        usd.set_file_attrs(spec, e.files)
         e.prim_path = path
     usd.save_layer(layer, library.catalog(NAME))
 
 
 def read_catalog(library: Library) -> HairCatalog:
     """Parse ``hair.usda`` into entries (no payload is opened)."""
-    path = library.catalog(NAME)
     catalog = HairCatalog()
-    if not path.exists():
-        return catalog
-    layer = usd.open_layer(path)
-    root = usd.domain_root(layer, PRIM)
-    for spec, a in usd.asset_specs(root.nameChildren if root is not None else (), "assetId"):
+    for spec, a in usd.catalog_specs(library.catalog(NAME), "assetId", PRIM):
         entry = HairEntry(
             asset_id=a["assetId"],
             sidecar=HairSidecar.from_dict(json.loads(a["sidecarJson"])),
