@@ -51,6 +51,27 @@ T = TypeVar("T")
 E = TypeVar("E", bound=StoredEntry)
 
 
+def discover_roots(
+    roots: Sequence[Path | str], discover: Callable[[Path, list[Outcome]], list[T]], outcomes: list[Outcome]
+) -> list[T]:
+    """What ``discover(root, outcomes)`` finds in each of ``roots``, in order; a root that cannot
+    be listed (``OSError``) is one rejected outcome (``UnreadableFile``) and the rest go on."""
+    found: list[T] = []
+    for root in roots:
+        try:
+            found += discover(Path(root), outcomes)
+        except OSError as exc:
+            outcomes.append(
+                Outcome(
+                    str(root),
+                    "rejected",
+                    error="UnreadableFile",
+                    message=f"folder cannot be listed ({exc.strerror or exc})",
+                )
+            )
+    return found
+
+
 @contextlib.contextmanager
 def staging_area(library: Library) -> Iterator[Path]:
     """A new empty folder ``data/.tmp-staging-XXXX`` of ``library`` (inside the library, so

@@ -27,7 +27,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import is_disk_full, library_write_error, rejection
-from ..staging import map_assets
+from ..staging import discover_roots, map_assets
 from . import paths
 from .catalog import ClothingEntry, read_catalog, write_catalog
 from .categories import GARMENT, category_names
@@ -293,19 +293,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
     """Ingest clothing roots; the caller holds the library lock. One outcome per asset."""
     catalog = read_catalog(library)
     outcomes: list[Outcome] = []
-    assets = []
-    for root in roots:
-        try:
-            assets += _discover(Path(root), outcomes)
-        except OSError as exc:
-            outcomes.append(
-                Outcome(
-                    str(root),
-                    "rejected",
-                    error="UnreadableFile",
-                    message=f"folder cannot be listed ({exc.strerror or exc})",
-                )
-            )
+    assets = discover_roots(roots, _discover, outcomes)
     # duplicates are found here; every other asset is one task (in this process, or on the
     # cluster's workers), its outcome kept at its place in the input order
     seen: dict[str, str] = {}

@@ -25,7 +25,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import is_disk_full, library_write_error, read_regular_bytes, rejection
-from ..staging import map_assets
+from ..staging import discover_roots, map_assets
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
 from .measure import measure_file
@@ -203,19 +203,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
     """Ingest environment folders; the caller holds the library lock. One outcome per map."""
     catalog = read_catalog(library)
     outcomes: list[Outcome] = []
-    sources: list[_Source] = []
-    for root in roots:
-        try:
-            sources += _discover(Path(root), outcomes)
-        except OSError as exc:
-            outcomes.append(
-                Outcome(
-                    str(root),
-                    "rejected",
-                    error="UnreadableFile",
-                    message=f"folder cannot be listed ({exc.strerror or exc})",
-                )
-            )
+    sources = discover_roots(roots, _discover, outcomes)
     seen: dict[str, str] = {}
     todo: list[_Source] = []
     for src in sources:

@@ -21,7 +21,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import is_disk_full, library_write_error, rejection
-from ..staging import map_assets
+from ..staging import discover_roots, map_assets
 from .catalog import HairEntry, read_catalog, write_catalog
 from .curves import read_curves, write_payload
 from .paths import CURVES_NAMES, DATA, KINDS, PAYLOAD, SIDECAR_NAME, SOURCE_FOLDER, version_dir
@@ -144,19 +144,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
     """Ingest hair roots; the caller holds the library lock. One outcome per asset."""
     catalog = read_catalog(library)
     outcomes: list[Outcome] = []
-    assets: list[tuple[Path, str, str]] = []
-    for root in roots:
-        try:
-            assets += _discover(Path(root), outcomes)
-        except OSError as exc:
-            outcomes.append(
-                Outcome(
-                    str(root),
-                    "rejected",
-                    error="UnreadableFile",
-                    message=f"folder cannot be listed ({exc.strerror or exc})",
-                )
-            )
+    assets = discover_roots(roots, _discover, outcomes)
     items = [(folder, kind, name, _prev_sha(catalog.entries.get(f"{kind}/{name}"))) for folder, kind, name in assets]
     changed = False
     for outcome, entry in map_assets(
