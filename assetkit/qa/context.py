@@ -102,6 +102,17 @@ class QAContext:
             out[r.file] = "missing" if d == MISSING else ("ok" if not r.sha256 or d == r.sha256 else "changed")
         return out
 
+    def entries_with_status(self, domain: str, asset_id: Callable[[Any], str]) -> tuple[list[Any], dict[str, str]]:
+        """The ``domain`` catalog's sorted entries and the :meth:`file_status` of all their stored
+        files (``entry.files``, each named by ``asset_id(entry)``); ``([], {})`` when the catalog
+        is absent or empty."""
+        catalog = self.catalog(domain)
+        if catalog is None or not catalog.entries:
+            return [], {}
+        entries = catalog.sorted_entries()
+        refs = [FileRef(domain, asset_id(e), f, s) for e in entries for f, s in e.files.items()]
+        return entries, self.file_status(refs)
+
     def digest(self, rel: str) -> str:
         return self.hashes.hashes([rel])[rel]
 

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from .context import FileRef, QAContext
+from .context import QAContext
 from .findings import Finding
 from .rule import Rule, register
 
@@ -26,11 +26,9 @@ class EnvironmentMapsRule(Rule):
     catalog = "environments"
 
     def check(self, ctx: QAContext) -> Iterator[Finding]:
-        catalog = ctx.catalog("environments")
-        if catalog is None or not catalog.entries:
+        entries, status = ctx.entries_with_status("environments", lambda e: e.env_id)
+        if not entries:
             return
-        entries = catalog.sorted_entries()
-        status = ctx.file_status([FileRef("environments", e.env_id, f, s) for e in entries for f, s in e.files.items()])
         todo = []
         for e in entries:
             if status.get(e.map_file) != "ok":

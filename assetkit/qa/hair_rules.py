@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from .context import FileRef, QAContext
+from .context import QAContext
 from .findings import Finding
 from .rule import Rule, register
 
@@ -24,11 +24,9 @@ class HairCurvesRule(Rule):
         from ..hair.curves import read_curves
         from ..hair.paths import CURVES_NAMES
 
-        catalog = ctx.catalog("hair")
-        if catalog is None or not catalog.entries:
+        entries, status = ctx.entries_with_status("hair", lambda e: e.asset_id)
+        if not entries:
             return
-        entries = catalog.sorted_entries()
-        status = ctx.file_status([FileRef("hair", e.asset_id, f, s) for e in entries for f, s in e.files.items()])
         for e in entries:
             bad = sorted(f for f in e.files if status[f] != "ok")
             if bad:
