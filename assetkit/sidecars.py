@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import asdict
 from pathlib import Path
 
 from .errors import BadSidecar
@@ -30,3 +31,16 @@ def read_json(path: str | Path, what: str):
     if not os.path.lexists(path):
         raise BadSidecar(f"{what} is missing", path=path)
     return load_json_file(path, what, BadSidecar)
+
+
+def sidecar_dict(sidecar) -> dict:
+    """A sidecar dataclass as its JSON-friendly dict (``tags`` a list): what a catalog stores."""
+    d = asdict(sidecar)
+    d["tags"] = list(sidecar.tags)
+    return d
+
+
+def sidecar_fields(d: dict) -> dict:
+    """The inverse of :func:`sidecar_dict` as constructor keywords (``tags`` a tuple, ``()`` when
+    absent); trusted input: the catalog."""
+    return {**d, "tags": tuple(d.get("tags", ()))}

@@ -30,13 +30,14 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..budgets import MAX_JSON_BYTES
 from ..errors import BadSidecar
 from ..safe_io import parse_json_text, read_regular_bytes
 from ..sidecars import is_number as _is_number
+from ..sidecars import sidecar_dict, sidecar_fields
 from ..sidecars import type_name as _type_name
 from .categories import ACCESSORY, GARMENT, GENDER_FITS, SIDES, category, category_names, require_category
 
@@ -74,16 +75,14 @@ class Sidecar:
 
     def to_dict(self) -> dict:
         """JSON-friendly, sorted-stable form (what the catalog stores)."""
-        d = asdict(self)
-        d["tags"] = list(self.tags)
+        d = sidecar_dict(self)
         d["attach"] = [list(r) for r in self.attach]
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> Sidecar:
         """Inverse of :meth:`to_dict` (trusted input: the catalog)."""
-        d = dict(d)
-        d["tags"] = tuple(d.get("tags", ()))
+        d = sidecar_fields(d)
         d["attach"] = tuple(tuple(float(v) for v in r) for r in d.get("attach", IDENTITY))
         return cls(**d)
 

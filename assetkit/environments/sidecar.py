@@ -18,11 +18,11 @@ all problems of one file are reported together in one :class:`~assetkit.errors.B
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import BadSidecar
-from ..sidecars import is_number, read_json, type_name
+from ..sidecars import is_number, read_json, sidecar_dict, sidecar_fields, type_name
 
 SETTINGS = ("indoor", "outdoor")
 MAX_EXPOSURE_EV = 20.0
@@ -40,16 +40,12 @@ class EnvSidecar:
     exposure_ev: float = 0.0
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        d["tags"] = list(self.tags)
-        return d
+        return sidecar_dict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> EnvSidecar:
         """Inverse of :meth:`to_dict` (trusted input: the catalog)."""
-        d = dict(d)
-        d["tags"] = tuple(d.get("tags", ()))
-        return cls(**d)
+        return cls(**sidecar_fields(d))
 
 
 def parse_sidecar(data) -> EnvSidecar:

@@ -20,11 +20,11 @@ Every problem of a file is reported together in one :class:`~assetkit.errors.Bad
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import BadSidecar
-from ..sidecars import is_number, read_json, type_name
+from ..sidecars import is_number, read_json, sidecar_dict, sidecar_fields, type_name
 from .paths import KINDS, SIDECAR_NAME
 
 GENDER_FITS = ("male", "female", "unisex")
@@ -49,14 +49,12 @@ class HairSidecar:
         return f"{self.kind}/{self.name}"
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        d["tags"] = list(self.tags)
-        return d
+        return sidecar_dict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> HairSidecar:
         """Inverse of :meth:`to_dict` (trusted input: the catalog)."""
-        return cls(**{**d, "tags": tuple(d.get("tags", ()))})
+        return cls(**sidecar_fields(d))
 
 
 def parse_sidecar(data, folder_kind: str | None = None, folder_name: str | None = None) -> HairSidecar:
