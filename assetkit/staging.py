@@ -28,7 +28,7 @@ import functools
 import os
 import shutil
 import tempfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
@@ -49,6 +49,20 @@ class StoredEntry(Protocol):
 
 T = TypeVar("T")
 E = TypeVar("E", bound=StoredEntry)
+
+
+def collect_entries(
+    results: Iterable[tuple[Outcome, E | None]], outcomes: list[Outcome], entries: dict[str, E], key: Callable[[E], str]
+) -> bool:
+    """Append each result's outcome to ``outcomes`` (in order) and put each accepted entry into
+    the catalog's ``entries`` under ``key(entry)``; whether any was accepted (the catalog changed)."""
+    changed = False
+    for outcome, entry in results:
+        outcomes.append(outcome)
+        if entry is not None:
+            entries[key(entry)] = entry
+            changed = True
+    return changed
 
 
 def discover_roots(

@@ -27,7 +27,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import is_disk_full, library_write_error, rejection
-from ..staging import discover_roots, map_assets
+from ..staging import collect_entries, discover_roots, map_assets
 from . import paths
 from .catalog import ClothingEntry, read_catalog, write_catalog
 from .categories import GARMENT, category_names
@@ -328,17 +328,9 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
             main_thread_imports=("pymeshlab",),  # see MainThreadImports
         )
     )
-    changed = False
-    for slot in slots:
-        if slot is not None:
-            outcomes.append(slot)
-            continue
-        outcome, entry = next(results)
-        outcomes.append(outcome)
-        if entry is not None:
-            catalog.entries[entry.asset_id] = entry
-            changed = True
-    if changed:
+    # a duplicate's outcome stays at its slot; every other slot takes the next task's result
+    in_order = ((slot, None) if slot is not None else next(results) for slot in slots)
+    if collect_entries(in_order, outcomes, catalog.entries, lambda e: e.asset_id):
         write_catalog(library, catalog)
     garbage_collect(library, {e.data_dir for e in catalog.entries.values()})
     return outcomes

@@ -25,7 +25,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import is_disk_full, library_write_error, read_regular_bytes, rejection
-from ..staging import discover_roots, map_assets
+from ..staging import collect_entries, discover_roots, map_assets
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
 from .measure import measure_file
@@ -230,13 +230,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
         )
     else:
         results = _ingest_on_threads(library, items, options.workers, progress)
-    changed = False
-    for outcome, entry in results:
-        outcomes.append(outcome)
-        if entry is not None:
-            catalog.entries[entry.env_id] = entry
-            changed = True
-    if changed:
+    if collect_entries(results, outcomes, catalog.entries, lambda e: e.env_id):
         write_catalog(library, catalog)
     prune_versions(library.root, DATA, {e.data_dir for e in catalog.entries.values()}, depth=1)
     return outcomes

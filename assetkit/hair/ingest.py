@@ -21,7 +21,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import is_disk_full, library_write_error, rejection
-from ..staging import discover_roots, map_assets
+from ..staging import collect_entries, discover_roots, map_assets
 from .catalog import HairEntry, read_catalog, write_catalog
 from .curves import read_curves, write_payload
 from .paths import CURVES_NAMES, DATA, KINDS, PAYLOAD, SIDECAR_NAME, SOURCE_FOLDER, version_dir
@@ -146,15 +146,10 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
     outcomes: list[Outcome] = []
     assets = discover_roots(roots, _discover, outcomes)
     items = [(folder, kind, name, _prev_sha(catalog.entries.get(f"{kind}/{name}"))) for folder, kind, name in assets]
-    changed = False
-    for outcome, entry in map_assets(
+    results = map_assets(
         library, options.client, ingest_asset, items, progress=progress, what="hair assets", unit="assets"
-    ):
-        outcomes.append(outcome)
-        if entry is not None:
-            catalog.entries[entry.asset_id] = entry
-            changed = True
-    if changed:
+    )
+    if collect_entries(results, outcomes, catalog.entries, lambda e: e.asset_id):
         write_catalog(library, catalog)
     prune_versions(library.root, DATA, {e.data_dir for e in catalog.entries.values()}, depth=2)
     return outcomes
