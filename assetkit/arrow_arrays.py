@@ -96,22 +96,18 @@ def _values(array: Any) -> np.ndarray:
     for anything it cannot view without a copy: booleans, for one)."""
     import pyarrow as pa
 
-    if not pa.types.is_integer(array.type) and not pa.types.is_floating(array.type) and array.type.id != _bool_id():
-        raise TypeError(f"to_numpy takes arrays of numbers or booleans, not {array.type}")
+    kind = array.type
+    boolean = pa.types.is_boolean(kind)
+    if not (boolean or pa.types.is_integer(kind) or pa.types.is_floating(kind)):
+        raise TypeError(f"to_numpy takes arrays of numbers or booleans, not {kind}")
     if array.null_count:
         raise ValueError("to_numpy takes arrays without nulls")
     n, offset, data = len(array), array.offset, array.buffers()[1]
     if data is None:  # an empty array may have no data buffer at all
-        return np.empty(0, dtype=bool if array.type.id == _bool_id() else array.type.to_pandas_dtype())
-    if array.type.id == _bool_id():
+        return np.empty(0, dtype=bool if boolean else kind.to_pandas_dtype())
+    if boolean:
         return np.unpackbits(np.frombuffer(data, np.uint8), count=offset + n, bitorder="little")[offset:].astype(bool)
     return np.frombuffer(data, dtype=array.type.to_pandas_dtype(), count=offset + n)[offset:]
-
-
-def _bool_id() -> int:
-    import pyarrow as pa
-
-    return pa.bool_().id
 
 
 def pool() -> Any:

@@ -123,8 +123,9 @@ def write_pose_shards(
         from ..cluster import map_ordered
 
         results = map_ordered(client, _write_shard, jobs, progress=progress, what="pose shards", unit="shard")
-    per_class = {k: sum(part["per_class"][k] for _, part in results) for k in results[0][1]["per_class"]}
-    per_dataset = {k: sum(part["per_dataset"][k] for _, part in results) for k in results[0][1]["per_dataset"]}
+    counts = SHARDED.zero_counts({"counts": results[0][1]})
+    for _, part in results:
+        _add_counts(counts, part)
     manifest = {
         "table": TABLE,
         "schema_version": TABLE_SCHEMA_VERSIONS[TABLE],
@@ -136,7 +137,7 @@ def write_pose_shards(
         "shard_count": shards,
         "columns": sampler.schema().names,
         "metadata": sampler.metadata(),
-        "counts": {"per_class": per_class, "per_dataset": per_dataset},
+        "counts": counts,
         "shards": [entry for entry, _ in results],
     }
     if shard_index is not None:

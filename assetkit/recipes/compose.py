@@ -172,12 +172,11 @@ class RecipeSampler:
         # contending with the Parquet writer (and other jobs) on two cores made them ~3x slower.
         # GEMM splits rows and columns, not the sums, so the values are the same either way.
         with threadpool_limits(limits=1, user_api="blas"):
-            return self.compose(start, stop)
+            return self._rows(start, stop)
 
-    def compose(self, start: int, stop: int):
-        """:meth:`rows` without setting the BLAS thread limit, for a caller that has set it.
-        (:func:`.pipeline.chunk_tables` sets it once and calls :meth:`pose_columns` and
-        :meth:`other_columns` itself, on several threads.)"""
+    def _rows(self, start: int, stop: int):
+        """:meth:`rows` under the BLAS limit. (:func:`.pipeline.chunk_tables` sets the limit
+        once and calls :meth:`pose_columns` and :meth:`other_columns` itself, on threads.)"""
         import pyarrow as pa
 
         cols = {**self.other_columns(start, stop), **self.pose_columns(start, stop)}

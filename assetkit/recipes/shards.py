@@ -315,7 +315,7 @@ def _count(table, genders: np.ndarray, counts: dict) -> None:
     sampler's code per identity) and its rows within the skin bound to ``counts``."""
     first = to_numpy(table.column("frame_in_identity")) == 0
     codes = genders[to_numpy(table.column("identity_id"))[first]]
-    per_code = np.bincount(codes, minlength=3)
+    per_code = np.bincount(codes, minlength=len(GENDERS))
     for code, name in enumerate(GENDERS):
         counts["gender"][name] += int(per_code[code])  # identities, not rows
     counts["within_bound"] += int(np.count_nonzero(to_numpy(table.column("skin_within_bound"))))

@@ -216,12 +216,11 @@ def samples_schema():
 
 
 def string_column(values):
-    """A string column; an absent value ("" in the index, or None) becomes null, as in every table."""
-    import pyarrow as pa
-    import pyarrow.compute as pc
+    """A string column; an absent value ("" in the index) becomes null, as in every table.
+    Built from buffers: ``pa.array`` would import pandas (:mod:`assetkit.arrow_arrays`)."""
+    from ..arrow_arrays import strings
 
-    arr = pa.array(np.asarray(values).astype(str), type=pa.string())
-    return pc.if_else(pc.equal(arr, ""), pa.scalar(None, pa.string()), arr)
+    return strings(np.asarray(values).astype(str).tolist(), empty_as_null=True)
 
 
 def string_sources(index: TextureIndex) -> dict[str, tuple[str, Any]]:
@@ -230,14 +229,9 @@ def string_sources(index: TextureIndex) -> dict[str, tuple[str, Any]]:
     the column a ``pyarrow`` string array ("" as null, as :func:`string_column`). A caller
     holding :func:`sample_skin`'s ``face_row``/``body_row`` takes its columns from these (built
     once per index) instead of converting every row's strings."""
-    from ..arrow_arrays import strings
-
-    def column(values: np.ndarray):  # from buffers: pa.array would import pandas (arrow_arrays)
-        return strings(values.astype(str).tolist(), empty_as_null=True)
-
     out: dict[str, tuple[str, Any]] = {}
-    texture, gender = column(index.ids), column(index.gender)
-    files = {role: column(index.files[role]) for role in FILE_ROLES}
+    texture, gender = string_column(index.ids), string_column(index.gender)
+    files = {role: string_column(index.files[role]) for role in FILE_ROLES}
     for side in ("face", "body"):
         out[f"{side}_texture"] = (side, texture)
         out[f"{side}_gender"] = (side, gender)
