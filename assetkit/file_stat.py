@@ -29,7 +29,8 @@ RACY_NS = 2_000_000_000  # a timestamp this close to the stat may yet change uns
 @dataclass(frozen=True)
 class FileStat:
     """What ``os.stat`` says of a file; ``taken_ns`` (wall clock at the stat) decides whether it
-    may be recorded and is not compared."""
+    may be recorded and is not compared. A stat read back from a record has no ``taken_ns``:
+    it was judged not racy when it was recorded (racy ones never are), and stays so."""
 
     path: str
     size: int
@@ -37,14 +38,14 @@ class FileStat:
     ctime_ns: int
     ino: int
     dev: int
-    taken_ns: int = field(default=0, compare=False)
+    taken_ns: int | None = field(default=None, compare=False)
 
     def key(self) -> tuple[str, int, int, int, int, int]:
         return (self.path, self.size, self.mtime_ns, self.ctime_ns, self.ino, self.dev)
 
     @property
     def racy(self) -> bool:
-        return max(self.mtime_ns, self.ctime_ns) >= self.taken_ns - RACY_NS
+        return self.taken_ns is not None and max(self.mtime_ns, self.ctime_ns) >= self.taken_ns - RACY_NS
 
 
 def stat_file(path: Path) -> FileStat | None:

@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         (top, "ensure_layout", "ensure layout", False),
         (pi, "read_catalog", "read catalog", False),
         (pi, "read_source_stats", "read stats", False),
-        (pi, "stat_source", "stat sources", False),
+        (pi, "stat_file", "stat sources", False),
         (pi, "_store_motion", "append to segment", False),
         (store._ColumnAppender, "append", "  column writes", True),
         (pi, "build_catalog_layer", "build catalog layer", False),

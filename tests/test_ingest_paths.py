@@ -282,6 +282,23 @@ def test_an_unusable_stats_file_only_costs_the_reading(tmp_path, counted, garbag
     assert len(read_source_stats(lib)) == 4  # rewritten
 
 
+def test_an_ingest_of_one_folder_keeps_the_stats_of_the_others(tmp_path, counted):
+    """Stats recorded by an earlier run for files this run does not see are kept when it
+    rewrites the stats file, so the next ingest of those files still reads none of them."""
+    src = _tree(tmp_path)
+    other = make_tree(tmp_path / "other", {"DS2/S1/u_poses.npz": smplh_npz(frames=33, seed=7)})
+    _old(other / "DS2/S1/u_poses.npz", HOUR_AGO - 60)
+    _settle()
+    lib = Library(tmp_path / "lib")
+    ingest(lib, [src, other])
+    _old(src / "DS/S1/t1_poses.npz", HOUR_AGO + 5)  # touched: this run records a new stat
+    _settle()
+    ingest(lib, [src])
+    assert "DS2/S1/u_poses" in read_source_stats(lib)
+    counted.clear()
+    assert ingest(lib, [other]).counts == {"unchanged": 1} and counted == []
+
+
 def test_stats_do_not_outlive_the_entry_they_vouch_for(tmp_path, counted):
     """A file replaced by a bad one keeps its old catalog entry; its new stat is not recorded,
     and the old one no longer matches, so it is read every time until fixed."""

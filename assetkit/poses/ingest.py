@@ -27,6 +27,7 @@ import numpy as np
 
 from ..atomic import atomic_path, remove_stale_temps
 from ..errors import AssetkitError, BadArgument, LibraryError
+from ..file_stat import FileStat, stat_file
 from ..hashing import sha256_file
 from ..ingest_types import IngestOptions, Outcome, SourceFile
 from ..library import Library
@@ -58,7 +59,7 @@ from .prepare import (
 )
 from .readers import read_source
 from .records import ExpressionLibrary, HandLibrary, SubjectShape
-from .source_stats import SourceStat, read_source_stats, stat_source, unchanged_by_stat, write_source_stats
+from .source_stats import read_source_stats, unchanged_by_stat, write_source_stats
 from .store import FrameStore, SegmentWriter
 
 
@@ -209,7 +210,7 @@ def ingest_pose_files(
     known.update({k: (e.source_sha256, None, None) for k, e in catalog.libraries.items()})
     params = ReadParams(float(options.fps), options.source_fps, int(options.max_frames))
     recorded = read_source_stats(library)
-    stats = [stat_source(sf.path) for sf in files]
+    stats = [stat_file(sf.path) for sf in files]
     skip: list[str | None] = []
     for key, st in zip(keys, stats, strict=True):
         prev = known.get(key)
@@ -220,7 +221,7 @@ def ingest_pose_files(
     writer: SegmentWriter | None = None
     shapes = _ShapeLookup()
     seen: dict[str, str] = {}
-    verified: dict[str, tuple[SourceStat, str]] = {}  # key -> (stat, sha) read or skipped this run
+    verified: dict[str, tuple[FileStat, str]] = {}  # key -> (stat, sha) read or skipped this run
     changed = False
     stack = contextlib.ExitStack()  # the staging area workers write frames into (with Dask)
     staging = stack.enter_context(staging_area(library)) if options.client is not None else None
@@ -331,8 +332,8 @@ def ingest_pose_files(
 def _record_stats(
     library: Library,
     catalog: PoseCatalog,
-    recorded: dict[str, tuple[SourceStat, str]],
-    verified: dict[str, tuple[SourceStat, str]],
+    recorded: dict[str, tuple[FileStat, str]],
+    verified: dict[str, tuple[FileStat, str]],
 ) -> None:
     """Keep a stat for every catalogued key whose recorded bytes are the catalog's: this run's
     (read or skipped) first, earlier runs' for keys not ingested now."""

@@ -28,27 +28,24 @@ from __future__ import annotations
 import json
 
 from ..atomic import atomic_write_text
-from ..file_stat import FileStat, stat_file
+from ..file_stat import FileStat
 from ..library import Library
 from ..schema import POSE_SOURCE_STATS_VERSION
 from . import paths
 
-SourceStat = FileStat  # the stat of a pose source (pose ingest's names for the shared rule)
-stat_source = stat_file
 
-
-def read_source_stats(library: Library) -> dict[str, tuple[SourceStat, str]]:
+def read_source_stats(library: Library) -> dict[str, tuple[FileStat, str]]:
     """``{key: (stat, sha256)}`` recorded by the last ingest; empty when there is no usable file."""
     try:
         obj = json.loads(library.path(paths.SOURCE_STATS).read_text())
         if obj.get("version") != POSE_SOURCE_STATS_VERSION:
             return {}
-        return {k: (SourceStat(*v[:6]), str(v[6])) for k, v in obj["files"].items()}
+        return {k: (FileStat(*v[:6]), str(v[6])) for k, v in obj["files"].items()}
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return {}
 
 
-def write_source_stats(library: Library, records: dict[str, tuple[SourceStat, str]]) -> None:
+def write_source_stats(library: Library, records: dict[str, tuple[FileStat, str]]) -> None:
     """Replace the stats file with ``records`` (racy stats left out), sorted by key."""
     files = {k: [*stat.key(), sha] for k, (stat, sha) in sorted(records.items()) if not stat.racy}
     obj = {"version": POSE_SOURCE_STATS_VERSION, "files": files}
@@ -58,9 +55,7 @@ def write_source_stats(library: Library, records: dict[str, tuple[SourceStat, st
         pass  # a cache: without it the next ingest reads every file again
 
 
-def unchanged_by_stat(
-    record: tuple[SourceStat, str] | None, current: SourceStat | None, catalog_sha: str | None
-) -> bool:
+def unchanged_by_stat(record: tuple[FileStat, str] | None, current: FileStat | None, catalog_sha: str | None) -> bool:
     """Whether the rule above lets a file with stat ``current`` skip reading (the caller still
     checks the options against the catalog entry, as for a hashed file)."""
     if record is None or current is None or catalog_sha is None:

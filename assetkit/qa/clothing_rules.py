@@ -5,15 +5,13 @@ check cache (:mod:`assetkit.qa.checkcache`)."""
 
 from __future__ import annotations
 
-import os
 import sys
 from collections.abc import Iterator
 from functools import partial
-from pathlib import Path
 
 from ..clothing import paths as clothing_paths
 from .checkcache import check_identity, findings_from_json, findings_to_json
-from .context import FileRef, QAContext
+from .context import FileRef, QAContext, walk_files
 from .findings import Finding
 from .rule import Rule, register
 
@@ -94,13 +92,7 @@ DECODERS = ("OpenImageIO", "numpy", "pymeshlab", "usd-core")  # maps, meshes, US
 def _inputs(ctx: QAContext, e) -> dict:
     """What the check of asset ``e`` reads: its sidecar and every file of its stored folder (the
     checks look files up by name there, so an added file changes the key too)."""
-    folder = clothing_paths.files_dir(e.data_dir)
-    base = ctx.library.path(folder)
-    rels = sorted(
-        Path(dirpath, name).relative_to(ctx.library.root).as_posix()
-        for dirpath, _, names in os.walk(base)
-        for name in names
-    )
+    rels = sorted(walk_files(ctx.library.root, clothing_paths.files_dir(e.data_dir)))
     digests = ctx.hashes.hashes(rels)
     return {
         "asset_id": e.asset_id,

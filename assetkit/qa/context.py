@@ -6,9 +6,11 @@ A catalog that cannot be read makes every rule that needs it report *could not c
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+import os
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 from typing import Any
 
 from ..errors import AssetkitError
@@ -129,3 +131,15 @@ class QAContext:
         if current is None and self.fit_classes:
             return ensure_classes(self.library)[0]
         return current
+
+
+def walk_files(root: Path, rel: str) -> Iterator[str]:
+    """Every file under ``root/rel`` (none if it is not a folder), relative to ``root``, in a
+    fixed order."""
+    base = root / rel
+    if not base.is_dir():
+        return
+    for dirpath, dirnames, filenames in os.walk(base):
+        dirnames.sort()
+        for f in sorted(filenames):
+            yield Path(dirpath, f).relative_to(root).as_posix()

@@ -4,16 +4,14 @@ catalog, and ``data/`` holds nothing no catalog refers to."""
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
-from pathlib import Path
 
 from .. import domains
 from ..identity import paths as identity_paths
 from ..layout import sublayer_paths
 from ..poses import paths as poses_paths
 from . import paths as qa_paths
-from .context import FileRef, QAContext
+from .context import FileRef, QAContext, walk_files
 from .findings import CannotCheck, Finding
 from .rule import Rule, register
 
@@ -228,16 +226,6 @@ class StatsTableRule(Rule):
             )
 
 
-def _walk_files(root: Path, rel: str) -> Iterator[str]:
-    base = root / rel
-    if not base.is_dir():
-        return
-    for dirpath, dirnames, filenames in os.walk(base):
-        dirnames.sort()
-        for f in sorted(filenames):
-            yield Path(dirpath, f).relative_to(root).as_posix()
-
-
 @register
 class OrphansRule(Rule):
     id = "integrity.orphans"
@@ -251,7 +239,7 @@ class OrphansRule(Rule):
         known = {r.file for r in refs}
         dead_segments: set[str] = set()
         for domain in (d.name for d in domains.with_catalog()):
-            for rel in _walk_files(
+            for rel in walk_files(
                 ctx.library.root, ctx.library.domain_data(domain).relative_to(ctx.library.root).as_posix()
             ):
                 if rel in known or rel.startswith(KNOWN_DERIVED):
