@@ -160,6 +160,64 @@ def test_a_failing_shard_end_is_raised_and_leaves_no_manifest(default_lib, tmp_p
         read_manifest(tmp_path / "r")
 
 
+def test_a_failing_rename_at_a_shard_end_stops_the_run(default_lib, tmp_path, monkeypatch):
+    """The rename that puts a shard in place runs on the shard-end thread; when it fails (a full
+    or read-only disk) the run stops with an error naming the shard, its temp file is removed
+    and no manifest is written."""
+    import threading
+
+    from typer.testing import CliRunner
+
+    from assetkit.cli import app
+    from assetkit.errors import AssetkitError
+    from assetkit.recipes.shards import read_manifest
+
+    real = os.replace
+    renamed: list[tuple[str, str]] = []  # (thread name, target) of each shard rename
+
+    def failing(src, dst, *a, **k):
+        name = Path(dst).name
+        if name.startswith("shard-"):
+            renamed.append((threading.current_thread().name, name))
+            if name == "shard-00001-of-00003.parquet":
+                raise OSError(28, "No space left on device", str(src), None, str(dst))
+        return real(src, dst, *a, **k)
+
+    monkeypatch.setattr(os, "replace", failing)
+    out = tmp_path / "r"
+    with pytest.raises(OSError, match="No space left on device"):
+        write_recipes(default_lib, RecipeParams(n=300, seed=1, shards=3), out)
+    failed = [t for t, n in renamed if n == "shard-00001-of-00003.parquet"]
+    assert len(failed) == 1 and failed[0].startswith("assetkit-shard-end")  # the error crossed threads
+    # shard 2, composed while shard 1's end ran, is closed whole; nothing under a temp name, no manifest
+    assert sorted(p.name for p in out.iterdir()) == ["shard-00000-of-00003.parquet", "shard-00002-of-00003.parquet"]
+    with pytest.raises(AssetkitError, match="not a recipe folder"):
+        read_manifest(out)
+
+    renamed.clear()
+    cli_out = tmp_path / "cli"
+    res = CliRunner().invoke(
+        app,
+        [
+            "sample",
+            "--library",
+            str(default_lib.root),
+            "--n",
+            "300",
+            "--seed",
+            "1",
+            "--shards",
+            "3",
+            "--out",
+            str(cli_out),
+        ],
+    )
+    assert res.exit_code == 2, res.output
+    assert "No space left on device" in res.stderr and "shard-00001-of-00003" in res.stderr
+    assert "Traceback" not in res.stderr
+    assert not [p.name for p in cli_out.iterdir() if p.name.startswith(".tmp-") or p.name == "manifest.json"]
+
+
 def test_shard_ends_wait_for_each_other(default_lib, tmp_path, monkeypatch):
     """At most one shard's end is in flight while later shards are composed (each queued end
     would hold an open writer), and an end that fails stops the run: shards two or more
