@@ -160,7 +160,9 @@ def test_blocked_weights_are_bit_identical(monkeypatch, n, block, balance, power
     assert np.array_equal(p, p_ref)
     assert s.tpose_share_before == float(qq.mean()) and s.tpose_share_after == float(np.sum(p_ref * qq))
     assert s.ess_after == float(p_ref.sum() ** 2 / np.sum(p_ref * p_ref))
-    model, cdf, s2 = sampling_cdf(n, lambda lo, hi: (q[lo:hi], m[lo:hi], codes[lo:hi]), datasets=5, **kw)
+    model, cdf, s2 = sampling_cdf(
+        n, lambda lo, hi: q[lo:hi], lambda lo, hi: m[lo:hi], lambda lo, hi: codes[lo:hi], datasets=5, **kw
+    )
     c = np.cumsum(p_ref)
     assert np.array_equal(cdf, c / c[-1]) and s2 == s
     pick = rng.integers(0, n, 50)
@@ -192,4 +194,30 @@ def test_summary_does_not_depend_on_blas_threads():
 def test_sampling_cdf_all_zero_is_an_error():
     q = np.ones(10, dtype=np.float32)
     with pytest.raises(BadArgument, match="zero weight"):
-        sampling_cdf(10, lambda lo, hi: (q[lo:hi], q[lo:hi], None), tpose_weight=0.0)
+        sampling_cdf(10, lambda lo, hi: q[lo:hi], lambda lo, hi: q[lo:hi], tpose_weight=0.0)
+
+
+@pytest.mark.parametrize("balance", ["none", "dataset"])
+def test_each_pass_reads_only_its_columns(monkeypatch, balance):
+    """Per block: T-pose probability twice (log weights, summary), interest once, dataset codes
+    twice when balanced (totals, scaling) and never otherwise; the weights are those of
+    ``frame_weights`` on the whole arrays."""
+    rng = np.random.default_rng(3)
+    n, block = 1000, 128
+    q, m, codes = rng.random(n).astype(np.float32), rng.random(n).astype(np.float32), rng.integers(0, 3, n)
+    reads = {"q": 0, "m": 0, "codes": 0}
+
+    def reader(name, a):
+        def read(lo, hi):
+            reads[name] += 1
+            return a[lo:hi]
+
+        return read
+
+    monkeypatch.setattr(weights, "BLOCK", block)
+    _, cdf, _ = sampling_cdf(n, reader("q", q), reader("m", m), reader("codes", codes), balance=balance, datasets=3)
+    blocks = -(-n // block)
+    assert reads == {"q": 2 * blocks, "m": blocks, "codes": 2 * blocks if balance == "dataset" else 0}
+    p, _ = frame_weights(q, m, codes, balance=balance)
+    c = np.cumsum(p)
+    assert np.array_equal(cdf, c / c[-1])

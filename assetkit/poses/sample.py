@@ -202,15 +202,15 @@ class PoseSampler:
         # Per-frame class columns are read where they are stored, a block or the drawn rows
         # at a time: the sampler holds one per-frame array, the CDF (8 bytes a frame).
         self.class_rows = {name: rows_of(getattr(self.classes, name)) for name in ("klass", "tpose_prob", "interest")}
-        balanced = params.balance == "dataset"
 
-        def blocks(lo: int, hi: int):
-            codes = self.dataset_of_seq[index.sequence_of(np.arange(lo, hi))] if balanced else None
-            return self.class_rows["tpose_prob"].read(lo, hi), self.class_rows["interest"].read(lo, hi), codes
+        def dataset_codes(lo: int, hi: int) -> np.ndarray:
+            return self.dataset_of_seq[index.sequence_of(np.arange(lo, hi))]
 
         self.weights, self.cdf, self.summary = sampling_cdf(
             index.n_frames,
-            blocks,
+            self.class_rows["tpose_prob"].read,
+            self.class_rows["interest"].read,
+            dataset_codes,
             tpose_weight=params.tpose_weight,
             interest_power=params.interest_power,
             balance=params.balance,

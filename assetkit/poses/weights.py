@@ -28,9 +28,10 @@ from ..errors import BadArgument
 BALANCE_METHODS = ("none", "dataset")
 BLOCK = 1 << 16  # frames per block of the weight passes
 
-# ``blocks(start, stop)``: frames ``[start, stop)``'s T-pose probability (m,), interest (m,)
-# and dataset codes (m,) int (None when no balance asks for them).
-Blocks = Callable[[int, int], tuple[np.ndarray, np.ndarray, np.ndarray | None]]
+# A column reader: ``read(start, stop)`` gives frames ``[start, stop)``'s values (m,) of one
+# per-frame column (T-pose probability, interest, dataset code). Each pass of the weights reads
+# only the columns it uses.
+Rows = Callable[[int, int], np.ndarray]
 
 
 @dataclass
@@ -132,7 +133,9 @@ class WeightModel:
 
 def _weights_in_place(
     buf: np.ndarray,
-    blocks: Blocks,
+    tpose_prob: Rows,
+    interest: Rows,
+    dataset_codes: Rows | None,
     *,
     tpose_weight: float,
     interest_power: float,
@@ -141,21 +144,19 @@ def _weights_in_place(
 ) -> tuple[WeightModel, WeightSummary]:
     """Fill ``buf`` (N,) float64 with the normalised probabilities, one block at a time.
 
-    The passes (each over all frames in blocks): log weights and their maximum; shifted
-    weights (and, balanced, each dataset's total, accumulated in frame order as ``bincount``
-    does); scaled weights and their sum; probabilities with the summary's sums."""
+    The passes (each over all frames in blocks), with the columns each reads: log weights and
+    their maximum (``tpose_prob``, ``interest``); shifted weights and, balanced, each dataset's
+    total, accumulated in frame order as ``bincount`` does (``dataset_codes``); balanced, the
+    scaled weights (``dataset_codes``); probabilities with the summary's sums (``tpose_prob``)."""
     n = buf.size
     spans = [(lo, min(lo + BLOCK, n)) for lo in range(0, n, BLOCK)]
-
-    def codes(lo: int, hi: int) -> np.ndarray:
-        c = blocks(lo, hi)[2]
-        if c is None:
-            raise BadArgument("balance='dataset' needs the dataset of every frame")
-        return c
+    codes = dataset_codes if balance == "dataset" else None
+    if balance == "dataset" and codes is None:
+        raise BadArgument("balance='dataset' needs the dataset of every frame")
 
     shift = -np.inf
     for lo, hi in spans:
-        q, logw = _log_weights(*blocks(lo, hi)[:2], tpose_weight, interest_power)
+        _, logw = _log_weights(tpose_prob(lo, hi), interest(lo, hi), tpose_weight, interest_power)
         buf[lo:hi] = logw
         finite = logw[np.isfinite(logw)]
         if finite.size:
@@ -165,10 +166,10 @@ def _weights_in_place(
     totals = np.zeros(datasets)
     for lo, hi in spans:
         buf[lo:hi] = _shifted_exp(buf[lo:hi], shift)
-        if balance == "dataset":
+        if codes is not None:
             np.add.at(totals, codes(lo, hi), buf[lo:hi])  # sequential per dataset, as bincount
     scale = None
-    if balance == "dataset":
+    if codes is not None:
         present = totals > 0
         scale = np.zeros_like(totals)
         scale[present] = 1.0 / totals[present]
@@ -179,7 +180,7 @@ def _weights_in_place(
         raise BadArgument("every frame has zero weight (all frames T-pose with --tpose-weight 0, or no motion)")
 
     def leaf(lo: int, hi: int) -> list[float]:
-        q = np.clip(np.asarray(blocks(lo, hi)[0], dtype=np.float64), 0.0, 1.0)
+        q = np.clip(np.asarray(tpose_prob(lo, hi), dtype=np.float64), 0.0, 1.0)
         p = buf[lo:hi] / total
         buf[lo:hi] = p
         return [float(np.add.reduce(q)), float(np.add.reduce(p * p)), float(np.add.reduce(p * q))]
@@ -218,13 +219,15 @@ def frame_weights(
         codes = np.asarray(dataset_of_frame)
     q_all, m_all = np.asarray(tpose_prob), np.asarray(interest)
 
-    def blocks(lo: int, hi: int):
-        return q_all[lo:hi], m_all[lo:hi], None if codes is None else codes[lo:hi]
+    def slices(a: np.ndarray | None) -> Rows | None:
+        return None if a is None else lambda lo, hi: a[lo:hi]
 
     p = np.empty(q_all.shape[0])
     _, summary = _weights_in_place(
         p,
-        blocks,
+        lambda lo, hi: q_all[lo:hi],
+        lambda lo, hi: m_all[lo:hi],
+        slices(codes),
         tpose_weight=tpose_weight,
         interest_power=interest_power,
         balance=balance,
@@ -235,22 +238,31 @@ def frame_weights(
 
 def sampling_cdf(
     n: int,
-    blocks: Blocks,
+    tpose_prob: Rows,
+    interest: Rows,
+    dataset_codes: Rows | None = None,
     *,
     tpose_weight: float = 0.05,
     interest_power: float = 1.0,
     balance: str = "none",
     datasets: int = 0,
 ) -> tuple[WeightModel, np.ndarray, WeightSummary]:
-    """The weights of ``n`` frames read through ``blocks`` as ``(model, cdf, summary)``.
+    """The weights of ``n`` frames whose columns the readers give, as ``(model, cdf, summary)``.
 
     ``cdf`` (n,) float64 is ``cumsum(p) / cumsum(p)[-1]`` (what draws search, ``side="right"``),
     built in place: the one per-frame array held. ``model.probabilities`` gives any frame's
-    ``p``. ``datasets``: number of dataset codes (``balance="dataset"``)."""
+    ``p``. ``dataset_codes`` and ``datasets`` (the number of codes): for ``balance="dataset"``."""
     _check(tpose_weight, interest_power, balance)
     cdf = np.empty(n)
     model, summary = _weights_in_place(
-        cdf, blocks, tpose_weight=tpose_weight, interest_power=interest_power, balance=balance, datasets=datasets
+        cdf,
+        tpose_prob,
+        interest,
+        dataset_codes,
+        tpose_weight=tpose_weight,
+        interest_power=interest_power,
+        balance=balance,
+        datasets=datasets,
     )
     carry = 0.0
     for lo in range(0, n, BLOCK):  # cumsum block by block, each continuing the last: np.cumsum's bits
