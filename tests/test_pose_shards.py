@@ -61,6 +61,27 @@ def test_shards_one_at_a_time_merge_to_the_same_bytes(lib, reference, tmp_path):
     assert merged.manifest == json.loads(files["manifest.json"])
 
 
+def test_the_library_is_hashed_once_per_run(lib, reference, tmp_path, monkeypatch):
+    """The run hashes the library and hands the hash to every shard (a worker gets it in its
+    job): one hash whatever K, and the same bytes."""
+    from assetkit.library import Library
+
+    files, _ = reference
+    real = Library.content_hash
+    calls = []
+
+    def counted(self, domains=None):
+        if domains is None:  # the whole library's (the pose classes check the poses' own)
+            calls.append(domains)
+        return real(self, domains)
+
+    monkeypatch.setattr(Library, "content_hash", counted)
+    out = tmp_path / "p"
+    write_pose_shards(lib, PoseSampleParams(**PARAMS), out, K)
+    assert len(calls) == 1
+    assert _files(out) == files
+
+
 def test_shards_hold_the_rows_of_the_one_file_table(reference):
     files, one = reference
     manifest = json.loads(files["manifest.json"])

@@ -516,16 +516,22 @@ def counts_by_name(sampler: PoseSampler, class_counts: np.ndarray, ds_counts: np
 
 
 def pose_table_metadata(
-    library: Library, sampler: PoseSampler, params: PoseSampleParams, per_class: dict, per_dataset: dict, **extra
+    library_content_hash: str,
+    sampler: PoseSampler,
+    params: PoseSampleParams,
+    per_class: dict,
+    per_dataset: dict,
+    **extra,
 ) -> dict:
-    """The provenance a pose table (or shard) records: parameters, seed, library hash, the
-    sampler's metadata and the rows' counts (``extra``: more keys, e.g. a shard's place)."""
+    """The provenance a pose table (or shard) records: parameters, seed, library hash (hashed
+    once per run by the caller), the sampler's metadata and the rows' counts (``extra``: more
+    keys, e.g. a shard's place)."""
     return table_metadata(
         table="poses",
         schema_version=TABLE_SCHEMA_VERSIONS["poses"],
         parameters=asdict(params),
         seed=params.seed,
-        library_content_hash=library.content_hash(),
+        library_content_hash=library_content_hash,
         extra={**sampler.metadata(), "counts_per_class": per_class, "counts_per_dataset": per_dataset, **extra},
     )
 
@@ -571,6 +577,6 @@ def sample_poses(
             refitted=sampler.refitted,
             warnings=sampler.notes,
         )
-        writer.finish(pose_table_metadata(library, sampler, params, per_class, per_dataset))
+        writer.finish(pose_table_metadata(library.content_hash(), sampler, params, per_class, per_dataset))
     result.table = writer.table
     return result

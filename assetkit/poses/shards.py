@@ -62,12 +62,16 @@ class PoseShardsResult(ShardsResult):
 
 @dataclass(frozen=True)
 class _ShardJob:
+    """What a worker needs to write shard ``index``: plain values only (it is pickled); the
+    library is hashed once, by the run, not by each shard."""
+
     library_root: str
     embedded: bool
     params: PoseSampleParams
     shards: int
     index: int
     out_dir: str
+    library_content_hash: str
 
 
 def _write_shard(job: _ShardJob, sampler: PoseSampler | None = None, task=None) -> tuple[dict, dict]:
@@ -83,7 +87,9 @@ def _write_shard(job: _ShardJob, sampler: PoseSampler | None = None, task=None) 
         kc, dc = write_rows(sampler, params, writer, r0, r1, task)
         per_class, per_dataset = counts_by_name(sampler, kc, dc)
         shard = {"index": job.index, "of": job.shards, "rows": [r0, r1]}
-        writer.finish(pose_table_metadata(library, sampler, params, per_class, per_dataset, shard=shard))
+        writer.finish(
+            pose_table_metadata(job.library_content_hash, sampler, params, per_class, per_dataset, shard=shard)
+        )
     entry = {"file": path.name, "rows": [r0, r1], "sha256": sha256_file(path), "bytes": path.stat().st_size}
     return entry, {"per_class": per_class, "per_dataset": per_dataset}
 
@@ -114,8 +120,9 @@ def write_pose_shards(
     if shard_index is None:
         # until the new manifest is written the folder has none, so it reads as incomplete
         (out_dir / MANIFEST).unlink(missing_ok=True)
+    lib_hash = library.content_hash()
     indices = [shard_index] if shard_index is not None else list(range(shards))
-    jobs = [_ShardJob(str(library.root), library.embedded, params, shards, k, str(out_dir)) for k in indices]
+    jobs = [_ShardJob(str(library.root), library.embedded, params, shards, k, str(out_dir), lib_hash) for k in indices]
     if client is None:
         with progress.task("sample poses", total=params.n, unit="rows") as task:
             results = [_write_shard(job, sampler, task) for job in jobs]
@@ -130,7 +137,7 @@ def write_pose_shards(
         "table": TABLE,
         "schema_version": TABLE_SCHEMA_VERSIONS[TABLE],
         "assetkit_version": __version__,
-        "library_content_hash": library.content_hash(),
+        "library_content_hash": lib_hash,
         "parameters": asdict(params),
         "seed": params.seed,
         "rows": params.n,
