@@ -43,6 +43,7 @@ if TYPE_CHECKING:
     from .qa.run import QAReport
     from .recipes.params import RecipeParams
     from .recipes.shards import RecipeResult
+    from .sharding import ShardsResult
 
 PathLike = str | Path  # what the layers below take
 
@@ -571,17 +572,10 @@ def verify(bundle_dir: PathLike, progress: ProgressSink = NULL_PROGRESS) -> Any:
     return verify_bundle(bundle_dir, progress)
 
 
-def merge_manifest(folder: PathLike) -> Any:
+def merge_manifest(folder: PathLike) -> ShardsResult:
     """Assemble ``manifest.json`` of a sharded folder — recipes (``sample_recipes(shard_index=...)``)
     or pose shards (``sample_poses(shards=K, shard_index=...)``) — from its shard manifests
-    (``assetkit merge-manifest``)."""
+    (``assetkit merge-manifest``): a ``RecipeResult`` or ``PoseShardsResult``."""
     from .sharding import merge_manifest as _merge
 
-    table, manifest = _merge(folder)
-    if table == "poses":
-        from .poses.shards import PoseShardsResult
-
-        return PoseShardsResult(Path(folder), manifest)
-    from .recipes.shards import RecipeResult
-
-    return RecipeResult(Path(folder), manifest)
+    return _merge(folder)

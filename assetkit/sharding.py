@@ -107,7 +107,7 @@ class ShardedTable:
     """How one table kind shards: ``read`` a (part) manifest, checking its kind and version;
     ``plans(manifest)`` the ``[start, stop)`` rows of every shard; ``zero_counts(manifest)``
     and ``add_counts(total, part)`` to sum the parts' counts; ``writer`` the command that
-    writes parts (for messages)."""
+    writes parts (for messages); ``result`` the :class:`ShardsResult` subclass a merge returns."""
 
     table: str
     read: Callable[[Path], dict]
@@ -115,6 +115,7 @@ class ShardedTable:
     zero_counts: Callable[[dict], dict]
     add_counts: Callable[[dict, dict], None]
     writer: str
+    result: type[ShardsResult]
 
 
 def _parts(out_dir: Path) -> list[Path]:
@@ -201,8 +202,10 @@ def merge_parts(out_dir: Path, kind: ShardedTable) -> dict:
     return manifest
 
 
-def merge_manifest(out_dir: str | Path) -> tuple[str, dict]:
-    """Merge the shard manifests of ``out_dir``, whichever command wrote them: (table, manifest)."""
+def merge_manifest(out_dir: str | Path) -> ShardsResult:
+    """Merge the shard manifests of ``out_dir``, whichever command wrote them (a part's
+    ``table`` picks the kind); returns that kind's result (``RecipeResult``,
+    ``PoseShardsResult``), the manifest's ``table`` naming it."""
     from .errors import UnreadableFile
 
     out_dir = Path(out_dir)
@@ -214,4 +217,4 @@ def merge_manifest(out_dir: str | Path) -> tuple[str, dict]:
     if table not in KINDS:
         raise BadManifest(f"shard manifest of table {table!r}; merged are {', '.join(sorted(KINDS))}", path=first)
     kind: ShardedTable = importlib.import_module(KINDS[table]).SHARDED
-    return table, merge_parts(out_dir, kind)
+    return kind.result(out_dir, merge_parts(out_dir, kind))

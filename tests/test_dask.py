@@ -19,11 +19,12 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from assetkit.api import merge_manifest
 from assetkit.cli import app
 from assetkit.cluster import dask_client, map_ordered
 from assetkit.errors import BadArgument, BadManifest, ClusterError
 from assetkit.recipes.params import RecipeParams
-from assetkit.recipes.shards import merge_manifest, write_recipes
+from assetkit.recipes.shards import write_recipes
 from tests.dask_fixtures import kill_a_busy_worker
 
 distributed = pytest.importorskip("distributed", reason="dask[distributed] is not installed (assetkit[dask])")

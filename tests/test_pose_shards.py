@@ -15,7 +15,7 @@ from assetkit.api import merge_manifest as api_merge
 from assetkit.cli import app
 from assetkit.errors import BadArgument, BadManifest, UnreadableFile
 from assetkit.poses.sample import PoseSampleParams, sample_poses
-from assetkit.poses.shards import merge_pose_manifest, plan_shards, write_pose_shards
+from assetkit.poses.shards import PoseShardsResult, plan_shards, write_pose_shards
 from assetkit.sharding import merge_manifest
 from tests.sampling_fixtures import build_library
 
@@ -56,7 +56,7 @@ def test_shards_one_at_a_time_merge_to_the_same_bytes(lib, reference, tmp_path):
         assert [s["file"] for s in part.manifest["shards"]] == [f"shard-0000{k}-of-00003.parquet"]
         assert (out / f"shard-0000{k}-of-00003.manifest.json").is_file()
         assert not (out / "manifest.json").exists()
-    merged = merge_pose_manifest(out)
+    merged = api_merge(out)
     assert _files(out) == files  # shard manifests gone; shards and manifest.json a single run's bytes
     assert merged.manifest == json.loads(files["manifest.json"])
 
@@ -111,35 +111,35 @@ def test_shards_hold_the_rows_of_the_one_file_table(reference):
 def test_merge_refuses_what_is_not_one_run(lib, tmp_path):
     out = tmp_path / "p"
     with pytest.raises(BadManifest, match="no shard manifests"):
-        merge_pose_manifest(out)
+        api_merge(out)
     params = PoseSampleParams(**PARAMS)
     write_pose_shards(lib, params, out, K, shard_index=0)
     with pytest.raises(BadManifest, match=r"shards \[1, 2\] of 3 are not written yet"):
-        merge_pose_manifest(out)
+        api_merge(out)
     write_pose_shards(lib, PoseSampleParams(**{**PARAMS, "seed": 6}), out, K, shard_index=1)
     with pytest.raises(BadManifest, match="disagrees with .* on parameters, seed"):
-        merge_pose_manifest(out)
+        api_merge(out)
     write_pose_shards(lib, params, out, K, shard_index=1)  # replaces shard 1's part
     part = out / "shard-00001-of-00003.manifest.json"
     m = json.loads(part.read_text())
     part.write_text(json.dumps({**m, "library_content_hash": "sha256:" + "0" * 64}))
     with pytest.raises(BadManifest, match="on library_content_hash"):
-        merge_pose_manifest(out)
+        api_merge(out)
     write_pose_shards(lib, params, out, K, shard_index=1)
     write_pose_shards(lib, params, out, 4, shard_index=3)  # another shard count: 4 shards, not 3
     with pytest.raises(BadManifest, match="shard_count"):
-        merge_pose_manifest(out)
+        api_merge(out)
     (out / "shard-00003-of-00004.manifest.json").unlink()
     write_pose_shards(lib, params, out, K, shard_index=2)
     (out / "shard-00002-of-00003.parquet").write_bytes(b"truncated")
     with pytest.raises(BadManifest, match="shard-00002-of-00003.parquet is missing or differs"):
-        merge_pose_manifest(out)
+        api_merge(out)
     (out / "shard-00002-of-00003.parquet").unlink()
     with pytest.raises(BadManifest, match="missing or differs"):
-        merge_pose_manifest(out)
+        api_merge(out)
     write_pose_shards(lib, params, out, K, shard_index=2)
-    table, manifest = merge_manifest(out)  # the generic entry point picks the kind from the parts
-    assert table == "poses" and len(manifest["shards"]) == K
+    merged = merge_manifest(out)  # the kind's result, picked from the parts' table
+    assert isinstance(merged, PoseShardsResult) and len(merged.manifest["shards"]) == K
 
 
 def test_a_part_of_another_table_or_version_is_named(lib, tmp_path):
@@ -153,7 +153,7 @@ def test_a_part_of_another_table_or_version_is_named(lib, tmp_path):
         merge_manifest(out)
     (out / "shard-00000-of-00001.manifest.json").write_text(json.dumps({"table": "poses", "schema_version": 99}))
     with pytest.raises(Exception, match="99"):
-        merge_pose_manifest(out)
+        api_merge(out)
 
 
 @pytest.mark.parametrize(

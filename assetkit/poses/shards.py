@@ -160,15 +160,6 @@ def read_pose_manifest(path: str | Path) -> dict:
     return read_manifest_json(Path(path), TABLE, frozenset({TABLE_SCHEMA_VERSIONS[TABLE]}), "pose-shard")
 
 
-def merge_pose_manifest(out_dir: str | Path) -> PoseShardsResult:
-    """Assemble ``manifest.json`` of a pose-shard folder from its shard manifests (see
-    :func:`assetkit.sharding.merge_parts`): byte-identical to a single run's."""
-    from ..sharding import merge_parts
-
-    out_dir = Path(out_dir)
-    return PoseShardsResult(out_dir, merge_parts(out_dir, SHARDED))
-
-
 def _add_counts(total: dict, part: dict) -> None:
     for group in ("per_class", "per_dataset"):
         for k, v in part[group].items():
@@ -182,4 +173,5 @@ SHARDED = ShardedTable(
     zero_counts=lambda m: {g: {k: 0 for k in m["counts"][g]} for g in ("per_class", "per_dataset")},
     add_counts=_add_counts,
     writer="assetkit sample-poses --shard-index I",
+    result=PoseShardsResult,
 )

@@ -44,7 +44,6 @@ from ..sharding import (
     ShardsResult,
     check_shard_index,
     commit_manifest,
-    merge_parts,
     read_manifest_json,
     shard_name,
     write_part,
@@ -231,7 +230,7 @@ def write_recipes(
     workers write the shard files, this process writes the manifest. ``shard_index``: write
     shard ``I`` of ``params.shards`` alone, with its part of the manifest
     (``shard-I-of-K.manifest.json``) instead of ``manifest.json``; once every shard is written
-    (by a batch system's array job, say), :func:`merge_manifest` assembles the manifest. Every
+    (by a batch system's array job, say), :func:`assetkit.api.merge_manifest` assembles the manifest. Every
     way gives the same bytes.
     """
     from ..cluster import map_ordered
@@ -289,18 +288,6 @@ def write_recipes(
     return RecipeResult(out_dir, manifest)
 
 
-def merge_manifest(out_dir: str | Path) -> RecipeResult:
-    """Assemble ``manifest.json`` from the shard manifests ``sample --shard-index`` wrote.
-
-    Every shard 0..K-1 must be there exactly once, written from the same library, parameters
-    and assetkit version; the result is byte-identical to a single run's manifest. Raises
-    :class:`~assetkit.errors.BadManifest` naming what is missing or disagrees
-    (:func:`assetkit.sharding.merge_parts`).
-    """
-    out_dir = Path(out_dir)
-    return RecipeResult(out_dir, merge_parts(out_dir, SHARDED))
-
-
 def _plans(manifest: dict) -> list[tuple[int, int]]:
     return [
         (r0, r1)
@@ -349,4 +336,5 @@ SHARDED = ShardedTable(
     zero_counts=lambda manifest: _zero_counts(),
     add_counts=_add_counts,
     writer="assetkit sample --shard-index I",
+    result=RecipeResult,
 )
