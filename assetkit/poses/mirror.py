@@ -38,8 +38,15 @@ def mirror_axis_angle(aa: np.ndarray) -> np.ndarray:
 
 def mirror_pose(pose: np.ndarray) -> np.ndarray:
     """Mirror 162-wide layout rows ``(n, 162)``: permute joints (left<->right, hands, eyes), negate y, z."""
-    pose = np.asarray(pose)
-    return pose[..., _COLUMNS] * _COLUMN_SIGN.astype(pose.dtype)
+    return _mirrored(np.asarray(pose))
+
+
+def _mirrored(pose: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    """The mirror of ``pose``'s rows (all of them, or the indices ``rows`` (m,) of a 2-D
+    ``pose``) as a new array: one gather of the permuted columns, the signs applied in place."""
+    out = pose[..., _COLUMNS] if rows is None else pose[rows[:, None], _COLUMNS]
+    out *= _COLUMN_SIGN.astype(pose.dtype)
+    return out
 
 
 def mirror_hand(hand: np.ndarray) -> np.ndarray:
@@ -66,11 +73,7 @@ def mirror_rows(
         pose, jaw, trans = pose.copy(), jaw.copy(), trans.copy()
     if mask.any():
         rows = np.flatnonzero(mask)
-        # one 2-D gather of the mirrored rows' permuted columns (mirror_pose of pose[mask], with
-        # one copy instead of three), the signs applied in place: the same values
-        flipped = pose[rows[:, None], _COLUMNS]
-        flipped *= _COLUMN_SIGN.astype(pose.dtype)
-        pose[rows] = flipped
+        pose[rows] = _mirrored(pose, rows)  # mirror_pose(pose[mask]) with one copy instead of two
         jaw[rows] = mirror_axis_angle(jaw[rows])
         trans[rows, 0] *= -1
     return pose, jaw, trans
