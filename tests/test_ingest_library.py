@@ -502,6 +502,37 @@ def test_store_is_compacted_when_dead_rows_outnumber_live(tmp_path):
         assert np.array_equal(idx.store.read_range(e.store, "source_frame"), np.arange(frames))
 
 
+def test_an_ingest_that_compacts_writes_the_catalog_index_once(tmp_path, monkeypatch):
+    """Compaction exports the catalog layer a second time (its entries moved); the JSON index is
+    written once, for the layer committed, and read back as the catalog."""
+    import hashlib
+
+    import assetkit.poses.catalog as pose_catalog
+    from tests.conftest import smplh_npz
+
+    src = tmp_path / "src" / "DS" / "s1"
+    src.mkdir(parents=True)
+    np.savez(src / "a_poses.npz", **smplh_npz(frames=200, fps=30.0, seed=1))
+    np.savez(src / "b_poses.npz", **smplh_npz(frames=30, fps=30.0, seed=2))
+    lib = Library(tmp_path / "lib")
+    assert ingest(lib, [tmp_path / "src"], IngestOptions()).ok
+    writes = []
+    real = pose_catalog.atomic_write_text
+
+    def counted(path, text):
+        writes.append(Path(path).name)
+        return real(path, text)
+
+    monkeypatch.setattr(pose_catalog, "atomic_write_text", counted)
+    np.savez(src / "a_poses.npz", **smplh_npz(frames=40, fps=30.0, seed=3))  # compacts (see above)
+    assert ingest(lib, [tmp_path / "src"], IngestOptions()).ok
+    assert len(list((lib.domain_data("poses") / "store").glob("seg-*"))) == 1
+    assert writes == ["catalog-index.json"]
+    index = json.loads((lib.domain_data("poses") / "catalog-index.json").read_text())
+    assert index["catalog_sha256"] == hashlib.sha256(lib.catalog("poses").read_bytes()).hexdigest()
+    assert pose_catalog._read_cache(lib, index["catalog_sha256"]) is not None
+
+
 def test_store_not_compacted_while_dead_rows_are_few(tmp_path):
     from assetkit.ingest import IngestOptions, ingest
     from assetkit.library import Library

@@ -295,21 +295,22 @@ def catalog_commit(library: Library, catalog: PoseCatalog) -> Iterator[Callable[
     file is removed and the catalog is untouched.
 
     So ingest exports the layer while the frame store's columns are still being hashed and
-    commits both after. The index may be written first: it names the sha256 of the layer it
-    describes, and an index that does not match the catalog on disk is ignored."""
+    commits both after. The index is written once, for the last layer exported (an ingest that
+    compacts the store exports twice), just before the rename: it names the sha256 of the layer
+    it describes, and an index that does not match the catalog on disk is ignored."""
     target = library.catalog("poses")
-    exported = False
+    index: str | None = None  # the JSON index of the last layer exported
     with atomic_path(target, suffix=".usda") as tmp:
 
         def export(layer) -> None:
-            nonlocal exported
+            nonlocal index
             usd.export_layer(layer, tmp, target)
-            _write_cache(library, hashlib.sha256(tmp.read_bytes()).hexdigest(), catalog)
-            exported = True
+            index = _cache_text(hashlib.sha256(tmp.read_bytes()).hexdigest(), catalog)  # the entries as now
 
         yield export
-        if not exported:
+        if index is None:
             raise LibraryError("no catalog layer was exported; poses.usda left as it was", path=target)
+        _write_cache(library, index)
 
 
 # Parsing a large poses.usda costs ~1 s per 10,000 sequences, so readers keep a JSON index of
@@ -321,15 +322,20 @@ def _cache_path(library: Library) -> Path:
     return paths.catalog_index(library)
 
 
-def _write_cache(library: Library, digest: str, catalog: PoseCatalog) -> None:
+def _cache_text(digest: str, catalog: PoseCatalog) -> str:
+    """The JSON index of ``catalog`` for the layer of sha256 ``digest`` (hex)."""
     obj = {
         "version": POSE_CATALOG_INDEX_VERSION,
         "catalog_sha256": digest,
         "sequences": [{**_shallow(e), "store": _shallow(e.store)} for e in catalog.sorted_sequences()],
         "libraries": [_shallow(e) for e in catalog.sorted_libraries()],
     }
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"))
+
+
+def _write_cache(library: Library, text: str) -> None:
     try:
-        atomic_write_text(_cache_path(library), json.dumps(obj, sort_keys=True, separators=(",", ":")))
+        atomic_write_text(_cache_path(library), text)
     except OSError:
         pass  # a read-only library still works, only slower
 
@@ -424,7 +430,7 @@ def read_catalog(library: Library) -> PoseCatalog:
                 prim_path=str(spec.path),
             )
             catalog.libraries[entry.library_id] = entry
-    _write_cache(library, digest, catalog)
+    _write_cache(library, _cache_text(digest, catalog))
     return catalog
 
 
