@@ -28,7 +28,7 @@ import functools
 import os
 import shutil
 import tempfile
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
@@ -47,8 +47,21 @@ class StoredEntry(Protocol):
     data_dir: str
 
 
+class SourcedEntry(Protocol):
+    """A catalog entry that records the sha256 of the source it was ingested from."""
+
+    source_sha256: str
+
+
 T = TypeVar("T")
 E = TypeVar("E", bound=StoredEntry)
+
+
+def catalogued_sha(entries: Mapping[str, SourcedEntry], key: str) -> str | None:
+    """The recorded source sha256 of catalog entry ``key``; None when it is not catalogued (an
+    ingester compares it with the source's hash to skip what has not changed)."""
+    entry = entries.get(key)
+    return None if entry is None else entry.source_sha256
 
 
 def collect_entries(

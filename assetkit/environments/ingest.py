@@ -25,7 +25,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import is_disk_full, library_write_error, read_regular_bytes, rejection
-from ..staging import collect_entries, discover_roots, map_assets
+from ..staging import catalogued_sha, collect_entries, discover_roots, map_assets
 from . import latlong
 from .catalog import EnvEntry, read_catalog, write_catalog
 from .measure import measure_file
@@ -164,10 +164,6 @@ def ingest_map(store: Library, item: tuple[_Source, str | None], sync: bool = Tr
     return Outcome(path, "ingested", kind="environment", asset_id=src.name, message=_ingested_message(entry)), entry
 
 
-def _prev_sha(entry: EnvEntry | None) -> str | None:
-    return None if entry is None else entry.source_sha256
-
-
 def _ingest_on_threads(
     library: Library, items: list[tuple[_Source, str | None]], workers: int, progress: ProgressSink
 ) -> list[tuple[Outcome, EnvEntry | None]]:
@@ -221,7 +217,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
             seen[src.name] = str(src.path)
             todo.append(src)
 
-    items = [(src, _prev_sha(catalog.entries.get(src.name))) for src in todo]
+    items = [(src, catalogued_sha(catalog.entries, src.name)) for src in todo]
     if options.client is not None:
         # on the cluster's workers, each new version folder staged (flushed there) and renamed
         # into place by this process in input order (assetkit.staging)

@@ -21,7 +21,7 @@ from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
 from ..progress import ProgressSink
 from ..safe_io import is_disk_full, library_write_error, rejection
-from ..staging import collect_entries, discover_roots, map_assets
+from ..staging import catalogued_sha, collect_entries, discover_roots, map_assets
 from .catalog import HairEntry, read_catalog, write_catalog
 from .curves import read_curves, write_payload
 from .paths import CURVES_NAMES, DATA, KINDS, PAYLOAD, SIDECAR_NAME, SOURCE_FOLDER, version_dir
@@ -110,10 +110,6 @@ def process_asset(library: Library, folder: Path, kind: str, name: str, files: l
     )
 
 
-def _prev_sha(entry: HairEntry | None) -> str | None:
-    return None if entry is None else entry.source_sha256
-
-
 def ingest_asset(store: Library, item: tuple[Path, str, str, str | None]) -> tuple[Outcome, HairEntry | None]:
     """One asset folder, start to end: hash, compare with the catalogued source hash
     (``item``: folder, kind, name, that hash or None), check, store its version folder under
@@ -145,7 +141,7 @@ def ingest_roots(library: Library, roots: list[Path], options: IngestOptions, pr
     catalog = read_catalog(library)
     outcomes: list[Outcome] = []
     assets = discover_roots(roots, _discover, outcomes)
-    items = [(folder, kind, name, _prev_sha(catalog.entries.get(f"{kind}/{name}"))) for folder, kind, name in assets]
+    items = [(folder, kind, name, catalogued_sha(catalog.entries, f"{kind}/{name}")) for folder, kind, name in assets]
     results = map_assets(
         library, options.client, ingest_asset, items, progress=progress, what="hair assets", unit="assets"
     )
