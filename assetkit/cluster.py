@@ -30,7 +30,8 @@ from .progress import NULL_PROGRESS, ProgressSink
 # thread too, or N workers on N cores start N x cores threads. Dask already sets the BLAS and
 # OpenMP ones (distributed.nanny.pre-spawn-environ); OpenImageIO's pool is assetkit's to set.
 # Workers started by hand (``dask worker``) should get the same environment (docs/distributed.md).
-WORKER_ENV = {"OPENIMAGEIO_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+_DASK_SET_THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+WORKER_ENV = {"OPENIMAGEIO_THREADS": "1", **{name: "1" for name in _DASK_SET_THREADS}}
 
 # What a LocalCluster's scheduler, nannies and worker processes read when they are created:
 # - pre-spawn environment without Dask's MALLOC_TRIM_THRESHOLD_=65536, which turns off glibc's
@@ -45,7 +46,7 @@ WORKER_ENV = {"OPENIMAGEIO_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_
 #   was most of the remaining 1-worker overhead. A worker over its memory limit is stopped up
 #   to a second later.
 WORKER_CONFIG = {
-    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
+    "distributed.nanny.pre-spawn-environ": {name: 1 for name in _DASK_SET_THREADS},
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
     "distributed.admin.system-monitor.interval": "2s",
