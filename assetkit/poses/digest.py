@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import struct
+from dataclasses import dataclass
 
 try:  # ISA-L's CRC-32 (the zip one), ~5x zlib's; the same value, with the GIL released
     from isal.isal_zlib import crc32
@@ -55,6 +56,33 @@ def digest_source(data: bytes | memoryview) -> tuple[str, Ranges]:
     return "sha256:" + h.hexdigest(), crcs
 
 
+@dataclass(frozen=True)
+class LocalHeader:
+    """A zip local file header's fields that locate its member: the general-purpose ``flags``,
+    the compression ``method``, the sizes it records (0xFFFFFFFF: in the ZIP64 extra field),
+    where its extra field starts and where the member's data starts (byte offsets in the file)."""
+
+    flags: int
+    method: int
+    csize: int
+    usize: int
+    extra_at: int
+    data_at: int
+
+
+def local_header(view: memoryview | bytes, off: int) -> LocalHeader | None:
+    """The zip local file header at byte ``off`` of ``view``, or None when there is none (fewer
+    than 30 bytes left, or no local-header signature). ``data_at`` may lie past the end of a
+    truncated file: the caller checks the member's bytes against the length."""
+    if off < 0 or off + _LOCAL.size > len(view):
+        return None
+    sig, _, flags, method, _, _, _, csize, usize, name_len, extra_len = _LOCAL.unpack_from(view, off)
+    if sig != _LOCAL_SIG:
+        return None
+    extra_at = off + _LOCAL.size + name_len
+    return LocalHeader(flags, method, csize, usize, extra_at, extra_at + extra_len)
+
+
 def stored_member_ranges(view: memoryview) -> list[tuple[int, int]]:
     """``[(start, end)]`` byte ranges of the data of the stored (uncompressed) members of at
     least :data:`MIN_MEMBER` bytes, in file order, from the zip's local headers read from
@@ -64,24 +92,21 @@ def stored_member_ranges(view: memoryview) -> list[tuple[int, int]]:
     n = len(view)
     off = 0
     for _ in range(_MAX_MEMBERS):
-        if off + _LOCAL.size > n:
+        header = local_header(view, off)
+        if header is None or header.flags & 0x9:  # not a local header; encrypted or a data descriptor follows
             break
-        sig, _, flags, method, _, _, _, csize, usize, name_len, extra_len = _LOCAL.unpack_from(view, off)
-        if sig != _LOCAL_SIG or flags & 0x9:  # not a local header; encrypted or a data descriptor follows
-            break
-        extra_at = off + _LOCAL.size + name_len
-        start = extra_at + extra_len
+        start, csize, usize = header.data_at, header.csize, header.usize
         if start > n:
             break
         if 0xFFFFFFFF in (csize, usize):
-            sizes = _zip64_sizes(view[extra_at:start], usize == 0xFFFFFFFF, csize == 0xFFFFFFFF)
+            sizes = _zip64_sizes(view[header.extra_at : start], usize == 0xFFFFFFFF, csize == 0xFFFFFFFF)
             if sizes is None:
                 break
             usize, csize = sizes[0] if sizes[0] is not None else usize, sizes[1] if sizes[1] is not None else csize
         end = start + csize
         if end > n:
             break
-        if method == 0 and csize == usize and csize >= MIN_MEMBER:
+        if header.method == 0 and csize == usize and csize >= MIN_MEMBER:
             ranges.append((start, end))
         off = end
     return ranges

@@ -62,7 +62,7 @@ from ..errors import (
 from ..safe_pickle import placeholder_name, safe_loads
 from . import layout as L
 from .arkit import read_arkit_csv
-from .digest import Ranges
+from .digest import Ranges, local_header
 from .digest import crc32 as _crc32
 from .paths import SOURCE_SUFFIXES
 from .records import ExpressionLibrary, HandLibrary, Motion, Record, SubjectShape
@@ -180,11 +180,10 @@ class _Members:
         info = zf.NameToInfo.get(name)
         if info is None or info.compress_type != zipfile.ZIP_STORED or info.flag_bits & 0x1:
             return None
-        off = info.header_offset
-        local = self.data[off : off + 30]
-        if len(local) < 30 or local[:4] != b"PK\x03\x04":
+        header = local_header(self.data, info.header_offset)
+        if header is None:
             raise UnreadableFile(f"member {key!r} is truncated or corrupt (bad local header)", path=self.path)
-        start = off + 30 + int.from_bytes(local[26:28], "little") + int.from_bytes(local[28:30], "little")
+        start = header.data_at
         end = start + info.compress_size
         if end > len(self.data):
             raise UnreadableFile(f"member {key!r} is truncated or corrupt (file ends early)", path=self.path)
