@@ -329,3 +329,19 @@ def test_huge_finite_values_are_not_mistaken_for_inf():
 
     with pytest.raises(NonFiniteValues, match="trans holds NaN or Inf in 1 row.s., first at row 2"):
         read("big_poses.npz", npz_bytes(src))
+
+
+def test_npz_member_whose_local_header_is_not_there_is_unreadable():
+    """The central directory points at a member's local header; where those bytes are not one
+    (overwritten, or an offset past the end), the member is named, not read from wrong bytes."""
+    import io
+    import zipfile
+
+    from assetkit.errors import UnreadableFile
+
+    data = bytearray(npz_bytes(smplh_npz(frames=4)))
+    off = zipfile.ZipFile(io.BytesIO(bytes(data))).getinfo("trans.npy").header_offset
+    assert off > 0  # not the first member, whose signature is the file's magic
+    data[off : off + 4] = b"XXXX"
+    with pytest.raises(UnreadableFile, match="'trans' is truncated or corrupt \\(bad local header\\)"):
+        read("h_poses.npz", bytes(data))
