@@ -26,8 +26,8 @@ call per chunk.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -73,18 +73,30 @@ def chunk_tables(
     # One BLAS thread for the whole loop (see RecipeSampler.rows), set once here: the limit is
     # process-wide, so threads entering and leaving it per part would undo each other's.
     with threadpool_limits(limits=1, user_api="blas"):
-        if threads <= 1:
-            for chunk in chunks(start, stop, chunk_rows, part_rows):
-                pose = sampler.pose_columns(chunk[0][0], chunk[-1][1])
-                yield _assembled(schema, pose, [sampler.other_columns(a, b) for a, b in chunk])
-            return
-        with ThreadPoolExecutor(threads, thread_name_prefix="assetkit-compose") as pool:
+        pool: ThreadPoolExecutor | _OnCaller
+        with ThreadPoolExecutor(threads, thread_name_prefix="assetkit-compose") if threads > 1 else _OnCaller() as pool:
             for chunk in chunks(start, stop, chunk_rows, part_rows):
                 pose_f = pool.submit(sampler.pose_columns, chunk[0][0], chunk[-1][1])  # the longest task first
                 other_fs = [pool.submit(sampler.other_columns, a, b) for a, b in chunk]
                 table = _assembled(schema, pose_f.result(), [f.result() for f in other_fs])
                 del pose_f, other_fs  # the parts' list arrays, joined into the table: not kept while it is written
                 yield table
+
+
+class _OnCaller:
+    """The executor of ``threads=1``: each task runs when it is submitted, on the caller's
+    thread (its error raised there, so no later part is composed)."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any) -> Future:
+        future: Future = Future()
+        future.set_result(fn(*args))
+        return future
+
+    def __enter__(self) -> _OnCaller:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
 
 
 def _assembled(schema, pose: dict, parts: list[dict]) -> Any:
