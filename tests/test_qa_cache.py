@@ -414,6 +414,29 @@ def test_whether_a_layer_opens_is_cached_by_its_content(lib):
     assert again.checked_items == 0 and report_to_json(again) == report_to_json(broken)
 
 
+def test_the_layers_that_open_are_looked_up_once_per_run(lib, monkeypatch):
+    """One check-cache look-up for all layers (their parameters, a hash of the rule's module
+    and usd-core's version, worked out once), whether the results are cached or not."""
+    from assetkit.qa.checkcache import CheckCache
+    from assetkit.qa.usd_rules import OPENS_CHECK
+
+    real = CheckCache.partition
+    calls = []
+
+    def counted(self, check, items, *a, **k):
+        items = list(items)
+        if check == OPENS_CHECK:
+            calls.append(items)
+        return real(self, check, items, *a, **k)
+
+    monkeypatch.setattr(CheckCache, "partition", counted)
+    layers = sorted(p.relative_to(lib.root).as_posix() for p in (lib.root / "catalogs").glob("*.usda"))
+    for _ in range(2):  # opened, then from the cache
+        calls.clear()
+        run_qa(lib, ["usd.core", "usd.nvidia"])  # both validators ask whether each layer opens
+        assert len(calls) == 1 and sorted(calls[0]) == layers
+
+
 # --- what else a result depends on: decoders, code, the store scan's shape --------------------
 
 

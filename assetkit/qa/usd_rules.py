@@ -220,6 +220,7 @@ def _layers(ctx: QAContext) -> list[tuple[str, str]]:
 
 def _opens(ctx: QAContext, rel: str) -> bool:
     """Whether the layer (and, for the root layer, its sublayers) opens as USD."""
+    opens = _layers_open(ctx)
     layers = [rel]
     if rel.endswith("library.usda"):
         layers += [
@@ -227,33 +228,32 @@ def _opens(ctx: QAContext, rel: str) -> bool:
             for d in _catalog_domains()
             if ctx.library.catalog(d).is_file()
         ]
-    return all(_layer_opens(ctx, r) for r in layers)
+    return all(opens[r] for r in layers)
 
 
 OPENS_CHECK = "usd.opens"  # whether a layer opens, in the check cache (opening poses.usda of 2M frames: 0.25 s)
 
 
-def _layer_opens(ctx: QAContext, rel: str) -> bool:
-    """Whether one layer opens as USD: once per run, and from the check cache when the layer's
-    sha256 and usd-core's version are unchanged."""
-    memo = ctx.memo.setdefault("usd_opens", {})
-    if rel not in memo:
+def _layers_open(ctx: QAContext) -> dict[str, bool]:
+    """Whether each layer present (:func:`_layers`) opens as USD, by path relative to the
+    library root: worked out once per run, with one look-up in the check cache for all of them
+    (a layer's result is kept while its sha256 and usd-core's version are unchanged)."""
+    if "usd_opens" not in ctx.memo:
         from pxr import Sdf, Tf
 
+        rels = [rel for _, rel in _layers(ctx)]
         todo, hits = ctx.checks.partition(
-            OPENS_CHECK, [rel], _opens_params, lambda r: {"layer": [r, ctx.digest(r)]}, _as_bool
+            OPENS_CHECK, rels, _opens_params, lambda r: {"layer": [r, ctx.digest(r)]}, _as_bool
         )
-        if hits:
-            opens = hits[0][1]
-        else:
-            [(_, key)] = todo
+        opens = dict(hits)
+        for rel, key in todo:
             try:
-                opens = Sdf.Layer.OpenAsAnonymous(str(ctx.library.root / rel)) is not None
+                opens[rel] = Sdf.Layer.OpenAsAnonymous(str(ctx.library.root / rel)) is not None
             except Tf.ErrorException:
-                opens = False
-            ctx.checks.store(OPENS_CHECK, key, opens)
-        memo[rel] = opens
-    return memo[rel]
+                opens[rel] = False
+            ctx.checks.store(OPENS_CHECK, key, opens[rel])
+        ctx.memo["usd_opens"] = opens
+    return ctx.memo["usd_opens"]
 
 
 def _opens_params() -> dict:
