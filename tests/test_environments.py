@@ -543,3 +543,24 @@ def test_coverage_balance_and_report_thumbnails(tmp_path):
     assert cov["luminance_spread_stops"] == pytest.approx(math.log2(4.0 / dimmest))
     html = report_to_html(report)
     assert html.count('alt="a"') == 1 and "data:image/png;base64," in html
+
+
+def test_a_copy_is_read_under_its_sources_name(tmp_path):
+    """Ingest decodes its own copy of a map (a temp name in the library); every error, the
+    decoder's own text included, names the source file instead."""
+    from assetkit.errors import UnreadableFile
+
+    env = tmp_path / "src" / "environments"
+    write_env(env, "sky", sky(256))
+    src = env / "corrupt.exr"
+    src.write_bytes((env / "sky.exr").read_bytes()[:300])
+    copy = tmp_path / ".tmp-copy" / "corrupt.exr"
+    copy.parent.mkdir()
+    copy.write_bytes(src.read_bytes())
+    with pytest.raises(UnreadableFile) as err:
+        latlong.MapReader(copy, named=src)
+    assert err.value.path == str(src) and "not a readable image" in err.value.message
+    assert ".tmp-copy" not in str(err.value)
+    with pytest.raises(UnreadableFile) as plain:
+        latlong.MapReader(copy)
+    assert plain.value.path == str(copy)

@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import atomic_folder, fsync_tree, prune_versions
-from ..errors import AssetkitError
 from ..hashing import combine_hashes, sha256_bytes, sha256_file
 from ..ingest_types import IngestOptions, Outcome
 from ..library import Library
@@ -115,16 +114,11 @@ def process_map(
 
 
 def _measure(path: Path, named: Path | None = None) -> tuple[latlong.MapHeader, latlong.EnvStats, np.ndarray]:
-    """:func:`.measure.measure_file` and the not-black check: ``(header, stats, thumbnail)``."""
-    try:
-        header, stats, thumbnail = measure_file(path, named)
-    except AssetkitError as exc:
-        if named is None:
-            raise
-        # the decoder names the copy it read, a temp name inside the library (a staging area on
-        # a cluster): the message names the source, the same every run and every worker count
-        exc.message, exc.path = exc.message.replace(str(path), str(named)), str(named)
-        raise
+    """:func:`.measure.measure_file` and the not-black check: ``(header, stats, thumbnail)``.
+
+    ``named``: the source of the copy at ``path`` (a temp name inside the library, a staging
+    area on a cluster), which errors name: the same message every run and every worker count."""
+    header, stats, thumbnail = measure_file(path, named)
     latlong.check_not_black(stats, named or path)
     return header, stats, thumbnail
 

@@ -93,19 +93,20 @@ def _oiio():
     return oiio
 
 
-def _check_path(path: Path) -> None:
+def _check_path(path: Path, named: Path) -> None:
+    """``path`` is a regular, non-empty map file of a known suffix; errors name ``named``."""
     if path.is_dir():
-        raise NotAFile("is a directory, expected an HDR map", path=path)
+        raise NotAFile("is a directory, expected an HDR map", path=named)
     suffix = path.suffix.lower()
     if suffix not in HDR_SUFFIXES + LDR_SUFFIXES:
         raise UnsupportedFormat(
             f"unsupported environment map format {path.suffix or '(no extension)'!r}; "
             "use OpenEXR (.exr) or Radiance (.hdr)",
-            path=path,
+            path=named,
         )
     size = require_regular(path, "environment map").st_size  # a FIFO would block OpenImageIO
     if size == 0:
-        raise EmptyFile("map file is empty (0 bytes)", path=path)
+        raise EmptyFile("map file is empty (0 bytes)", path=named)
 
 
 def read_map(path: str | Path) -> tuple[MapHeader, np.ndarray]:
@@ -132,24 +133,27 @@ class MapReader:
     the same CPU as one whole-image read, and each block can be measured while in cache.
 
     Raises :class:`BadImage` for an LDR (integer) map, too few channels, a wrong aspect or size
-    (from the header, before decoding), :class:`UnreadableFile` for a corrupt file. Use as a
-    context manager (closes the file)."""
+    (from the header, before decoding), :class:`UnreadableFile` for a corrupt file; errors name
+    ``named`` (the user's file, when ``path`` is a copy of it, e.g. in a version folder still
+    under a temp name), OpenImageIO's own text included. Use as a context manager (closes the
+    file)."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, named: str | Path | None = None):
         self.path = Path(path)
-        _check_path(self.path)
+        self.named = self.path if named is None else Path(named)  # the file errors name
+        _check_path(self.path, self.named)
         self._oiio = _oiio()
         inp = self._oiio.ImageInput.open(str(self.path))
         if inp is None:
-            msg = self._oiio.geterror().strip().splitlines()
+            msg = self._oiio_error(self._oiio.geterror())
             raise UnreadableFile(
-                f"not a readable image ({msg[-1] if msg else 'OpenImageIO could not open it'})", path=self.path
+                f"not a readable image ({msg[-1] if msg else 'OpenImageIO could not open it'})", path=self.named
             )
         self._inp = inp
         try:
             spec = inp.spec()
             self.header = MapHeader(int(spec.width), int(spec.height), int(spec.nchannels), str(spec.format))
-            check_header(self.header, self.path)
+            check_header(self.header, self.named)
         except BaseException:
             inp.close()
             raise
@@ -169,9 +173,13 @@ class MapReader:
         else:
             data = self._inp.read_scanlines(0, 0, y0 + r0, y0 + r1, 0, 0, 3, self._type)
         if data is None or not hasattr(data, "shape") or data.size != (r1 - r0) * w * 3:
-            msg = (self._inp.geterror() or self._oiio.geterror() or "decoding failed").strip().splitlines()
-            raise UnreadableFile(f"map data cannot be decoded, corrupt or truncated ({msg[-1]})", path=self.path)
+            msg = self._oiio_error(self._inp.geterror() or self._oiio.geterror() or "decoding failed")
+            raise UnreadableFile(f"map data cannot be decoded, corrupt or truncated ({msg[-1]})", path=self.named)
         return np.asarray(data).reshape(r1 - r0, w, 3)
+
+    def _oiio_error(self, text: str) -> list[str]:
+        """OpenImageIO's error ``text`` as lines, the file it opened named as :attr:`named`."""
+        return text.replace(str(self.path), str(self.named)).strip().splitlines()
 
     def blocks(self, rows: int) -> Iterator[np.ndarray]:
         """The map top to bottom in blocks of ``rows`` rows (rounded up to whole tiles for a

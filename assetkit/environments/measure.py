@@ -133,9 +133,9 @@ def measure_file(path: Path, named: Path | None = None) -> tuple[MapHeader, EnvS
 
     Each block of rows is measured as soon as it is decoded, while in cache: the same CPU for
     decoding as one whole-image read, and the map is never whole in memory."""
-    with MapReader(path) as reader:
+    with MapReader(path, named) as reader:
         h = reader.header
-        stats, thumbnail = measure_blocks(reader.blocks(block_rows(h.width)), h.height, h.width, named or path)
+        stats, thumbnail = measure_blocks(reader.blocks(block_rows(h.width)), h.height, h.width, reader.named)
     return h, stats, thumbnail
 
 
