@@ -162,8 +162,8 @@ def test_a_failing_shard_end_is_raised_and_leaves_no_manifest(default_lib, tmp_p
 
 def test_a_failing_rename_at_a_shard_end_stops_the_run(default_lib, tmp_path, monkeypatch):
     """The rename that puts a shard in place runs on the shard-end thread; when it fails (a full
-    or read-only disk) the run stops with an error naming the shard, its temp file is removed
-    and no manifest is written."""
+    or read-only disk) the run stops with an error naming the shard (not its temp name), its
+    temp file is removed and no manifest is written."""
     import threading
 
     from typer.testing import CliRunner
@@ -213,7 +213,7 @@ def test_a_failing_rename_at_a_shard_end_stops_the_run(default_lib, tmp_path, mo
         ],
     )
     assert res.exit_code == 2, res.output
-    assert "No space left on device" in res.stderr and "shard-00001-of-00003" in res.stderr
+    assert f"error: {cli_out / 'shard-00001-of-00003.parquet'}: No space left on device" in res.stderr  # not the temp
     assert "Traceback" not in res.stderr
     assert not [p.name for p in cli_out.iterdir() if p.name.startswith(".tmp-") or p.name == "manifest.json"]
 

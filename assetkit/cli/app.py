@@ -174,7 +174,9 @@ def handle_errors(fn):
             err(f"error: {exc}")
             raise typer.Exit(EXIT_FATAL) from None
         except OSError as exc:  # the library folder itself cannot be written (input files are per-file outcomes)
-            where = f"{exc.filename}: " if exc.filename else ""
+            # a failed rename names (temp, target): the file the user asked for is the target
+            name = exc.filename2 or exc.filename
+            where = f"{name}: " if name else ""
             err(f"error: {where}{exc.strerror or exc}")
             raise typer.Exit(EXIT_FATAL) from None
         except KeyboardInterrupt:
