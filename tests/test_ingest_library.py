@@ -471,25 +471,27 @@ def test_file_given_twice_is_ingested_once(tmp_path):
     assert list(read_catalog(lib).sequences) == ["DS/s1/a_poses"]
 
 
-def test_store_is_compacted_when_dead_rows_outnumber_live(tmp_path):
-    from assetkit.ingest import IngestOptions, ingest
-    from assetkit.library import Library
-    from assetkit.poses.catalog import read_catalog
-    from assetkit.poses.frames import FrameIndex
-    from tests.conftest import smplh_npz
-
+def _library_about_to_compact(tmp_path) -> tuple[Library, Path]:
+    """A library of a (200 frames) and b (30) in one segment, and a's source shrunk to 40
+    frames: its next ingest leaves segment 1 with b live (30 of 230 rows) and writes the new a
+    to segment 2. Referenced rows 270, live 70: dead rows outnumber live ones, so that ingest
+    compacts the store. Returns the library and the sources' root."""
     src = tmp_path / "src" / "DS" / "s1"
     src.mkdir(parents=True)
     np.savez(src / "a_poses.npz", **smplh_npz(frames=200, fps=30.0, seed=1))
     np.savez(src / "b_poses.npz", **smplh_npz(frames=30, fps=30.0, seed=2))
     lib = Library(tmp_path / "lib")
     assert ingest(lib, [tmp_path / "src"], IngestOptions()).ok
-    store = lib.domain_data("poses") / "store"
-    # a shrinks to 40 frames: segment 1 keeps b live (30 of 230 rows), segment 2 holds the new a.
-    # Referenced rows 270, live 70: dead rows outnumber live ones, so the store is compacted.
     np.savez(src / "a_poses.npz", **smplh_npz(frames=40, fps=30.0, seed=3))
-    assert ingest(lib, [tmp_path / "src"], IngestOptions()).ok
-    segs = sorted(store.glob("seg-*"))
+    return lib, tmp_path / "src"
+
+
+def test_store_is_compacted_when_dead_rows_outnumber_live(tmp_path):
+    from assetkit.poses.frames import FrameIndex
+
+    lib, src = _library_about_to_compact(tmp_path)
+    assert ingest(lib, [src], IngestOptions()).ok
+    segs = sorted((lib.domain_data("poses") / "store").glob("seg-*"))
     assert len(segs) == 1
     cat = read_catalog(lib)
     assert {e.store.segment for e in cat.sequences.values()} == {segs[0].name}
@@ -508,14 +510,8 @@ def test_an_ingest_that_compacts_writes_the_catalog_index_once(tmp_path, monkeyp
     import hashlib
 
     import assetkit.poses.catalog as pose_catalog
-    from tests.conftest import smplh_npz
 
-    src = tmp_path / "src" / "DS" / "s1"
-    src.mkdir(parents=True)
-    np.savez(src / "a_poses.npz", **smplh_npz(frames=200, fps=30.0, seed=1))
-    np.savez(src / "b_poses.npz", **smplh_npz(frames=30, fps=30.0, seed=2))
-    lib = Library(tmp_path / "lib")
-    assert ingest(lib, [tmp_path / "src"], IngestOptions()).ok
+    lib, src = _library_about_to_compact(tmp_path)
     writes = []
     real = pose_catalog.atomic_write_text
 
@@ -524,8 +520,7 @@ def test_an_ingest_that_compacts_writes_the_catalog_index_once(tmp_path, monkeyp
         return real(path, text)
 
     monkeypatch.setattr(pose_catalog, "atomic_write_text", counted)
-    np.savez(src / "a_poses.npz", **smplh_npz(frames=40, fps=30.0, seed=3))  # compacts (see above)
-    assert ingest(lib, [tmp_path / "src"], IngestOptions()).ok
+    assert ingest(lib, [src], IngestOptions()).ok
     assert len(list((lib.domain_data("poses") / "store").glob("seg-*"))) == 1
     assert writes == ["catalog-index.json"]
     index = json.loads((lib.domain_data("poses") / "catalog-index.json").read_text())
