@@ -34,6 +34,10 @@ POSE_CLASSES_READABLE = frozenset({2})
 IDENTITY_FIT_SCHEMA_VERSION = 1
 IDENTITY_FIT_READABLE = frozenset({1})
 
+# Cache: JSON index of the asset entries of a domain's catalog layer (data/<domain>/catalog-entries.json
+# "version"), keyed by the layer's sha256 (assetkit.catalog_index).
+CATALOG_INDEX_VERSION = 1
+
 # Cache: JSON index of poses.usda (data/poses/catalog-index.json "version"), keyed by its sha256.
 POSE_CATALOG_INDEX_VERSION = 1
 

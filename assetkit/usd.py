@@ -85,22 +85,6 @@ def asset_specs(specs, id_attr: str):
         yield spec, attrs
 
 
-def catalog_specs(path: str | Path, id_attr: str, prim: str | None = None):
-    """``(prim spec, attrs)`` of every asset entry of the catalog layer ``path`` (see
-    :func:`asset_specs`); nothing when the layer is absent. With ``prim``, only the entries below
-    the domain root ``/Library/<prim>``; without, every root prim of the layer is walked."""
-    path = Path(path)
-    if not path.exists():
-        return
-    layer = open_layer(path)
-    if prim is None:
-        specs = layer.rootPrims
-    else:
-        root = domain_root(layer, prim)
-        specs = root.nameChildren if root is not None else ()
-    yield from asset_specs(specs, id_attr)
-
-
 def set_file_attrs(prim_spec, files: dict[str, str]) -> None:
     """Author an entry's stored files: ``file:paths`` (sorted) and ``file:sha256`` beside them."""
     names = sorted(files)

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import usd
+from ..catalog_index import CatalogEntries, read_entries
 from ..library import Library
 from . import paths
 from .categories import ACCESSORY, GARMENT, require_category
@@ -176,12 +177,17 @@ def write_catalog(library: Library, catalog: ClothingCatalog) -> None:
             usd.set_attr(spec, "check:sizeMetres", "double", float(e.mesh_stats.get("size_m", 0.0)))
         e.prim_path = prim_path
     usd.save_layer(layer, library.catalog(DOMAIN))
+    _entries(library)  # parsed once now, so readers start from its index (assetkit.catalog_index)
+
+
+def _entries(library: Library) -> CatalogEntries:
+    return read_entries(library, DOMAIN, "assetId", None)
 
 
 def read_catalog(library: Library) -> ClothingCatalog:
     """Parse ``clothing.usda`` into entries (no image or mesh is opened)."""
     catalog = ClothingCatalog()
-    for spec, a in usd.catalog_specs(library.catalog(DOMAIN), "assetId"):
+    for prim_path, a in _entries(library).entries:
         sidecar = Sidecar.from_dict(json.loads(a["sidecarJson"]))
         entry = ClothingEntry(
             asset_id=a["assetId"],
@@ -191,7 +197,7 @@ def read_catalog(library: Library) -> ClothingCatalog:
             files=dict(zip(a["file:paths"], a["file:sha256"], strict=False)),
             warnings=list(a["check:warnings"]),
             infos=list(a["check:infos"]),
-            prim_path=str(spec.path),
+            prim_path=prim_path,
         )
         if sidecar.kind == GARMENT:
             entry.maps = dict(zip(a["map:roles"], a["map:paths"], strict=False))

@@ -28,6 +28,7 @@ import json
 from dataclasses import dataclass, field
 
 from .. import usd
+from ..catalog_index import CatalogEntries, read_entries
 from ..library import Library
 from .latlong import EnvStats
 from .paths import NAME, PRIM
@@ -108,12 +109,17 @@ def write_catalog(library: Library, catalog: EnvCatalog) -> None:
         usd.set_file_attrs(spec, e.files)
         e.prim_path = path
     usd.save_layer(layer, library.catalog(NAME))
+    _entries(library)  # parsed once now, so readers start from its index (assetkit.catalog_index)
+
+
+def _entries(library: Library) -> CatalogEntries:
+    return read_entries(library, NAME, "envId", PRIM)
 
 
 def read_catalog(library: Library) -> EnvCatalog:
     """Parse ``environments.usda`` into entries (no map is opened)."""
     catalog = EnvCatalog()
-    for spec, a in usd.catalog_specs(library.catalog(NAME), "envId", PRIM):
+    for prim_path, a in _entries(library).entries:
         stats = EnvStats(
             **{key: float(a[attr]) for key, attr in _STATS},
             dominant_direction=tuple(float(v) for v in a["stats:dominantDirection"]),  # type: ignore[arg-type]
@@ -131,7 +137,7 @@ def read_catalog(library: Library) -> EnvCatalog:
             resolution=(w, h),
             pixel_format=str(a["check:pixelFormat"]),
             files=dict(zip(a["file:paths"], a["file:sha256"], strict=True)),
-            prim_path=str(spec.path),
+            prim_path=prim_path,
         )
         catalog.entries[entry.env_id] = entry
     return catalog

@@ -24,6 +24,7 @@ import json
 from dataclasses import dataclass, field
 
 from .. import usd
+from ..catalog_index import CatalogEntries, read_entries
 from ..library import Library
 from .paths import KINDS, NAME, PARENT_JOINT, PRIM
 from .sidecar import HairSidecar
@@ -92,12 +93,17 @@ def write_catalog(library: Library, catalog: HairCatalog) -> None:
         usd.set_file_attrs(spec, e.files)
         e.prim_path = path
     usd.save_layer(layer, library.catalog(NAME))
+    _entries(library)  # parsed once now, so readers start from its index (assetkit.catalog_index)
+
+
+def _entries(library: Library) -> CatalogEntries:
+    return read_entries(library, NAME, "assetId", PRIM)
 
 
 def read_catalog(library: Library) -> HairCatalog:
     """Parse ``hair.usda`` into entries (no payload is opened)."""
     catalog = HairCatalog()
-    for spec, a in usd.catalog_specs(library.catalog(NAME), "assetId", PRIM):
+    for prim_path, a in _entries(library).entries:
         entry = HairEntry(
             asset_id=a["assetId"],
             sidecar=HairSidecar.from_dict(json.loads(a["sidecarJson"])),
@@ -112,7 +118,7 @@ def read_catalog(library: Library) -> HairCatalog:
                 "extent_max": [float(v) for v in a["check:extentMax"]],
             },
             files=dict(zip(a["file:paths"], a["file:sha256"], strict=True)),
-            prim_path=str(spec.path),
+            prim_path=prim_path,
         )
         catalog.entries[entry.asset_id] = entry
     return catalog

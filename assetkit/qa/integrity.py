@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from .. import domains
+from .. import catalog_index, domains
 from ..identity import paths as identity_paths
 from ..layout import sublayer_paths
 from ..poses import paths as poses_paths
@@ -239,10 +239,10 @@ class OrphansRule(Rule):
         known = {r.file for r in refs}
         dead_segments: set[str] = set()
         for domain in (d.name for d in domains.with_catalog()):
-            for rel in walk_files(
-                ctx.library.root, ctx.library.domain_data(domain).relative_to(ctx.library.root).as_posix()
-            ):
-                if rel in known or rel.startswith(KNOWN_DERIVED):
+            data = ctx.library.domain_data(domain).relative_to(ctx.library.root).as_posix()
+            entries_index = f"{data}/{catalog_index.INDEX_NAME}"  # a reader's index of the layer
+            for rel in walk_files(ctx.library.root, data):
+                if rel in known or rel == entries_index or rel.startswith(KNOWN_DERIVED):
                     continue
                 if rel.startswith(STORE + "/"):
                     seg = rel.split("/")[3]

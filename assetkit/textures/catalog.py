@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import PurePosixPath
 
 from .. import usd
+from ..catalog_index import CatalogEntries, read_entries
 from ..library import Library
 from . import paths
 from .skintone import SkinToneStats
@@ -235,73 +236,68 @@ def write_catalog(library: Library, catalog: TextureCatalog) -> None:
                 usd.set_attr(spec, key, type_name, value)
             e.prim_path = str(path)
     usd.save_layer(layer, library.catalog("textures"))
+    _entries(library)  # parsed once now, so readers start from its index (assetkit.catalog_index)
 
 
 def _vec(v) -> tuple[float, float, float]:
     return tuple(float(x) for x in v)  # type: ignore[return-value]
 
 
+def _entries(library: Library) -> CatalogEntries:
+    return read_entries(library, paths.NAME, "textureId", paths.PRIM, walk="groups")
+
+
 def read_catalog(library: Library) -> TextureCatalog:
     """Parse ``textures.usda`` into entries (no image is decoded)."""
-    path = library.catalog("textures")
     catalog = TextureCatalog()
-    if not path.exists():
-        return catalog
-    layer = usd.open_layer(path)
-    root = usd.domain_root(layer, paths.PRIM)
-    if root is None:
-        return catalog
-    rattrs = usd.get_attrs(root)
+    read = _entries(library)  # region groups, then sets
+    rattrs = read.root
     catalog.stats_table = rattrs.get("statsTable", "")
     for region in REGION_PRIMS:
         if f"regionMask:{region}:file" in rattrs:
             catalog.region_masks[region] = (rattrs[f"regionMask:{region}:file"], rattrs[f"regionMask:{region}:sha256"])
-    for group in root.nameChildren:
-        for spec in group.nameChildren:
-            a = usd.get_attrs(spec)
-            if "textureId" not in a:
-                continue
-            maps = {}
-            for role in a["maps:roles"]:
-                p = f"maps:{role}:"
-                maps[role] = MapRecord(
-                    a[p + "file"],
-                    a[p + "sha256"],
-                    a[p + "sourceFile"],
-                    int(a[p + "width"]),
-                    int(a[p + "height"]),
-                    int(a[p + "channels"]),
-                    a[p + "format"],
-                    a[p + "colourSpace"],
-                )
-            stats = SkinToneStats(
-                mean_linear=_vec(a["skin:meanLinear"]),
-                std_linear=_vec(a["skin:stdLinear"]),
-                srgb8_mean=_vec(a["skin:srgb8Mean"]),
-                lab_mean=_vec(a["skin:labMean"]),
-                lab_std=_vec(a["skin:labStd"]),
-                ita_deg=float(a["skin:itaDeg"]),
-                monk=int(a["skin:monk"]),
-                pixel_count=int(a["skin:pixelCount"]),
+    for prim_path, a in read.entries:
+        maps = {}
+        for role in a["maps:roles"]:
+            p = f"maps:{role}:"
+            maps[role] = MapRecord(
+                a[p + "file"],
+                a[p + "sha256"],
+                a[p + "sourceFile"],
+                int(a[p + "width"]),
+                int(a[p + "height"]),
+                int(a[p + "channels"]),
+                a[p + "format"],
+                a[p + "colourSpace"],
             )
-            e = TextureEntry(
-                texture_id=a["textureId"],
-                region=a["region"],
-                name=a["name"],
-                gender=a["gender"],
-                source=a["source"],
-                licence=a["licence"],
-                content_sha256=a["contentSha256"],
-                maps=maps,
-                mask_source=a["maskSource"],
-                stats=stats,
-                stats_step=int(a["skin:subsampleStep"]),
-                sidecar_file=a["sidecarFile"],
-                sidecar_sha256=a["sidecarSha256"],
-                warnings=list(a.get("warnings", [])),
-                prim_path=str(spec.path),
-            )
-            catalog.entries[e.texture_id] = e
+        stats = SkinToneStats(
+            mean_linear=_vec(a["skin:meanLinear"]),
+            std_linear=_vec(a["skin:stdLinear"]),
+            srgb8_mean=_vec(a["skin:srgb8Mean"]),
+            lab_mean=_vec(a["skin:labMean"]),
+            lab_std=_vec(a["skin:labStd"]),
+            ita_deg=float(a["skin:itaDeg"]),
+            monk=int(a["skin:monk"]),
+            pixel_count=int(a["skin:pixelCount"]),
+        )
+        e = TextureEntry(
+            texture_id=a["textureId"],
+            region=a["region"],
+            name=a["name"],
+            gender=a["gender"],
+            source=a["source"],
+            licence=a["licence"],
+            content_sha256=a["contentSha256"],
+            maps=maps,
+            mask_source=a["maskSource"],
+            stats=stats,
+            stats_step=int(a["skin:subsampleStep"]),
+            sidecar_file=a["sidecarFile"],
+            sidecar_sha256=a["sidecarSha256"],
+            warnings=list(a.get("warnings", [])),
+            prim_path=prim_path,
+        )
+        catalog.entries[e.texture_id] = e
     return catalog
 
 
