@@ -427,17 +427,23 @@ class Library:
         progress: ProgressSink = NULL_PROGRESS,
         client: Any = None,
         shard_index: int | None = None,
+        processes: int | str = 1,
         **options: Any,
     ) -> Any:
         """Render recipes: a ``pyarrow.Table`` of all rows without ``out``, else the shards and
         ``manifest.json`` written to the folder ``out`` (a :class:`RecipeResult`); ``client`` (a
-        ``distributed.Client``) writes the shards on a cluster, ``shard_index`` only that shard."""
+        ``distributed.Client``) writes the shards on a cluster, ``shard_index`` only that shard;
+        ``processes``: local processes writing shards at once (1, the default: this one;
+        ``"auto"``: one per core for shards of 250,000 rows or more; see
+        :func:`assetkit.recipes.shards.write_recipes`)."""
         recipes = self.recipes(n, seed, **options)
         if out is None:
-            if usd or shard_index is not None:
-                raise BadArgument("usd / shard_index write shards: give out= (a folder)")
+            if usd or shard_index is not None or processes != 1:
+                raise BadArgument("usd / shard_index / processes write shards: give out= (a folder)")
             return recipes.table(progress=progress)
-        return recipes.write(out, usd=usd, progress=progress, client=client, shard_index=shard_index)
+        return recipes.write(
+            out, usd=usd, progress=progress, client=client, shard_index=shard_index, processes=processes
+        )
 
 
 def _make(cls: type, what: str, **kwargs: Any) -> Any:
@@ -511,12 +517,20 @@ class Recipes:
         progress: ProgressSink = NULL_PROGRESS,
         client: Any = None,
         shard_index: int | None = None,
+        processes: int | str = 1,
     ) -> RecipeResult:
         """Write the shards and ``manifest.json`` into the folder ``out`` (see :meth:`Library.sample_recipes`)."""
         from .recipes.shards import write_recipes
 
         return write_recipes(
-            self.library.folder, self.params, out, usd=usd, progress=progress, client=client, shard_index=shard_index
+            self.library.folder,
+            self.params,
+            out,
+            usd=usd,
+            progress=progress,
+            client=client,
+            shard_index=shard_index,
+            processes=processes,
         )
 
 

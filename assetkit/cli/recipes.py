@@ -58,6 +58,14 @@ def sample_cmd(
     shard_index: ShardIndexOpt = None,
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
+    processes: Annotated[
+        int | None,
+        typer.Option(
+            help="Local processes writing shards at once (default: one per core when shards have >= 250,000 rows; "
+            "1: all in this process). Same bytes either way.",
+            show_default=False,
+        ),
+    ] = None,
     scene_config: Annotated[
         Path | None,
         typer.Option(help="Environment/camera/hair distributions file (JSON/TOML; docs/environments-hair.md)."),
@@ -94,6 +102,7 @@ def sample_cmd(
     from ..clothing.outfits import OutfitConfig
     from ..malloc import tune_for_chunks
     from ..recipes.scene import SceneConfig
+    from ..recipes.shards import check_processes
     from .clothing import _parse_probs
 
     prefer_system_pool()  # before anything imports pyarrow (docs/benchmarks.md)
@@ -136,10 +145,19 @@ def sample_cmd(
     from ..cluster import check_cluster_options, dask_client
 
     check_cluster_options(workers, scheduler)
+    check_processes(processes, cluster=workers is not None or scheduler is not None)  # before a cluster starts
     with reported_warnings(), progress_sink() as sink:
         with dask_client(workers, scheduler) as client:
             result = lib.sample_recipes(
-                n, seed, out=out, usd=usd, progress=sink, client=client, shard_index=shard_index, **options
+                n,
+                seed,
+                out=out,
+                usd=usd,
+                progress=sink,
+                client=client,
+                shard_index=shard_index,
+                processes="auto" if processes is None else processes,
+                **options,
             )
     m = result.manifest
     if json_out:

@@ -23,6 +23,7 @@ resolves as ``(manifest folder / asset_root / value)``; :func:`resolve_path` doe
 
 from __future__ import annotations
 
+import os
 import warnings
 from collections.abc import Callable
 from contextlib import ExitStack, suppress
@@ -32,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ..arrow_arrays import system_pool, to_numpy
-from ..errors import AssetkitWarning
+from ..errors import AssetkitWarning, BadArgument, ClusterError
 from ..hashing import sha256_file
 from ..library import Library
 from ..progress import NULL_PROGRESS, ProgressSink
@@ -106,6 +107,22 @@ def _write_shard(job: ShardJob, sampler: RecipeSampler | None = None, task=None,
         return _shard_rows(job, sampler, task, prims)()
 
 
+_WORKER_SAMPLER: list = []  # [(key, RecipeSampler)]: the last one a worker process built
+
+
+def _worker_sampler(job: ShardJob) -> RecipeSampler:
+    """The samplers of a worker process (a Dask worker, a local shard process) for ``job``:
+    built for its first shard, reused for the next ones of the same run (same library, content
+    and parameters), as the one process of an in-process run reuses its own."""
+    import json
+
+    key = (job.library_root, job.embedded, job.library_content_hash, json.dumps(job.params.to_dict(), sort_keys=True))
+    if not (_WORKER_SAMPLER and _WORKER_SAMPLER[0][0] == key):
+        library = Library(Path(job.library_root), embedded=job.embedded)
+        _WORKER_SAMPLER[:] = [(key, RecipeSampler(library, job.params, NULL_PROGRESS))]
+    return _WORKER_SAMPLER[0][1]
+
+
 def _shard_rows(job: ShardJob, sampler: RecipeSampler | None = None, task=None, prims=None) -> Callable[[], tuple]:
     """Compose and queue every row group of shard ``job.index``; returns the rest of
     :func:`_write_shard` — waiting for the last row groups, the footer, the atomic rename (with
@@ -114,7 +131,7 @@ def _shard_rows(job: ShardJob, sampler: RecipeSampler | None = None, task=None, 
     params = job.params
     library = Library(Path(job.library_root), embedded=job.embedded)
     if sampler is None:
-        sampler = RecipeSampler(library, params, NULL_PROGRESS)
+        sampler = _worker_sampler(job)
     out_dir = Path(job.out_dir)
     i0, i1, r0, r1 = plan_shards(params.identities, params.frames_per_identity, params.n, params.shards)[job.index]
     name = shard_name(job.index, params.shards)
@@ -185,6 +202,76 @@ def _write_shards_here(jobs: list[ShardJob], sampler: RecipeSampler, task, prims
         return done
 
 
+# A process starts in ~1 s (interpreter, imports, its own samplers): worth it for shards of at
+# least this many rows (a 1.25 M-row shard takes ~25 s to write on one core).
+PROCESS_MIN_ROWS = 250_000
+
+
+def check_processes(processes: int | str | None, cluster: bool) -> None:
+    """Refuse ``processes`` asked for beside a Dask cluster (``cluster``), whose workers write the shards."""
+    if cluster and processes not in (1, "auto", None):
+        raise BadArgument("--processes is for a run on this machine; with a Dask cluster its workers write the shards")
+
+
+def local_processes(processes: int | str, jobs: list[ShardJob], params: RecipeParams) -> int:
+    """How many processes write ``jobs`` at once on this machine: ``processes`` if an integer
+    (1: this process alone); ``"auto"``: one per core (at most one per shard) when the shards
+    have at least :data:`PROCESS_MIN_ROWS` rows each and no USD layers, else 1."""
+    if processes != "auto":
+        if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
+            raise BadArgument(f"--processes must be an integer >= 1 or 'auto', got {processes!r}")
+        return min(processes, max(1, len(jobs)))
+    if len(jobs) < 2 or any(j.usd for j in jobs) or params.n // params.shards < PROCESS_MIN_ROWS:
+        return 1
+    return min(len(jobs), _cores())
+
+
+def _cores() -> int:
+    """The cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def _start_process() -> None:
+    """A shard-writing process's start: Arrow's system pool, as ``assetkit sample`` sets it
+    (:func:`assetkit.arrow_arrays.prefer_system_pool`), before pyarrow loads. Not
+    :mod:`assetkit.malloc`'s settings: for shards this large their page faults cost more than
+    their memory saves (10 M rows in 8 shards on 2 processes: 94.8 s with them, 86.1 s without,
+    and 92.0 s with one composing thread per process instead of two)."""
+    from ..arrow_arrays import prefer_system_pool
+
+    prefer_system_pool()
+
+
+def _write_shards_in_processes(jobs: list[ShardJob], processes: int, task) -> list[tuple[dict, dict]]:
+    """:func:`_write_shard` for each job, ``processes`` of them at once, each in a fresh process
+    (``spawn``: nothing of this process's threads or locks is inherited) that builds its own
+    samplers, as a Dask worker does; results in job order. The bytes are those of an in-process
+    run. An error stops the run: shards not started are cancelled, those being written finish
+    or remove their temp files, and the error is raised here; no manifest is written."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(processes, mp_context=ctx, initializer=_start_process) as pool:
+        futures = [pool.submit(_write_shard, job) for job in jobs]
+        try:
+            done = []
+            for future in futures:
+                entry, counts = future.result()
+                done.append((entry, counts))
+                task.advance(entry["rows"][1] - entry["rows"][0])
+            return done
+        except BrokenProcessPool:
+            raise ClusterError(
+                "a process writing recipe shards died (killed, or out of memory); no manifest was written. "
+                "Re-run, with --processes 1 to write the shards in one process"
+            ) from None
+        finally:
+            for future in futures:
+                future.cancel()
+
+
 def recipes_table(
     library: Library, params: RecipeParams, sampler: RecipeSampler | None = None, progress: ProgressSink | None = None
 ):
@@ -224,6 +311,7 @@ def write_recipes(
     progress: ProgressSink = NULL_PROGRESS,
     client=None,
     shard_index: int | None = None,
+    processes: int | str = 1,
 ) -> RecipeResult:
     """Sample ``params.n`` recipe rows into ``out_dir`` (shards + manifest); returns the manifest.
 
@@ -231,13 +319,18 @@ def write_recipes(
     workers write the shard files, this process writes the manifest. ``shard_index``: write
     shard ``I`` of ``params.shards`` alone, with its part of the manifest
     (``shard-I-of-K.manifest.json``) instead of ``manifest.json``; once every shard is written
-    (by a batch system's array job, say), :func:`merge_manifest` assembles the manifest. Every
-    way gives the same bytes.
+    (by a batch system's array job, say), :func:`merge_manifest` assembles the manifest.
+    ``processes``: without a client, how many local processes write shards at once (1: all in
+    this process; ``"auto"``, the command's default: one per core for shards of 250,000 rows or
+    more, :func:`local_processes`). They are started with ``spawn``, so a script calling this
+    with ``processes`` > 1 needs the ``if __name__ == "__main__":`` guard, as with Dask's
+    ``LocalCluster``. Every way gives the same bytes.
     """
     from ..cluster import map_ordered
 
     params.validate()
     check_shard_index(shard_index, params.shards)
+    check_processes(processes, cluster=client is not None)
     out_dir = Path(out_dir)
     check_output_dir(out_dir)  # it receives the shards and manifest.json
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -258,8 +351,12 @@ def write_recipes(
         prims = AssetPrims(library)
         write_assets_layer(library, out_dir)  # the one layer every shard's USD references
     if client is None:
+        procs = local_processes(processes, jobs, params)
         with progress.task("recipe rows", total=params.n, unit="rows") as task:
-            results = _write_shards_here(jobs, sampler, task, prims)
+            if procs > 1:
+                results = _write_shards_in_processes(jobs, procs, task)
+            else:
+                results = _write_shards_here(jobs, sampler, task, prims)
     else:
         results = map_ordered(client, _write_shard, jobs, progress=progress, what="recipe shards", unit="shard")
     counts = _zero_counts()
