@@ -250,3 +250,19 @@ def test_blender_import_shows_asset_names(moved, tmp_path):
     hats = [h for h in table.column("outfit_headwear").to_pylist() if h]
     if hats:
         assert f"Headwear_{hats[0].split('/')[1]}" in objects
+
+
+def test_indexes_a_reader_writes_into_a_bundle_are_not_unlisted_files(moved, tmp_path):
+    from assetkit import catalog_index
+    from assetkit.clothing.catalog import read_catalog as read_clothing
+    from assetkit.hair.catalog import read_catalog as read_hair
+
+    bundle = tmp_path / "b"
+    shutil.copytree(moved, bundle)
+    lib = Library(bundle)
+    for domain in ("clothing", "hair"):
+        catalog_index.index_path(lib, domain).unlink(missing_ok=True)
+    read_clothing(lib), read_hair(lib)  # what building scenes from the bundle does
+    assert catalog_index.index_path(lib, "clothing").is_file() and catalog_index.index_path(lib, "hair").is_file()
+    (bundle / "data" / "hair" / "stray.json").write_text("{}")  # the control
+    assert verify_bundle(bundle).unlisted == ["data/hair/stray.json"]

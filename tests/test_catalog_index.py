@@ -174,3 +174,17 @@ def _env() -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
     return env
+
+
+def test_a_textures_ingest_keeps_the_index_its_writer_made(default_lib, tmp_path):
+    from assetkit.textures.index import remove_unreferenced
+
+    dest = tmp_path / "lib"
+    shutil.copytree(default_lib.root, dest, ignore=shutil.ignore_patterns("sources"))
+    lib = Library(dest)
+    catalog = textures.read_catalog(lib)
+    textures.write_catalog(lib, catalog)  # what a textures ingest does, then its clean-up
+    stray = lib.domain_data("textures") / "stray.bin"  # the control: unreferenced, so removed
+    stray.write_bytes(b"x")
+    removed = remove_unreferenced(lib, catalog)
+    assert removed == [stray] and catalog_index.index_path(lib, "textures").is_file()

@@ -61,8 +61,8 @@ def sample_cmd(
     processes: Annotated[
         int | None,
         typer.Option(
-            help="Local processes writing shards at once (default: one per core when shards have >= 250,000 rows; "
-            "1: all in this process). Same bytes either way.",
+            help="Local processes writing shards at once (default: one per core, for 2+ shards of >= 250,000 rows "
+            "each and no --usd; 1: all in this process). Same bytes either way.",
             show_default=False,
         ),
     ] = None,

@@ -28,7 +28,7 @@ import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .. import domains, usd
+from .. import catalog_index, domains, usd
 from ..atomic import TEMP_PREFIX, atomic_write_text
 from ..errors import BadArgument, LibraryError, SchemaVersionError, UnreadableFile
 from ..hashing import sha256_file
@@ -330,6 +330,16 @@ def read_bundle(bundle: str | Path) -> dict:
     return obj
 
 
+def _reader_cache(rel: str) -> bool:
+    """Whether ``rel`` is an index a reader writes beside a catalog it read (the bundle's own
+    content is unchanged by it): ``data/<domain>/catalog-entries.json``, the poses'
+    ``catalog-index.json``."""
+    from ..poses.paths import CATALOG_INDEX
+
+    parts = rel.split("/")
+    return rel == CATALOG_INDEX or (len(parts) == 3 and parts[0] == "data" and parts[2] == catalog_index.INDEX_NAME)
+
+
 def verify_bundle(bundle: str | Path, progress: ProgressSink = NULL_PROGRESS) -> VerifyResult:
     """Recheck every file ``bundle.json`` lists: present, same size, same sha256."""
     bundle = Path(bundle)
@@ -346,7 +356,7 @@ def verify_bundle(bundle: str | Path, progress: ProgressSink = NULL_PROGRESS) ->
     for dirpath, _, names in os.walk(bundle):
         for name in names:
             rel = (Path(dirpath) / name).relative_to(bundle).as_posix()
-            if rel != BUNDLE_FILE and rel not in listed:
+            if rel != BUNDLE_FILE and rel not in listed and not _reader_cache(rel):
                 result.unlisted.append(rel)
     result.unlisted.sort()
     return result

@@ -207,7 +207,12 @@ PROCESS_MIN_ROWS = 250_000
 
 
 def check_processes(processes: int | str | None, cluster: bool) -> None:
-    """Refuse ``processes`` asked for beside a Dask cluster (``cluster``), whose workers write the shards."""
+    """Refuse a ``processes`` that is not an integer >= 1, ``"auto"`` or None (the command's
+    default), and one asked for beside a Dask cluster (``cluster``), whose workers write the shards."""
+    if processes not in ("auto", None) and (
+        isinstance(processes, bool) or not isinstance(processes, int) or processes < 1
+    ):
+        raise BadArgument(f"--processes must be an integer >= 1 or 'auto', got {processes!r}")
     if cluster and processes not in (1, "auto", None):
         raise BadArgument("--processes is for a run on this machine; with a Dask cluster its workers write the shards")
 
@@ -216,10 +221,9 @@ def local_processes(processes: int | str, jobs: list[ShardJob], params: RecipePa
     """How many processes write ``jobs`` at once on this machine: ``processes`` if an integer
     (1: this process alone); ``"auto"``: one per core (at most one per shard) when the shards
     have at least :data:`PROCESS_MIN_ROWS` rows each and no USD layers, else 1."""
+    check_processes(processes, cluster=False)
     if processes != "auto":
-        if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
-            raise BadArgument(f"--processes must be an integer >= 1 or 'auto', got {processes!r}")
-        return min(processes, max(1, len(jobs)))
+        return min(int(processes), max(1, len(jobs)))
     if len(jobs) < 2 or any(j.usd for j in jobs) or params.n // params.shards < PROCESS_MIN_ROWS:
         return 1
     return min(len(jobs), _cores())
@@ -239,36 +243,87 @@ def _start_process() -> None:
     from ..arrow_arrays import prefer_system_pool
 
     prefer_system_pool()
+    _end_with_parent()
+
+
+# How long a shard process whose parent died waits for its interrupted shard to clean up.
+ORPHAN_GRACE_S = 10.0
+
+
+def _end_with_parent() -> None:
+    """Make this (spawned) process end when its parent does, even if the parent was killed
+    with no chance to stop it (SIGKILL, the OOM killer): a thread waits on the parent's
+    sentinel, then interrupts the shard being written (its temp file is removed as on Ctrl-C)
+    and, should that not end the process within :data:`ORPHAN_GRACE_S`, exits."""
+    import _thread
+    import multiprocessing
+    import threading
+    from multiprocessing.connection import wait
+
+    parent = multiprocessing.parent_process()
+    if parent is None:
+        return
+
+    def watch() -> None:
+        wait([parent.sentinel])
+        _thread.interrupt_main()
+        threading.Event().wait(ORPHAN_GRACE_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="assetkit-parent-watch", daemon=True).start()
 
 
 def _write_shards_in_processes(jobs: list[ShardJob], processes: int, task) -> list[tuple[dict, dict]]:
     """:func:`_write_shard` for each job, ``processes`` of them at once, each in a fresh process
     (``spawn``: nothing of this process's threads or locks is inherited) that builds its own
     samplers, as a Dask worker does; results in job order. The bytes are those of an in-process
-    run. An error stops the run: shards not started are cancelled, those being written finish
-    or remove their temp files, and the error is raised here; no manifest is written."""
+    run. An error in a shard stops the run: no further shard is started, those being written
+    finish, and the error is raised here. If a process dies, the pool ends the others and their
+    temp files are removed. Either way no manifest is written."""
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
     ctx = multiprocessing.get_context("spawn")
+    results: dict[int, tuple[dict, dict]] = {}
+    broken: BrokenProcessPool | None = None
     with ProcessPoolExecutor(processes, mp_context=ctx, initializer=_start_process) as pool:
-        futures = [pool.submit(_write_shard, job) for job in jobs]
+        # No more jobs handed over than there are processes: a job queued behind the running
+        # ones could not be cancelled, and after a Ctrl-C would still be written whole.
+        todo = list(range(len(jobs)))[::-1]
+        running: dict[Future, int] = {}
         try:
-            done = []
-            for future in futures:
-                entry, counts = future.result()
-                done.append((entry, counts))
-                task.advance(entry["rows"][1] - entry["rows"][0])
-            return done
-        except BrokenProcessPool:
-            raise ClusterError(
-                "a process writing recipe shards died (killed, or out of memory); no manifest was written. "
-                "Re-run, with --processes 1 to write the shards in one process"
-            ) from None
-        finally:
-            for future in futures:
-                future.cancel()
+            while todo or running:
+                while todo and len(running) < processes:
+                    k = todo.pop()
+                    running[pool.submit(_write_shard, jobs[k])] = k
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    k = running.pop(future)
+                    results[k] = future.result()
+                    task.advance(results[k][0]["rows"][1] - results[k][0]["rows"][0])
+        except BrokenProcessPool as exc:
+            broken = exc
+    if broken is not None:
+        # The pool ended the other processes at once (now joined): their temp shards stayed.
+        for k, job in enumerate(jobs):
+            if k not in results:
+                _remove_temps(job)
+        raise ClusterError(
+            "a process writing recipe shards died (killed, out of memory, or failed to start: a script "
+            'that asks for processes needs the `if __name__ == "__main__":` guard); no manifest was '
+            "written. Re-run, with --processes 1 to write the shards in this process"
+        ) from broken
+    return [results[k] for k in range(len(jobs))]
+
+
+def _remove_temps(job: ShardJob) -> None:
+    """Remove the temp files of shard ``job.index`` (a writer ended without its cleanup)."""
+    from ..atomic import TEMP_PREFIX
+
+    name = shard_name(job.index, job.params.shards)
+    for path in Path(job.out_dir).glob(f"{TEMP_PREFIX}{name}-*"):
+        path.unlink(missing_ok=True)
 
 
 def recipes_table(
@@ -329,7 +384,7 @@ def write_recipes(
 
     params.validate()
     check_shard_index(shard_index, params.shards)
-    check_processes(processes, cluster=client is not None)
+    check_processes(processes, cluster=client is not None)  # before anything in out_dir changes
     out_dir = Path(out_dir)
     check_output_dir(out_dir)  # it receives the shards and manifest.json
     out_dir.mkdir(parents=True, exist_ok=True)

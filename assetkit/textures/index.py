@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import catalog_index
 from ..errors import EmptyLibrary, LibraryError
 from ..hashing import sha256_bytes
 from ..library import Library
@@ -99,6 +100,7 @@ def remove_unreferenced(library: Library, catalog: TextureCatalog) -> list[Path]
     the lock, after the catalog was written)."""
     keep = {catalog.stats_table} | {m.file for e in catalog.entries.values() for m in e.maps.values()}
     keep |= {f for f, _ in catalog.region_masks.values()}
+    keep.add(catalog_index.index_path(library, paths.NAME).relative_to(library.root).as_posix())  # the layer's index
     base = library.path(paths.DATA)
     removed: list[Path] = []
     if not base.is_dir():
