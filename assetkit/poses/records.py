@@ -48,11 +48,10 @@ class Motion:
     def pose_rows(self, rows: np.ndarray | slice, dtype: type = np.float32) -> np.ndarray:
         """(M,162) ``dtype``: the layout rows of source frames ``rows``, taken from the blocks
         without building the whole float64 pose (cast once, on assignment: the same values as
-        ``pose[rows].astype(dtype)``). Evenly spaced ``rows`` (a 60 or 120 fps source stored at
-        30) are read through a strided view, without a gathered float64 copy."""
-        if not isinstance(rows, slice):
-            rows = even_slice(np.asarray(rows), self.frames)
-        n = len(range(self.frames)[rows]) if isinstance(rows, slice) else int(rows.shape[0])
+        ``pose[rows].astype(dtype)``). A slice (:func:`even_slice` of evenly spaced rows: a 60
+        or 120 fps source stored at 30) is read through a strided view, without a gathered
+        float64 copy."""
+        n = len(range(self.frames)[rows]) if isinstance(rows, slice) else int(np.asarray(rows).shape[0])
         out: np.ndarray = np.empty((n, POSE_WIDTH), dtype=dtype)
         covered = np.zeros(POSE_WIDTH, dtype=bool)
         for first, block in self.blocks:
