@@ -122,13 +122,14 @@ class CheckCache:
         text = json.dumps(material, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
-    def lookup(self, check: str, key: str | None, decode: Callable[[Any], T]) -> T | None:
-        """The cached result of ``key`` decoded, or ``None`` (not cached, cache off, ``rehash``,
-        or an entry ``decode`` rejects with ``TypeError`` / ``ValueError`` / ``KeyError`` /
-        ``IndexError``: a damaged entry, checked again and replaced)."""
+    def lookup(self, check: str, key: str, decode: Callable[[Any], T]) -> T | None:
+        """The cached result of ``key`` decoded, or ``None`` (not cached, ``rehash``, or an
+        entry ``decode`` rejects with ``TypeError`` / ``ValueError`` / ``KeyError`` /
+        ``IndexError``: a damaged entry, checked again and replaced). :meth:`partition` calls it
+        with the cache on."""
         used = self._used.setdefault(check, {})
-        raw = None if key is None or self.rehash else self._loaded.get(check, {}).get(key)
-        if key is not None and raw is not None:
+        raw = None if self.rehash else self._loaded.get(check, {}).get(key)
+        if raw is not None:
             try:
                 value = decode(raw)
             except (TypeError, ValueError, KeyError, IndexError):
