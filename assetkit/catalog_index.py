@@ -124,10 +124,8 @@ def _plain(value):
     """A USD attribute value as plain Python: vectors and arrays (already lists) as lists."""
     if value is None or isinstance(value, (bool, int, float, str)):
         return value
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
     try:
-        return [_plain(v) for v in value]  # Gf.Vec3d and the like iterate as Python numbers
+        return [_plain(v) for v in value]  # lists, and Gf.Vec3d and the like, iterate as Python values
     except TypeError:
         return value  # left as it is; _is_plain then keeps such a layer out of the index
 
