@@ -7,6 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from assetkit import detmath
 from assetkit.errors import BadArgument
 from assetkit.poses import weights
 from assetkit.poses.features import mean_joint_angle
@@ -117,13 +118,17 @@ def _whole_array_reference(q, m, codes, tpose_weight, interest_power, balance):
     """The weights as one expression over whole arrays (the definition the blocks must match)."""
     qq = np.clip(np.asarray(q, dtype=np.float64), 0.0, 1.0)
     mm = np.asarray(m, dtype=np.float64)
-    with np.errstate(divide="ignore"):
-        logw = np.log(1.0 - qq * (1.0 - tpose_weight))
+    c = 1.0 - qq * (1.0 - tpose_weight)
+    # detmath, not numpy: numpy's log rounds by CPU. p = 1 (the default) takes one log, of c * m.
+    if interest_power == 1:
+        logw = detmath.log(c * mm)
+    else:
+        logw = detmath.log(c)
         if interest_power != 0:
-            logw = logw + np.where(mm > 0, interest_power * np.log(np.where(mm > 0, mm, 1.0)), -np.inf)
+            logw = logw + np.where(mm > 0, interest_power * detmath.log(np.where(mm > 0, mm, 1.0)), -np.inf)
     fin = np.isfinite(logw)
     w = np.zeros_like(mm)
-    w[fin] = np.exp(logw[fin] - logw[fin].max())
+    w[fin] = detmath.exp(logw[fin] - logw[fin].max())
     if balance == "dataset":
         totals = np.bincount(codes, weights=w)
         scale = np.zeros_like(totals)

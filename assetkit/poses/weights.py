@@ -13,7 +13,9 @@ probability is recomputed from its own ``(q, m, dataset)`` with the library-wide
 :class:`WeightModel` — the same operations on the same values, so the same bits as a whole-array
 computation. Sums over all frames are numpy's pairwise sums, taken leaf by leaf in numpy's own
 split order (:func:`pairwise_sums`), so blocking changes no bit either; and no sum goes through
-BLAS, whose threaded dot product rounds differently with the number of threads.
+BLAS, whose threaded dot product rounds differently with the number of threads. The logarithms
+and exponentials are :mod:`assetkit.detmath`'s, not numpy's, whose float64 loops round
+differently on CPUs with and without AVX-512: the same bits on every machine.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import detmath
 from ..errors import BadArgument
 
 BALANCE_METHODS = ("none", "dataset")
@@ -94,17 +97,20 @@ def _log_weights(tpose_prob, interest, tpose_weight: float, interest_power: floa
     # In log space, shifted by the maximum: m**p over- or underflows for large |p| (m**3000),
     # while the normalised weights stay well defined.
     c = 1.0 - q * (1.0 - tpose_weight)
-    with np.errstate(divide="ignore"):
-        logw = np.log(c)
-        if interest_power != 0:  # p = 0 ignores interest; a frame exactly at rest (m = 0) has none for p != 0
-            logw = logw + np.where(m > 0, interest_power * np.log(np.where(m > 0, m, 1.0)), -np.inf)
+    if interest_power == 0:  # p = 0 ignores interest
+        return q, detmath.log(c)
+    if interest_power == 1:  # the default: one logarithm, of c * m (0, so -inf, at rest)
+        return q, detmath.log(c * m)
+    # a frame exactly at rest (m = 0) has no interest for any p != 0, also p < 0
+    logw = detmath.log(c)
+    logw += np.where(m > 0, interest_power * detmath.log(np.where(m > 0, m, 1.0)), -np.inf)
     return q, logw
 
 
 def _shifted_exp(logw: np.ndarray, shift: float) -> np.ndarray:
     finite = np.isfinite(logw)
     w = np.zeros_like(logw)
-    w[finite] = np.exp(logw[finite] - shift)
+    w[finite] = detmath.exp(logw[finite] - shift)
     return w
 
 
