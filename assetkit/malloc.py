@@ -15,7 +15,7 @@ chunk on several threads (``assetkit sample``).
   4 MiB, made and freed by the thousand) did exactly that: ``sample --n 100000`` spent 0.9–1.15 s
   of system time. With the top kept up to :data:`TRIM_KEEP` (64 MiB) per heap it spends
   0.67–0.83 s, and is 0.15–0.5 s faster (four interleaved pairs), peak memory unchanged
-  (478–495 MiB against 480–497 MiB).
+  (480–497 MiB with, 478–495 MiB without).
 - each thread that allocates under contention gets a heap (arena) of its own, each keeping its
   freed memory; at most two arenas (glibc counts the main one: the worker threads share the
   other): 547–563 against 570–591 MiB.
