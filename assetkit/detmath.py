@@ -1,19 +1,20 @@
-"""``log`` and ``exp`` of float64 arrays with the same bits on every x86-64 or ARM CPU.
+"""``log`` and ``exp`` of float64 arrays with the same bits whichever CPU numpy runs on.
 
 numpy picks a ufunc loop by the CPU it runs on: on a CPU with AVX-512 its float64 ``np.log``,
 ``np.exp``, ``np.power``, ``np.log1p`` and ``np.arccos`` give other last bits than on one with
-AVX2 only (measured with ``NPY_DISABLE_CPU_FEATURES``: 1,000,000 inputs, every function's bytes
-differ). Sampling weights computed with them would make two machines — or two Dask workers —
-draw from CDFs that differ in the last bit, so a recipe table's ``pose_weight`` column, and
-rarely a drawn frame, would depend on the machine.
+AVX2 only (measured with ``NPY_DISABLE_CPU_FEATURES``: of 1,000,000 values, 4.6 % for ``exp``,
+0.26 % for ``log``). Sampling weights computed with them made the ``weight`` column of
+``sample-poses`` depend on the machine (and, rarely, a drawn frame: a draw that falls between
+two CDF values differing in the last bit), also between two Dask workers.
 
-These two are built only from operations IEEE 754 rounds exactly the same everywhere (``+ − ×
-÷``, and ``frexp``/``rint`` and building a power of two from its bits, which do not round at all),
-one ufunc pass each, so no loop fuses two of them into an FMA; constants are exact or rounded
-once in software. Both are within 2 ulp of the
-correctly rounded value (tested against :mod:`math`); the weights need agreement, not the last
-ulp of accuracy. Cost: about 10x numpy's (9 and 7 ns a value here against 1), ~30 ms for the
-weights of 2 M frames.
+These two are built only from operations IEEE 754 rounds the same everywhere (``+ − × ÷``) and
+ones that do not round (``frexp``, ``rint``, a power of two built from its bits), one ufunc
+pass each, so no loop fuses two of them into an FMA; the constants are exact or rounded once,
+in software. Both are within 2 ulp of the correctly rounded value (tested against
+:mod:`math`): the weights need agreement, not the last ulp. Cost: about 10x numpy's (9 and 7 ns
+a value here, against 1), ~30 ms for the weights of 2 M frames. Tested under every numpy loop
+level of one AVX-512 x86-64 machine (tests/test_detmath.py); libm's own CPU variants (glibc
+picks ``sin``, ``atan``, … by CPU) are not numpy's and not covered here.
 """
 
 from __future__ import annotations
@@ -100,7 +101,8 @@ def log(x: np.ndarray) -> np.ndarray:
 
 def exp(x: np.ndarray) -> np.ndarray:
     """``e**x``, float64 of the shape of ``x`` (taken as float64): 0 at ``-inf`` and below ~-745.13,
-    ``inf`` above ~709.78, NaN for NaN; subnormal results rounded once."""
+    ``inf`` above ~709.78, NaN for NaN. A subnormal result is rounded twice (the 53-bit value,
+    then into the subnormal): within 1 ulp of the subnormal spacing there."""
     x = np.asarray(x, dtype=np.float64)
     shape, x = x.shape, x.reshape(-1)
     with np.errstate(all="ignore"):
@@ -117,7 +119,7 @@ def exp(x: np.ndarray) -> np.ndarray:
         out = _horner(r, _EXP)
         out *= _TWO_TO[j & (_EXP_STEPS - 1)]
         # times 2**k, k = floor(n / 32) in about ±1590, as two exact powers of two (each normal):
-        # the second product rounds once, also into the subnormals. (np.ldexp does the same at
+        # the second product rounds into the subnormals where the result is one. (np.ldexp does the same at
         # ~10 ns a value, more than all the rest.)
         j >>= 5
         half = j >> 1

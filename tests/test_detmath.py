@@ -2,7 +2,8 @@
 IEEE special values, and the same bits whichever of numpy's CPU-specific loops run — checked in
 subprocesses that switch numpy's AVX2 and AVX-512 loops off (``NPY_DISABLE_CPU_FEATURES``),
 where numpy's own log and exp are shown to change; end to end, the ``weight`` column of
-``sample-poses`` on a stored library keeps its bytes."""
+``sample-poses`` on a stored library, and the shards of ``sample`` on the embedded one, keep
+their bytes."""
 
 from __future__ import annotations
 
@@ -68,6 +69,14 @@ def test_exp_within_two_ulp_where_normal(x):
     assert _ulps(detmath.exp(np.array([x])), np.array([math.exp(x)]))[0] <= 2
 
 
+@settings(max_examples=200, deadline=None)
+@given(st.floats(min_value=-745.13, max_value=-708.4))
+def test_exp_into_the_subnormals_within_two_steps(x):
+    """Rounded twice there (the 53-bit value, then into the subnormal): at most 2 steps of the
+    subnormal spacing from math.exp (1 measured against a decimal reference)."""
+    assert _ulps(detmath.exp(np.array([x])), np.array([math.exp(x)]))[0] <= 2
+
+
 def test_many_values_within_bounds():
     rng = np.random.default_rng(3)
     x = rng.integers(1, 0x7FF0000000000000, 200_000, dtype=np.int64).view(np.float64)  # all positive finites
@@ -85,20 +94,29 @@ x = np.concatenate([rng.integers(1, 0x7FF0000000000000, 300_000, dtype=np.int64)
                     rng.random(300_000) * 3 + 1e-3])
 y = np.concatenate([rng.random(300_000) * 1500 - 750, -rng.random(300_000) * 30])
 h = lambda a: hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest()
-print(json.dumps({"detmath": [h(detmath.log(x)), h(detmath.exp(y))], "numpy": [h(np.log(x)), h(np.exp(y))]}))
+x32, y32 = np.float32(x[300_000:]), np.float32(y[300_000:])
+print(json.dumps({
+    "detmath": [h(detmath.log(x)), h(detmath.exp(y))],
+    "numpy": [h(np.log(x)), h(np.exp(y)), h(np.log(x32)), h(np.exp(y32))],
+}))
 """
 
 
 def _dispatch_settings() -> list[str]:
     """``NPY_DISABLE_CPU_FEATURES`` values switching off, from the top, each group of numpy's
     CPU-specific loops this machine runs ("" first: all on)."""
-    from numpy._core import _multiarray_umath as umath
+    try:
+        from numpy._core import _multiarray_umath as umath
+    except ImportError:  # numpy 1.x
+        from numpy.core import _multiarray_umath as umath  # type: ignore[no-redef]
 
     present = [t for t in umath.__cpu_dispatch__ if umath.__cpu_features__.get(t)]
     return [" ".join(present[i:]) for i in range(len(present), -1, -1)]
 
 
 def _run(code: str, disabled: str, *args: str) -> str:
+    """``code``'s last line of output, run with numpy's ``disabled`` loops off (a setting the
+    test's own environment has is replaced: each run names its own)."""
     env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": disabled, "PYTHONPATH": str(REPO)}
     done = subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -111,9 +129,11 @@ def test_same_bits_with_every_numpy_cpu_loop():
         pytest.skip("this CPU runs only numpy's baseline loops: there is no other loop to compare with")
     runs = {s: json.loads(_run(_DIGESTS, s)) for s in settings_}
     assert len({tuple(r["detmath"]) for r in runs.values()}) == 1, runs
-    # The control: numpy's own log and exp change with the loops switched off (on a CPU with
-    # AVX2 or AVX-512), which is what detmath is for.
-    assert len({tuple(r["numpy"]) for r in runs.values()}) > 1, runs
+    # The control: numpy's own log and exp change with the loops switched off, which is what
+    # detmath is for — float64 between AVX-512 and AVX2, float32 between AVX2 and the x86-64
+    # baseline (measured). Asserted on x86-64 CPUs with those loops; elsewhere not known.
+    if {"X86_V3", "X86_V4", "AVX2", "AVX512F"} & set(" ".join(settings_).split()):
+        assert len({tuple(r["numpy"]) for r in runs.values()}) > 1, runs
 
 
 _SAMPLE = """
@@ -137,3 +157,25 @@ def test_sampled_weights_keep_their_bytes_on_every_cpu_loop(tmp_path):
     digests = {_run(_SAMPLE, s, str(lib.root), str(tmp_path / f"{i}.parquet")) for i, s in enumerate(settings_)}
     assert len(digests) == 1
     assert hashlib.sha256(b"").hexdigest() not in digests
+
+
+_RECIPES = """
+import hashlib, sys
+from pathlib import Path
+from assetkit.library import Library
+from assetkit.recipes.params import RecipeParams
+from assetkit.recipes.shards import write_recipes
+result = write_recipes(Library(sys.argv[1], embedded=True), RecipeParams(n=3000, seed=5, shards=2), Path(sys.argv[2]))
+shards = [(Path(sys.argv[2]) / s["file"]).read_bytes() for s in result.manifest["shards"]]
+print(hashlib.sha256(b"".join(shards)).hexdigest())
+"""
+
+
+def test_recipes_keep_their_bytes_on_every_cpu_loop(default_lib, tmp_path):
+    """All six stages of ``sample`` on the embedded library, built once (its fits and texture
+    statistics are computed when it is built, and those do depend on the CPU)."""
+    settings_ = _dispatch_settings()
+    if len(settings_) < 2:
+        pytest.skip("this CPU runs only numpy's baseline loops: there is no other loop to compare with")
+    digests = {_run(_RECIPES, s, str(default_lib.root), str(tmp_path / f"r{i}")) for i, s in enumerate(settings_)}
+    assert len(digests) == 1

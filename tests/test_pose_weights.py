@@ -120,7 +120,7 @@ def _whole_array_reference(q, m, codes, tpose_weight, interest_power, balance):
     mm = np.asarray(m, dtype=np.float64)
     c = 1.0 - qq * (1.0 - tpose_weight)
     # detmath, not numpy: numpy's log rounds by CPU. p = 1 (the default) takes one log, of c * m.
-    if interest_power == 1:
+    if interest_power == 1 and tpose_weight <= weights.ONE_LOG_MAX_WEIGHT:
         logw = detmath.log(c * mm)
     else:
         logw = detmath.log(c)
@@ -226,3 +226,29 @@ def test_each_pass_reads_only_its_columns(monkeypatch, balance):
     p, _ = frame_weights(q, m, codes, balance=balance)
     c = np.cumsum(p)
     assert np.array_equal(cdf, c / c[-1])
+
+
+@pytest.mark.parametrize("balance", ["none", "dataset"])
+@pytest.mark.parametrize("tw", [0.0, 0.05, 1.0, 7.0])
+def test_one_log_for_p_one_means_the_same_weights(balance, tw):
+    """p = 1 takes log(c * m), other p log c + p log m: the same weights to rounding (against
+    p = 1 + 2**-52, which takes the general path), and the same zeros."""
+    rng = np.random.default_rng(8)
+    q = rng.random(5000).astype(np.float32)
+    q[:50] = 1.0
+    m = (rng.random(5000) * 3).astype(np.float32)
+    m[50:80] = 0.0
+    codes = rng.integers(0, 4, 5000)
+    one, _ = frame_weights(q, m, codes, tpose_weight=tw, interest_power=1.0, balance=balance)
+    near, _ = frame_weights(q, m, codes, tpose_weight=tw, interest_power=1.0 + 2.0**-52, balance=balance)
+    assert np.array_equal(one == 0, near == 0) and (one[50:80] == 0).all()
+    assert np.allclose(one, near, rtol=1e-13, atol=0.0)
+
+
+def test_huge_tpose_weight_keeps_the_favoured_frames():
+    """c * m would overflow for a T-pose weight near the float64 maximum: the two-log path."""
+    p, _ = frame_weights(np.array([1.0, 0.5, 0.0]), np.array([3.0, 3.0, 3.0]), tpose_weight=1e308)
+    near, _ = frame_weights(
+        np.array([1.0, 0.5, 0.0]), np.array([3.0, 3.0, 3.0]), tpose_weight=1e308, interest_power=1.0 + 2.0**-52
+    )
+    assert p[0] == pytest.approx(2 / 3) and p[1] == pytest.approx(1 / 3) and np.allclose(p, near, rtol=1e-13)

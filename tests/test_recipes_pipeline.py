@@ -88,9 +88,9 @@ def test_parquet_bytes_as_one_array_per_chunk(sampler, tmp_path, threads):
 # Parameter sets of two default-library samples: one shard with scene columns, and two shards
 # with an outfit per frame and no scene columns. Their expected pages come from the plainest
 # writer there is (one `RecipeSampler.rows` call per row group, written on the calling thread),
-# not from stored hashes: the bytes depend on the installed packages (pyarrow 27 changed the
-# `face_fit` column, as the embedded face table's footer names its writer and the face fit records
-# that file's sha256; hashes stored under the packages of 2026-12-15 differ under pyarrow 26 today).
+# not from stored hashes, which depended on the machine the embedded library was built on: on
+# another CPU its fits and texture statistics differ in the last bits, and under another pyarrow
+# its face fit hash (the face table's footer names its writer). docs/benchmarks.md, fifth session.
 SAMPLES = [(40_000, 7, 3, False, 1, True), (20_000, 1, 1, True, 2, False)]
 
 

@@ -106,7 +106,7 @@ def sample_cmd(
     from .clothing import _parse_probs
 
     prefer_system_pool()  # before anything imports pyarrow (docs/benchmarks.md)
-    tune_for_chunks()  # chunk-sized arrays back to the OS when freed, two heaps (assetkit.malloc)
+    tune_for_chunks()  # large arrays back to the OS when freed, small ones kept, two heaps (assetkit.malloc)
     lib = open_lib(library)
     probs = None
     if outfit_config is not None or prob:

@@ -30,6 +30,8 @@ from ..errors import BadArgument
 
 BALANCE_METHODS = ("none", "dataset")
 BLOCK = 1 << 16  # frames per block of the weight passes
+# Up to this --tpose-weight, c * m (c <= the weight, m <= pi) cannot overflow: p = 1 takes one log.
+ONE_LOG_MAX_WEIGHT = 1e300
 
 # A column reader: ``read(start, stop)`` gives frames ``[start, stop)``'s values (m,) of one
 # per-frame column (T-pose probability, interest, dataset code). Each pass of the weights reads
@@ -99,8 +101,11 @@ def _log_weights(tpose_prob, interest, tpose_weight: float, interest_power: floa
     c = 1.0 - q * (1.0 - tpose_weight)
     if interest_power == 0:  # p = 0 ignores interest
         return q, detmath.log(c)
-    if interest_power == 1:  # the default: one logarithm, of c * m (0, so -inf, at rest)
-        return q, detmath.log(c * m)
+    if interest_power == 1 and tpose_weight <= ONE_LOG_MAX_WEIGHT:
+        # the default: one logarithm, of c * m (0, so -inf, at rest). Chosen by the parameters
+        # alone, never by the values, so a frame's weight has the same bits alone or in a block.
+        with np.errstate(invalid="ignore"):  # c = 0 with m = inf: NaN, weight 0 as below
+            return q, detmath.log(c * m)
     # a frame exactly at rest (m = 0) has no interest for any p != 0, also p < 0
     logw = detmath.log(c)
     logw += np.where(m > 0, interest_power * detmath.log(np.where(m > 0, m, 1.0)), -np.inf)
