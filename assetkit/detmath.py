@@ -118,9 +118,9 @@ def exp(x: np.ndarray) -> np.ndarray:
         r -= n  # |r| <= ~0.0109
         out = _horner(r, _EXP)
         out *= _TWO_TO[j & (_EXP_STEPS - 1)]
-        # times 2**k, k = floor(n / 32) in about ±1590, as two exact powers of two (each normal):
-        # the second product rounds into the subnormals where the result is one. (np.ldexp does the same at
-        # ~10 ns a value, more than all the rest.)
+        # times 2**k, k = floor(n / 32) in about ±1590, as two powers of two (each normal): the
+        # first product is exact, the second rounds (into the subnormals where the result is
+        # one). np.ldexp does the same at ~10 ns a value, more than all the rest.
         j >>= 5
         half = j >> 1
         j -= half

@@ -15,7 +15,7 @@ computation. Sums over all frames are numpy's pairwise sums, taken leaf by leaf 
 split order (:func:`pairwise_sums`), so blocking changes no bit either; and no sum goes through
 BLAS, whose threaded dot product rounds differently with the number of threads. The logarithms
 and exponentials are :mod:`assetkit.detmath`'s, not numpy's, whose float64 loops round
-differently on CPUs with and without AVX-512: the same bits on every machine.
+differently on CPUs with and without AVX-512: the same bits whichever loops numpy picks.
 """
 
 from __future__ import annotations
