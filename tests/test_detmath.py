@@ -22,6 +22,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from assetkit import detmath
+from assetkit.poses.expressions import expression_probabilities
 from assetkit.poses.sample import PoseSampleParams, sample_poses
 from tests.sampling_fixtures import build_library
 
@@ -77,6 +78,17 @@ def test_exp_into_the_subnormals_within_two_steps(x):
     assert _ulps(detmath.exp(np.array([x])), np.array([math.exp(x)]))[0] <= 2
 
 
+def test_expression_powers():
+    """``activation ** power`` normalised: exact paths for 0, 1 and 2, detmath's for the others."""
+    act = np.array([0.0, 0.25, 0.5, 1.0, 2.0])
+    for power in (0.5, 1.0, 1.7, 2.0, 3.0):
+        want = act**power / np.sum(act**power)
+        assert np.allclose(expression_probabilities(act, power), want, rtol=1e-14, atol=0)
+        assert expression_probabilities(act, power)[0] == 0.0
+    assert np.array_equal(expression_probabilities(act, 2.0), act * act / np.sum(act * act))
+    assert np.array_equal(expression_probabilities(act, 0.0), np.full(5, 0.2))
+
+
 def test_many_values_within_bounds():
     rng = np.random.default_rng(3)
     x = rng.integers(1, 0x7FF0000000000000, 200_000, dtype=np.int64).view(np.float64)  # all positive finites
@@ -89,6 +101,7 @@ def test_many_values_within_bounds():
 _DIGESTS = """
 import hashlib, json, numpy as np
 from assetkit import detmath
+from assetkit.poses.expressions import expression_probabilities
 rng = np.random.default_rng(11)
 x = np.concatenate([rng.integers(1, 0x7FF0000000000000, 300_000, dtype=np.int64).view(np.float64),
                     rng.random(300_000) * 3 + 1e-3])
@@ -96,7 +109,7 @@ y = np.concatenate([rng.random(300_000) * 1500 - 750, -rng.random(300_000) * 30]
 h = lambda a: hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest()
 x32, y32 = np.float32(x[300_000:]), np.float32(y[300_000:])
 print(json.dumps({
-    "detmath": [h(detmath.log(x)), h(detmath.exp(y))],
+    "detmath": [h(detmath.log(x)), h(detmath.exp(y)), h(expression_probabilities(x[300_000:], 1.7))],
     "numpy": [h(np.log(x)), h(np.exp(y)), h(np.log(x32)), h(np.exp(y32))],
 }))
 """

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import detmath
 from ..errors import BadArgument
 from ..library import Library
 from .catalog import PoseCatalog, read_catalog
@@ -88,11 +89,19 @@ def load_expression_bank(library: Library, catalog: PoseCatalog | None = None) -
 
 def expression_probabilities(activation: np.ndarray, power: float = 1.0) -> np.ndarray:
     """(F,) probabilities proportional to ``activation ** power``; ``activation`` (F,) is each
-    frame's mean absolute blendshape weight (:attr:`ExpressionBank.activation`)."""
+    frame's mean absolute blendshape weight (:attr:`ExpressionBank.activation`). The same bits
+    on every CPU (:mod:`assetkit.detmath` for powers other than 0, 1 and 2)."""
     if not np.isfinite(power) or power < 0:
         raise BadArgument(f"--expression-power must be >= 0, got {power}")
     act = np.asarray(activation, dtype=np.float64)
-    w = np.ones_like(act) if power == 0 else act**power
+    if power == 0:
+        w = np.ones_like(act)
+    elif power == 1:
+        w = act
+    elif power == 2:
+        w = act * act
+    else:  # a ** p as exp(p log a), 0 at a = 0: numpy's power rounds differently by CPU (detmath)
+        w = detmath.exp(power * detmath.log(act))
     total = w.sum()
     if not total > 0:
         raise BadArgument("every expression frame has zero activation; use --expression-power 0 to sample them")
