@@ -95,7 +95,8 @@ def log(x: np.ndarray) -> np.ndarray:
         out += k
     special = ~(x > 0.0) | (x == np.inf)  # 0, negative, NaN, inf: rare, fixed after the pass
     if special.any():
-        out[special] = np.where(x[special] == 0.0, -np.inf, np.where(x[special] == np.inf, np.inf, np.nan))
+        xs = x[special]
+        out[special] = np.where(xs == 0.0, -np.inf, np.where(xs == np.inf, np.inf, np.nan))
     return out.reshape(shape)
 
 
