@@ -66,6 +66,11 @@ def test_tables_are_the_rows_of_each_chunk(sampler, start, rows, chunk_rows, par
         assert table.equals(sampler.rows(a, b))
 
 
+def _one_rows_call_per_chunk(sampler, start: int, stop: int, rows: int) -> list:
+    """Rows ``[start, stop)`` as one ``RecipeSampler.rows`` call per ``rows`` rows: the plain path."""
+    return [sampler.rows(c, min(c + rows, stop)) for c in range(start, stop, rows)]
+
+
 def _write(sampler, tables, path: Path) -> str:
     with TableWriter(path, sampler.schema()) as writer:
         for t in tables:
@@ -79,7 +84,7 @@ def test_parquet_bytes_as_one_array_per_chunk(sampler, tmp_path, threads):
     """Chunks of 8192 rows put two 1 MiB pages in the wide list columns (poses, 63 floats a
     row), whose writer batches end on row boundaries: their parts are joined, the flat ones not."""
     a, b, rows = 1001, 12_000, 8192
-    one = [sampler.rows(c, min(c + rows, b)) for c in range(a, b, rows)]
+    one = _one_rows_call_per_chunk(sampler, a, b, rows)
     parts = list(chunk_tables(sampler, a, b, threads=threads, chunk_rows=rows, part_rows=2048))
     assert any(c.num_chunks > 1 for t in parts for c in t.columns)  # the flat columns kept as parts
     assert _write(sampler, parts, tmp_path / "parts.parquet") == _write(sampler, one, tmp_path / "one.parquet")
@@ -107,8 +112,7 @@ def test_shard_pages_equal_one_rows_call_per_row_group(default_lib, tmp_path, ke
     sampler = RecipeSampler(default_lib, params)
     for shard in result.manifest["shards"]:
         r0, r1 = shard["rows"]
-        plain = [sampler.rows(c, min(c + CHUNK_ROWS, r1)) for c in range(r0, r1, CHUNK_ROWS)]
-        _write(sampler, plain, tmp_path / "plain.parquet")
+        _write(sampler, _one_rows_call_per_chunk(sampler, r0, r1, CHUNK_ROWS), tmp_path / "plain.parquet")
         assert pages_sha256(tmp_path / "r" / shard["file"]) == pages_sha256(tmp_path / "plain.parquet")
 
 
